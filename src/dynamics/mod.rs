@@ -1,0 +1,12 @@
+//! The open tree's dynamics, one algorithm per file, free functions over `(&Model, &mut Workspace)`.
+//! Joint vectors (`q`, `tau`, ...) have one entry per tree joint: link `i` ↔ index `i - 1`.
+
+pub mod crba;
+pub mod regressor;
+pub mod rnea;
+mod workspace;
+
+pub use crba::crba;
+pub use regressor::regressor;
+pub use rnea::{bias_and_gravity, rnea};
+pub use workspace::{Workspace, forward_kinematics};

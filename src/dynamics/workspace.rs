@@ -1,0 +1,49 @@
+use crate::model::{JointType, Model};
+use crate::scalar::Scalar;
+use crate::spatial::{Force, Inertia, Motion, Transform, V3};
+
+/// Scratch space for every per-sample algorithm (Pinocchio's `Data`): sized once for a model,
+/// then reused, so that no sample allocates.
+#[derive(Clone, Debug)]
+pub struct Workspace<S: Scalar = f64> {
+    /// Pose of link `i` in its father's frame.
+    pub x_up: Vec<Transform<S>>,
+    /// Pose of link `i` in the base frame.
+    pub x_world: Vec<Transform<S>>,
+    pub v: Vec<Motion<S>>,
+    pub a: Vec<Motion<S>>,
+    pub f: Vec<Force<S>>,
+    /// Composite inertias (CRBA).
+    pub ic: Vec<Inertia<S>>,
+}
+
+impl<S: Scalar> Workspace<S> {
+    pub fn new(model: &Model<S>) -> Self {
+        let k = model.n() + 1;
+        Workspace {
+            x_up: vec![Transform::identity(); k],
+            x_world: vec![Transform::identity(); k],
+            v: vec![Motion::zero(); k],
+            a: vec![Motion::zero(); k],
+            f: vec![Force::zero(); k],
+            ic: vec![Inertia::zero(); k],
+        }
+    }
+}
+
+/// Motion subspace of joint `i` in its link's frame, times `qd`.
+pub(crate) fn joint_motion<S: Scalar>(model: &Model<S>, i: usize, qd: S) -> Motion<S> {
+    let s = model.axis[i] * qd;
+    match model.kind[i] {
+        JointType::Prismatic => Motion { w: V3::zeros(), v: s },
+        _ => Motion { w: s, v: V3::zeros() },
+    }
+}
+
+/// Fills `x_up` and `x_world` for joint positions `q`.
+pub fn forward_kinematics<S: Scalar>(model: &Model<S>, ws: &mut Workspace<S>, q: &[S]) {
+    for i in 1..=model.n() {
+        ws.x_up[i] = model.joint_transform(i, q[i - 1]);
+        ws.x_world[i] = ws.x_world[model.father[i]].compose(&ws.x_up[i]);
+    }
+}

@@ -1,0 +1,143 @@
+//! The one naming scheme of model parameters, used by the CLI, the CSV columns and the ROS
+//! topics alike:
+//!
+//! | name | meaning (URDF) |
+//! |---|---|
+//! | `<link>/mass` | `<inertial><mass value>` |
+//! | `<link>/com_x`, `com_y`, `com_z` | `<inertial><origin xyz>` (centre of mass in the link frame) |
+//! | `<link>/ixx`, `ixy`, `ixz`, `iyy`, `iyz`, `izz` | `<inertial><inertia>` (about the centre of mass, `<inertial>` axes) |
+//! | `<joint>/origin_x`, `origin_y`, `origin_z` | `<joint><origin xyz>` |
+//! | `<joint>/origin_roll`, `origin_pitch`, `origin_yaw` | `<joint><origin rpy>` |
+//!
+//! Perturbing `mass` keeps the centre of mass and the inertia about it; perturbing `com_*`
+//! moves the centre of mass and keeps the inertia about it.
+
+use std::fmt;
+
+use super::urdf::Description;
+
+pub const INERTIAL_KINDS: [&str; 10] = ["mass", "com_x", "com_y", "com_z", "ixx", "ixy", "ixz", "iyy", "iyz", "izz"];
+pub const ORIGIN_KINDS: [&str; 6] = ["origin_x", "origin_y", "origin_z", "origin_roll", "origin_pitch", "origin_yaw"];
+
+/// A parameter of the description: indices into [`INERTIAL_KINDS`] / [`ORIGIN_KINDS`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ParamId {
+    Inertial { link: usize, kind: usize },
+    Origin { joint: usize, kind: usize },
+}
+
+impl ParamId {
+    pub fn is_inertial(&self) -> bool {
+        matches!(self, ParamId::Inertial { .. })
+    }
+
+    /// Every parameter of the description: the inertial ones of each link that has an
+    /// `<inertial>` (masses first, in link order), then the origins of every joint.
+    pub fn all(d: &Description) -> Vec<ParamId> {
+        let links: Vec<usize> = (0..d.links.len()).filter(|&l| d.links[l].inertial.is_some()).collect();
+        let mut out: Vec<ParamId> = links.iter().map(|&link| ParamId::Inertial { link, kind: 0 }).collect();
+        for &link in &links {
+            out.extend((1..INERTIAL_KINDS.len()).map(|kind| ParamId::Inertial { link, kind }));
+        }
+        for joint in 0..d.joints.len() {
+            out.extend((0..ORIGIN_KINDS.len()).map(|kind| ParamId::Origin { joint, kind }));
+        }
+        out
+    }
+
+    /// `<link>/mass` of every link with a nonzero mass: the default sensitivity set.
+    pub fn masses(d: &Description) -> Vec<ParamId> {
+        (0..d.links.len())
+            .filter(|&l| d.links[l].inertial.as_ref().is_some_and(|i| i.mass > 0.0))
+            .map(|link| ParamId::Inertial { link, kind: 0 })
+            .collect()
+    }
+
+    pub fn parse(d: &Description, name: &str) -> Result<ParamId, String> {
+        let (owner, kind) = name
+            .rsplit_once('/')
+            .ok_or_else(|| format!("parameter '{name}' is not of the form <link>/<kind> or <joint>/<kind>"))?;
+        if let Some(k) = INERTIAL_KINDS.iter().position(|&s| s == kind) {
+            let link = d.link(owner).ok_or_else(|| format!("parameter '{name}': no link named '{owner}'"))?;
+            if d.links[link].inertial.is_none() {
+                return Err(format!("parameter '{name}': link '{owner}' has no <inertial>"));
+            }
+            return Ok(ParamId::Inertial { link, kind: k });
+        }
+        if let Some(k) = ORIGIN_KINDS.iter().position(|&s| s == kind) {
+            let joint = d.joint(owner).ok_or_else(|| format!("parameter '{name}': no joint named '{owner}'"))?;
+            return Ok(ParamId::Origin { joint, kind: k });
+        }
+        Err(format!(
+            "parameter '{name}': unknown kind '{kind}' (inertial: {}; geometric: {})",
+            INERTIAL_KINDS.join(", "),
+            ORIGIN_KINDS.join(", ")
+        ))
+    }
+
+    pub fn parse_list(d: &Description, names: &[String]) -> Result<Vec<ParamId>, String> {
+        let mut out = Vec::new();
+        for n in names {
+            let p = ParamId::parse(d, n)?;
+            if out.contains(&p) {
+                return Err(format!("parameter '{n}' is listed twice"));
+            }
+            out.push(p);
+        }
+        Ok(out)
+    }
+
+    pub fn name(&self, d: &Description) -> String {
+        Named(self, d).to_string()
+    }
+
+    /// The parameter's value in the description.
+    pub fn value(&self, d: &Description) -> f64 {
+        match *self {
+            ParamId::Inertial { link, kind } => {
+                let i = d.links[link].inertial.as_ref().expect("parsed: link has <inertial>");
+                match kind {
+                    0 => i.mass,
+                    1..=3 => i.xyz[kind - 1],
+                    _ => i.inertia[kind - 4],
+                }
+            }
+            ParamId::Origin { joint, kind } => {
+                let j = &d.joints[joint];
+                if kind < 3 { j.xyz[kind] } else { j.rpy[kind - 3] }
+            }
+        }
+    }
+
+    /// A copy of the description with this parameter set to `v` (for finite differences and
+    /// `--params-override`).
+    pub fn with_value(&self, d: &Description, v: f64) -> Description {
+        let mut d = d.clone();
+        match *self {
+            ParamId::Inertial { link, kind } => {
+                let i = d.links[link].inertial.as_mut().expect("parsed: link has <inertial>");
+                match kind {
+                    0 => i.mass = v,
+                    1..=3 => i.xyz[kind - 1] = v,
+                    _ => i.inertia[kind - 4] = v,
+                }
+            }
+            ParamId::Origin { joint, kind } => {
+                let j = &mut d.joints[joint];
+                if kind < 3 { j.xyz[kind] = v } else { j.rpy[kind - 3] = v }
+            }
+        }
+        d
+    }
+}
+
+struct Named<'a>(&'a ParamId, &'a Description);
+
+impl fmt::Display for Named<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self.0 {
+            ParamId::Inertial { link, kind } => write!(f, "{}/{}", self.1.links[link].name, INERTIAL_KINDS[kind]),
+            ParamId::Origin { joint, kind } => write!(f, "{}/{}", self.1.joints[joint].name, ORIGIN_KINDS[kind]),
+        }
+    }
+}

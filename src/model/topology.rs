@@ -1,0 +1,59 @@
+//! Numbering from the base (the paper's §2.1) and the FATHER array.
+//!
+//! Link 0 is the base (the URDF root). Every moving joint gets the next number in a depth-first
+//! walk from the base that visits child joints in file order, and the link it moves shares its
+//! number, so a father always comes before its children: `father[i] < i`. Links attached by
+//! fixed joints are not numbered: they are folded rigidly into the moving link (or the base) they
+//! hang from, keeping their inertia, exactly as Pinocchio and KDL do.
+
+use super::urdf::{Description, JointType};
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Topology {
+    /// `father[i]` for link `i` in `1..=n`; `father[0] = 0` stands for the paper's "−1".
+    pub father: Vec<usize>,
+    /// `joint[i]`: the URDF joint (index into `Description::joints`) that moves link `i`;
+    /// `joint[0]` is unused.
+    pub joint: Vec<usize>,
+    /// For every URDF link: the numbered link it belongs to and the fixed joints, from that
+    /// link's own frame down to it, whose origins place it there.
+    pub link_body: Vec<(usize, Vec<usize>)>,
+}
+
+impl Topology {
+    pub fn new(d: &Description) -> Topology {
+        let root = (0..d.links.len()).find(|&l| d.joints.iter().all(|j| j.child != l)).expect("validated: one root");
+        let mut t = Topology { father: vec![0], joint: vec![usize::MAX], link_body: vec![(0, Vec::new()); d.links.len()] };
+        t.walk(d, root, 0, Vec::new());
+        t
+    }
+
+    /// Number of moving joints (= numbered links other than the base).
+    pub fn n(&self) -> usize {
+        self.father.len() - 1
+    }
+
+    fn walk(&mut self, d: &Description, link: usize, body: usize, chain: Vec<usize>) {
+        self.link_body[link] = (body, chain.clone());
+        for (ji, j) in d.joints.iter().enumerate().filter(|(_, j)| j.parent == link) {
+            if j.kind == JointType::Fixed {
+                let mut c = chain.clone();
+                c.push(ji);
+                self.walk(d, j.child, body, c);
+            } else {
+                let i = self.father.len();
+                self.father.push(body);
+                self.joint.push(ji);
+                self.walk(d, j.child, i, Vec::new());
+            }
+        }
+    }
+
+    /// Is `a` on the path from link `b` to the base (or `b` itself)?
+    pub fn supports(&self, a: usize, mut b: usize) -> bool {
+        while b > a {
+            b = self.father[b];
+        }
+        a == b
+    }
+}

@@ -1,0 +1,138 @@
+//! Torque sensitivity η = ∂τ_c/∂p (eq. 14).
+//!
+//! * Inertial parameters: the tree's torques are linear in each link's ten inertial parameters π
+//!   (τ = Y π, [`crate::dynamics::regressor`]), and π is a fixed function of the URDF numbers
+//!   (mass, centre of mass, inertia about it), whose derivative is constant: ∂τ/∂p = Y ∂π/∂p,
+//!   exact. W does not depend on inertias, so η = Wᵀ ∂τ/∂p.
+//! * Geometric parameters (joint origins) also move the loop solution and W. Those run the whole
+//!   pipeline — closure, RNEA, projection — in [`Dual`] numbers seeded on the parameter: the
+//!   tangent of τ_c is η, exact to rounding.
+
+use nalgebra::DMatrix;
+
+use crate::closure::{ClosureError, ClosureWorkspace, Guess, project, solve};
+use crate::dynamics::{Workspace, regressor, rnea};
+use crate::model::{Description, Model, ModelError, ParamId};
+use crate::scalar::{Dual, Scalar};
+use crate::spatial::N_INERTIAL;
+
+enum Method {
+    /// Link `body` and ∂π_body/∂p.
+    Regressor { body: usize, dpi: [f64; N_INERTIAL] },
+    Forward(Box<ForwardMode>),
+}
+
+struct ForwardMode {
+    model: Model<Dual>,
+    ws: Workspace<Dual>,
+    cws: ClosureWorkspace<Dual>,
+    qa: Vec<Dual>,
+    qda: Vec<Dual>,
+    qdda: Vec<Dual>,
+    tau: Vec<Dual>,
+    tau_c: Vec<Dual>,
+}
+
+/// Everything needed to evaluate η for a fixed list of parameters, sized once.
+pub struct TorqueSensitivity {
+    pub params: Vec<ParamId>,
+    methods: Vec<Method>,
+    y: DMatrix<f64>,
+    /// ∂τ_tree/∂p (n × parameters) of the last [`TorqueSensitivity::compute`].
+    pub eta_tree: DMatrix<f64>,
+    /// η = ∂τ_c/∂p (n_a × parameters).
+    pub eta: DMatrix<f64>,
+    uses_regressor: bool,
+}
+
+impl TorqueSensitivity {
+    pub fn new(d: &Description, model: &Model<f64>, params: &[ParamId]) -> Result<Self, ModelError> {
+        let g = [model.gravity.x, model.gravity.y, model.gravity.z];
+        let (n, na) = (model.n(), model.closure.n_actuated());
+        let mut methods = Vec::new();
+        for &p in params {
+            let seeded: Model<Dual> = Model::build(d, g, Some(p))?;
+            methods.push(match p {
+                ParamId::Inertial { link, .. } => {
+                    let body = model.link_frame[link].0;
+                    let dpi = seeded.inertia[body].to_params().map(|v| v.eps);
+                    Method::Regressor { body, dpi }
+                }
+                ParamId::Origin { .. } => {
+                    let mut seeded = seeded;
+                    let q_ref = model.closure.reference_q.clone();
+                    seeded.closure.reference_q = q_ref.clone();
+                    let mut f = ForwardMode {
+                        ws: Workspace::new(&seeded),
+                        cws: ClosureWorkspace::new(&seeded),
+                        model: seeded,
+                        qa: model.closure.actuated.iter().map(|&j| Dual::from_f64(q_ref[j - 1])).collect(),
+                        qda: vec![Dual::default(); na],
+                        qdda: vec![Dual::default(); na],
+                        tau: vec![Dual::default(); n],
+                        tau_c: vec![Dual::default(); na],
+                    };
+                    // A parameter that would open a loop has no torque sensitivity: say so now.
+                    solve(&f.model, &mut f.cws, &mut f.ws, &f.qa, &f.qda, &f.qdda, Guess::Exact(&q_ref))
+                        .map_err(|e| ModelError::new(d.source.clone(), 0, format!("parameter '{}': {e}", p.name(d))))?;
+                    Method::Forward(Box::new(f))
+                }
+            });
+        }
+        let uses_regressor = methods.iter().any(|m| matches!(m, Method::Regressor { .. }));
+        Ok(TorqueSensitivity {
+            params: params.to_vec(),
+            methods,
+            y: DMatrix::zeros(n, N_INERTIAL * n),
+            eta_tree: DMatrix::zeros(n, params.len()),
+            eta: DMatrix::zeros(na, params.len()),
+            uses_regressor,
+        })
+    }
+
+    /// η at the closed-chain state in `cws` (solved for `qa`, `qda`, `qdda` just before).
+    pub fn compute(&mut self, model: &Model<f64>, ws: &mut Workspace<f64>, cws: &ClosureWorkspace<f64>, qa: &[f64], qda: &[f64], qdda: &[f64]) -> Result<(), ClosureError> {
+        if self.uses_regressor {
+            regressor(model, ws, &cws.q, &cws.qd, &cws.qdd, &model.gravity, &mut self.y);
+        }
+        let n = model.n();
+        for (k, method) in self.methods.iter_mut().enumerate() {
+            match method {
+                Method::Regressor { body, dpi } => {
+                    let c0 = N_INERTIAL * (*body - 1);
+                    for i in 0..n {
+                        let mut s = 0.0;
+                        for (l, dp) in dpi.iter().enumerate() {
+                            s += self.y[(i, c0 + l)] * dp;
+                        }
+                        self.eta_tree[(i, k)] = s;
+                    }
+                    for a in 0..self.eta.nrows() {
+                        let mut s = 0.0;
+                        for i in 0..n {
+                            s += cws.w[(i, a)] * self.eta_tree[(i, k)];
+                        }
+                        self.eta[(a, k)] = s;
+                    }
+                }
+                Method::Forward(f) => {
+                    for (dst, src) in [(&mut f.qa, qa), (&mut f.qda, qda), (&mut f.qdda, qdda)] {
+                        for (x, v) in dst.iter_mut().zip(src) {
+                            *x = Dual::from_f64(*v);
+                        }
+                    }
+                    solve(&f.model, &mut f.cws, &mut f.ws, &f.qa, &f.qda, &f.qdda, Guess::Exact(&cws.q))?;
+                    rnea(&f.model, &mut f.ws, &f.cws.q, &f.cws.qd, &f.cws.qdd, &f.model.gravity, &mut f.tau);
+                    project(&f.cws.w, &f.tau, &mut f.tau_c);
+                    for i in 0..n {
+                        self.eta_tree[(i, k)] = f.tau[i].eps;
+                    }
+                    for a in 0..self.eta.nrows() {
+                        self.eta[(a, k)] = f.tau_c[a].eps;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}

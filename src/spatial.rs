@@ -1,0 +1,228 @@
+//! Spatial (6-D) vector algebra in the 3+3 form of Featherstone, *Rigid Body Dynamics
+//! Algorithms*, ch. 2: a motion is (ω, v) with v the velocity of the point at the frame origin,
+//! a force is (n, f) with n the moment about the frame origin. Keeping the two 3-vectors apart
+//! (instead of 6×6 matrices) is what makes the recursive algorithms cheap.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::scalar::Scalar;
+
+pub type V3<S> = Vector3<S>;
+pub type M3<S> = Matrix3<S>;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Motion<S: Scalar> {
+    pub w: V3<S>,
+    pub v: V3<S>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Force<S: Scalar> {
+    pub n: V3<S>,
+    pub f: V3<S>,
+}
+
+pub fn v3<S: Scalar>(x: f64, y: f64, z: f64) -> V3<S> {
+    V3::new(S::from_f64(x), S::from_f64(y), S::from_f64(z))
+}
+
+pub fn lift3<S: Scalar>(x: &Vector3<f64>) -> V3<S> {
+    x.map(S::from_f64)
+}
+
+impl<S: Scalar> Motion<S> {
+    pub fn zero() -> Self {
+        Motion { w: V3::zeros(), v: V3::zeros() }
+    }
+    pub fn scale(&self, k: S) -> Self {
+        Motion { w: self.w * k, v: self.v * k }
+    }
+    pub fn add(&self, o: &Self) -> Self {
+        Motion { w: self.w + o.w, v: self.v + o.v }
+    }
+    /// Motion cross product `self ×m o` (the derivative of `o` carried by velocity `self`).
+    pub fn cross_motion(&self, o: &Motion<S>) -> Motion<S> {
+        Motion { w: self.w.cross(&o.w), v: self.w.cross(&o.v) + self.v.cross(&o.w) }
+    }
+    /// Force cross product `self ×f f`.
+    pub fn cross_force(&self, f: &Force<S>) -> Force<S> {
+        Force { n: self.w.cross(&f.n) + self.v.cross(&f.f), f: self.w.cross(&f.f) }
+    }
+    /// Velocity of the point `p` (same coordinates) of a body moving with this spatial velocity.
+    pub fn point_velocity(&self, p: &V3<S>) -> V3<S> {
+        self.v + self.w.cross(p)
+    }
+}
+
+impl<S: Scalar> Force<S> {
+    pub fn zero() -> Self {
+        Force { n: V3::zeros(), f: V3::zeros() }
+    }
+    pub fn add(&self, o: &Self) -> Self {
+        Force { n: self.n + o.n, f: self.f + o.f }
+    }
+    /// The power pairing ⟨m, f⟩ (a joint torque is ⟨S, f⟩).
+    pub fn dot(&self, m: &Motion<S>) -> S {
+        self.n.dot(&m.w) + self.f.dot(&m.v)
+    }
+}
+
+/// The pose of a child frame in its parent: `rot` has the child's axes as columns (in parent
+/// coordinates) and `pos` is the child's origin in parent coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transform<S: Scalar> {
+    pub rot: M3<S>,
+    pub pos: V3<S>,
+}
+
+impl<S: Scalar> Transform<S> {
+    pub fn identity() -> Self {
+        Transform { rot: M3::identity(), pos: V3::zeros() }
+    }
+    /// `self ∘ child`: the pose of a grandchild frame, given its pose in this frame's child.
+    pub fn compose(&self, child: &Transform<S>) -> Transform<S> {
+        Transform { rot: self.rot * child.rot, pos: self.pos + self.rot * child.pos }
+    }
+    pub fn inverse(&self) -> Transform<S> {
+        let rt = self.rot.transpose();
+        Transform { rot: rt, pos: -(rt * self.pos) }
+    }
+    pub fn apply_point(&self, p: &V3<S>) -> V3<S> {
+        self.rot * p + self.pos
+    }
+    /// A parent-coordinates motion expressed in the child frame.
+    pub fn motion_to_child(&self, m: &Motion<S>) -> Motion<S> {
+        let rt = self.rot.transpose();
+        Motion { w: rt * m.w, v: rt * (m.v + m.w.cross(&self.pos)) }
+    }
+    /// A child-coordinates motion expressed in the parent frame.
+    pub fn motion_to_parent(&self, m: &Motion<S>) -> Motion<S> {
+        let w = self.rot * m.w;
+        Motion { w, v: self.rot * m.v + self.pos.cross(&w) }
+    }
+    /// A child-coordinates force expressed in the parent frame.
+    pub fn force_to_parent(&self, f: &Force<S>) -> Force<S> {
+        let ff = self.rot * f.f;
+        Force { n: self.rot * f.n + self.pos.cross(&ff), f: ff }
+    }
+}
+
+/// Rigid-body inertia about a frame's origin: mass `m`, first moment `h = m·c` and rotational
+/// inertia `i` about the origin (not the centre of mass), the form in which the dynamics are
+/// linear in the parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inertia<S: Scalar> {
+    pub m: S,
+    pub h: V3<S>,
+    pub i: M3<S>,
+}
+
+/// Number of inertial parameters of one body, in the order of [`Inertia::to_params`].
+pub const N_INERTIAL: usize = 10;
+
+impl<S: Scalar> Inertia<S> {
+    pub fn zero() -> Self {
+        Inertia { m: S::zero(), h: V3::zeros(), i: M3::zeros() }
+    }
+
+    /// A body of mass `m` with its centre of mass at `c` and inertia `i_com` about the centre of
+    /// mass (axes of this frame): the parallel-axis theorem moves it to the origin.
+    pub fn from_com(m: S, c: &V3<S>, i_com: &M3<S>) -> Self {
+        let h = c * m;
+        let i = i_com + (M3::identity() * c.dot(c) - c * c.transpose()) * m;
+        Inertia { m, h, i }
+    }
+
+    pub fn add(&self, o: &Self) -> Self {
+        Inertia { m: self.m + o.m, h: self.h + o.h, i: self.i + o.i }
+    }
+
+    /// `I·v`, the momentum of a body moving with `v`.
+    pub fn mul_motion(&self, v: &Motion<S>) -> Force<S> {
+        Force { n: self.i * v.w + self.h.cross(&v.v), f: v.v * self.m - self.h.cross(&v.w) }
+    }
+
+    /// This inertia (given in a child frame) expressed in the parent frame of `x`.
+    pub fn to_parent(&self, x: &Transform<S>) -> Inertia<S> {
+        let h = x.rot * self.h;
+        let i_rot = x.rot * self.i * x.rot.transpose();
+        let p = &x.pos;
+        let pd = p.dot(&h) * S::from_f64(2.0);
+        let i = i_rot + (M3::identity() * p.dot(p) - p * p.transpose()) * self.m
+            + M3::identity() * pd
+            - p * h.transpose()
+            - h * p.transpose();
+        Inertia { m: self.m, h: h + p * self.m, i }
+    }
+
+    /// `[m, hx, hy, hz, ixx, ixy, ixz, iyy, iyz, izz]`, the body's block of the regressor.
+    pub fn to_params(&self) -> [S; N_INERTIAL] {
+        let i = &self.i;
+        [self.m, self.h.x, self.h.y, self.h.z, i[(0, 0)], i[(0, 1)], i[(0, 2)], i[(1, 1)], i[(1, 2)], i[(2, 2)]]
+    }
+
+    pub fn from_params(p: &[S; N_INERTIAL]) -> Self {
+        let i = M3::new(p[4], p[5], p[6], p[5], p[7], p[8], p[6], p[8], p[9]);
+        Inertia { m: p[0], h: V3::new(p[1], p[2], p[3]), i }
+    }
+}
+
+/// URDF's roll-pitch-yaw: R = Rz(yaw)·Ry(pitch)·Rx(roll).
+pub fn rpy<S: Scalar>(r: S, p: S, y: S) -> M3<S> {
+    let (sr, cr, sp, cp, sy, cy) = (r.sin(), r.cos(), p.sin(), p.cos(), y.sin(), y.cos());
+    M3::new(
+        cy * cp,
+        cy * sp * sr - sy * cr,
+        cy * sp * cr + sy * sr,
+        sy * cp,
+        sy * sp * sr + cy * cr,
+        sy * sp * cr - cy * sr,
+        -sp,
+        cp * sr,
+        cp * cr,
+    )
+}
+
+pub fn skew<S: Scalar>(a: &V3<S>) -> M3<S> {
+    let z = S::zero();
+    M3::new(z, -a.z, a.y, a.z, z, -a.x, -a.y, a.x, z)
+}
+
+/// Rotation by angle `q` about the unit vector `axis` (Rodrigues).
+pub fn axis_angle<S: Scalar>(axis: &V3<S>, q: S) -> M3<S> {
+    let k = skew(axis);
+    M3::identity() + k * q.sin() + k * k * (S::one() - q.cos())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inertia_transport_matches_point_masses() {
+        // Two point masses: transport the sum, then compare with the sum built directly.
+        let x = Transform { rot: rpy(0.3, -0.7, 1.1), pos: v3(0.4, -0.2, 0.9) };
+        let pts = [(1.5, v3(0.1, 0.2, -0.3)), (0.7, v3(-0.5, 0.4, 0.2))];
+        let child = pts.iter().fold(Inertia::zero(), |acc, (m, c)| acc.add(&Inertia::from_com(*m, c, &M3::zeros())));
+        let direct = pts.iter().fold(Inertia::zero(), |acc, (m, c)| {
+            acc.add(&Inertia::from_com(*m, &x.apply_point(c), &M3::zeros()))
+        });
+        let moved = child.to_parent(&x);
+        assert!((moved.i - direct.i).norm() < 1e-13);
+        assert!((moved.h - direct.h).norm() < 1e-13);
+    }
+
+    #[test]
+    fn transforms_preserve_power() {
+        let x = Transform { rot: rpy(0.2, 0.5, -0.4), pos: v3(1.0, 2.0, -0.5) };
+        let m = Motion { w: v3(0.3, -1.0, 0.2), v: v3(0.5, 0.1, -0.7) };
+        let f = Force { n: v3(1.0, 0.4, -0.2), f: v3(-0.3, 0.8, 0.6) };
+        // ⟨X m, X* f⟩ with the child-side force and the child-side motion.
+        let m_child = x.motion_to_child(&m);
+        let p_child = f.dot(&m_child);
+        let p_parent = x.force_to_parent(&f).dot(&m);
+        assert!((p_child - p_parent).abs() < 1e-13);
+        let back = x.motion_to_parent(&m_child);
+        assert!((back.w - m.w).norm() < 1e-14 && (back.v - m.v).norm() < 1e-14);
+    }
+}

@@ -1,0 +1,56 @@
+#![allow(dead_code)]
+//! Helpers shared by the integration tests: a seeded random generator, loading, finite
+//! differences. Nothing here computes dynamics.
+
+use loopdyn::model::{Description, ParamId};
+use loopdyn::pipeline::Pipeline;
+
+pub const G: f64 = 9.81;
+
+pub fn urdf(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf").join(name)
+}
+
+pub fn description(name: &str) -> Description {
+    Description::from_file(&urdf(name)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+pub fn pipeline(name: &str, params: &[&str]) -> Pipeline {
+    let d = description(name);
+    let ids = ParamId::parse_list(&d, &params.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+    Pipeline::new(d, [0.0, 0.0, -G], &ids).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// xorshift64*: deterministic, dependency-free.
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let u = (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64;
+        lo + (hi - lo) * u
+    }
+    pub fn vec(&mut self, n: usize, lo: f64, hi: f64) -> Vec<f64> {
+        (0..n).map(|_| self.uniform(lo, hi)).collect()
+    }
+}
+
+/// Richardson-extrapolated central difference of a vector function (error O(h⁴)).
+pub fn derivative(f: &mut dyn FnMut(f64) -> Vec<f64>, x: f64, h: f64) -> Vec<f64> {
+    let mut central = |h: f64| {
+        let (a, b) = (f(x + h), f(x - h));
+        a.iter().zip(&b).map(|(a, b)| (a - b) / (2.0 * h)).collect::<Vec<f64>>()
+    };
+    let d1 = central(h);
+    let d2 = central(h / 2.0);
+    d1.iter().zip(&d2).map(|(a, b)| (4.0 * b - a) / 3.0).collect()
+}
+
+pub fn assert_close(what: &str, got: f64, want: f64, tol: f64) {
+    assert!((got - want).abs() <= tol, "{what}: got {got:.15e}, want {want:.15e} (|diff| {:.3e} > {tol:.1e})", (got - want).abs());
+}
