@@ -1,6 +1,7 @@
 //! `loopdyn`: inspect a robot, solve closed-chain inverse dynamics and sensitivities from CSV,
 //! and print the tree's dynamic terms.
 
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -75,6 +76,12 @@ fn main() -> ExitCode {
 
 type Result<T> = std::result::Result<T, String>;
 
+/// Writes to stdout; a closed pipe (`loopdyn inspect | head`) is not an error.
+fn emit(text: &str) {
+    use std::io::Write;
+    let _ = std::io::stdout().lock().write_all(text.as_bytes());
+}
+
 fn load(path: &Path, gravity: Option<Vec<f64>>) -> Result<(Description, Model, [f64; 3])> {
     let d = Description::from_file(path).map_err(|e| e.to_string())?;
     let g = match gravity {
@@ -102,7 +109,7 @@ fn inspect(path: &Path, as_json: bool) -> Result<()> {
     let n = m.n();
     let father: Vec<i64> = (0..=n).map(|i| if i == 0 { -1 } else { m.father[i] as i64 }).collect();
     let numbered: Vec<String> = (0..=n)
-        .map(|i| if i == 0 { d.links[m.link_frame.iter().position(|(b, x)| *b == 0 && x.pos.norm() == 0.0).unwrap_or(0)].name.clone() } else { d.links[d.joints[m.topology.joint[i]].child].name.clone() })
+        .map(|i| if i == 0 { d.links[m.topology.root].name.clone() } else { d.links[d.joints[m.topology.joint[i]].child].name.clone() })
         .collect();
     let params: Vec<String> = ParamId::all(&d).iter().map(|p| p.name(&d)).collect();
     let joints: Vec<_> = d
@@ -142,6 +149,7 @@ fn inspect(path: &Path, as_json: bool) -> Result<()> {
             json!({"joint": m.joint_names[c.joint], "offset": c.offset, "terms": terms})
         })
         .collect();
+    let mut o = String::new();
     let names = |js: &[usize]| js.iter().map(|&j| m.joint_names[j].clone()).collect::<Vec<_>>();
     if as_json {
         let out = json!({
@@ -157,36 +165,37 @@ fn inspect(path: &Path, as_json: bool) -> Result<()> {
             "couplings": couplings,
             "parameters": params,
         });
-        println!("{}", serde_json::to_string_pretty(&out).expect("JSON of plain values"));
+        emit(&(serde_json::to_string_pretty(&out).expect("JSON of plain values") + "\n"));
         return Ok(());
     }
-    println!("robot '{}': {} links, {} tree joints ({} actuated, {} passive, {} coupled)", d.name, d.links.len(), n, m.closure.actuated.len(), m.closure.passive.len(), m.closure.coupled.len());
-    println!("\nFATHER array (the paper's Table 1; link 0 is the base):");
+    let _ = writeln!(o, "robot '{}': {} links, {} tree joints ({} actuated, {} passive, {} coupled)", d.name, d.links.len(), n, m.closure.actuated.len(), m.closure.passive.len(), m.closure.coupled.len());
+    let _ = writeln!(o, "\nFATHER array (the paper's Table 1; link 0 is the base):");
     let w = numbered.iter().map(|s| s.len()).max().unwrap_or(4).max(6);
-    print!("{:<8}", "link");
-    (0..=n).for_each(|i| print!("{i:>4}"));
-    print!("\n{:<8}", "FATHER");
-    father.iter().for_each(|f| print!("{f:>4}"));
-    println!("\n");
-    println!("{:>3}  {:<w$}  {:<w$}  role", "#", "link", "joint");
+    let _ = write!(o, "{:<8}", "link");
+    (0..=n).for_each(|i| { let _ = write!(o, "{i:>4}"); });
+    let _ = write!(o, "\n{:<8}", "FATHER");
+    father.iter().for_each(|f| { let _ = write!(o, "{f:>4}"); });
+    let _ = writeln!(o, "\n");
+    let _ = writeln!(o, "{:>3}  {:<w$}  {:<w$}  role", "#", "link", "joint");
     for i in 0..=n {
         let (j, r) = if i == 0 { ("(base)".to_string(), "") } else { (m.joint_names[i].clone(), role(&m, i)) };
-        println!("{i:>3}  {:<w$}  {:<w$}  {r}", numbered[i], j);
+        let _ = writeln!(o, "{i:>3}  {:<w$}  {:<w$}  {r}", numbered[i], j);
     }
     let fixed: Vec<&str> = d.joints.iter().filter(|j| j.kind == JointType::Fixed).map(|j| j.name.as_str()).collect();
     if !fixed.is_empty() {
-        println!("fixed joints (folded into their parent link): {}", fixed.join(", "));
+        let _ = writeln!(o, "fixed joints (folded into their parent link): {}", fixed.join(", "));
     }
     for l in &d.annotation.loops {
-        println!("loop joint '{}' ({:?}): {} ↔ {}", l.name, l.kind, l.parent.link, l.child.link);
+        let _ = writeln!(o, "loop joint '{}' ({:?}): {} ↔ {}", l.name, l.kind, l.parent.link, l.child.link);
     }
     for c in &couplings {
-        println!("coupling: {c}");
+        let _ = writeln!(o, "coupling: {c}");
     }
-    println!("\nparameters ({}):", params.len());
+    let _ = writeln!(o, "\nparameters ({}):", params.len());
     for p in &params {
-        println!("  {p}");
+        let _ = writeln!(o, "  {p}");
     }
+    emit(&o);
     Ok(())
 }
 
@@ -284,7 +293,7 @@ fn solve(path: &Path, states: &Path, params: &[String], gravity: Option<Vec<f64>
         out.push_str(&cells.iter().map(|v| fmt_f64(*v)).collect::<Vec<_>>().join(","));
         out.push('\n');
     }
-    print!("{out}");
+    emit(&out);
     if worst > 1e-6 {
         eprintln!("warning: {src}: given passive positions are up to {worst:.3e} from the closure solution");
     }
@@ -325,6 +334,6 @@ fn terms(path: &Path, q: &[f64], dq: &[f64], ddq: &[f64], gravity: Option<Vec<f6
         "regressor": rows(&y), "regressor_columns": columns,
         "inertial_parameters": (1..=n).flat_map(|i| m.inertia[i].to_params()).collect::<Vec<f64>>(),
     });
-    println!("{}", serde_json::to_string(&out).expect("JSON of plain values"));
+    emit(&(serde_json::to_string(&out).expect("JSON of plain values") + "\n"));
     Ok(())
 }

@@ -10,6 +10,8 @@ use super::urdf::{Description, JointType};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Topology {
+    /// The URDF root link (index into `Description::links`): link 0.
+    pub root: usize,
     /// `father[i]` for link `i` in `1..=n`; `father[0] = 0` stands for the paper's "−1".
     pub father: Vec<usize>,
     /// `joint[i]`: the URDF joint (index into `Description::joints`) that moves link `i`;
@@ -23,7 +25,7 @@ pub struct Topology {
 impl Topology {
     pub fn new(d: &Description) -> Topology {
         let root = (0..d.links.len()).find(|&l| d.joints.iter().all(|j| j.child != l)).expect("validated: one root");
-        let mut t = Topology { father: vec![0], joint: vec![usize::MAX], link_body: vec![(0, Vec::new()); d.links.len()] };
+        let mut t = Topology { root, father: vec![0], joint: vec![usize::MAX], link_body: vec![(0, Vec::new()); d.links.len()] };
         t.walk(d, root, 0, Vec::new());
         t
     }

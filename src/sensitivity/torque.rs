@@ -98,6 +98,11 @@ impl TorqueSensitivity {
         let n = model.n();
         for (k, method) in self.methods.iter_mut().enumerate() {
             match method {
+                Method::Regressor { body: 0, .. } => {
+                    // Mass rigidly fixed to the base never moves: no torque depends on it.
+                    self.eta_tree.column_mut(k).fill(0.0);
+                    self.eta.column_mut(k).fill(0.0);
+                }
                 Method::Regressor { body, dpi } => {
                     let c0 = N_INERTIAL * (*body - 1);
                     for i in 0..n {
