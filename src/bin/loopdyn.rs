@@ -40,7 +40,7 @@ enum Command {
         /// Parameters for eta columns, comma-separated (e.g. link2/mass,joint3/origin_x).
         #[arg(long, value_delimiter = ',')]
         params: Vec<String>,
-        #[arg(long, value_delimiter = ',', num_args = 3, allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
         gravity: Option<Vec<f64>>,
     },
     /// The open tree's terms at one state, as JSON: τ (RNEA), D (CRBA), C, G and the regressor.
@@ -53,7 +53,7 @@ enum Command {
         dq: Vec<f64>,
         #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
         ddq: Vec<f64>,
-        #[arg(long, value_delimiter = ',', num_args = 3, allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
         gravity: Option<Vec<f64>>,
     },
 }
@@ -84,13 +84,17 @@ fn emit(text: &str) {
 
 fn load(path: &Path, gravity: Option<Vec<f64>>) -> Result<(Description, Model, [f64; 3])> {
     let d = Description::from_file(path).map_err(|e| e.to_string())?;
-    let g = match gravity {
-        Some(g) if g.iter().all(|v| v.is_finite()) => [g[0], g[1], g[2]],
-        Some(_) => return Err("--gravity must be three finite numbers".into()),
-        None => DEFAULT_GRAVITY,
-    };
+    let g = gravity_arg(gravity)?;
     let m = Model::with_gravity(&d, g).map_err(|e| e.to_string())?;
     Ok((d, m, g))
+}
+
+fn gravity_arg(gravity: Option<Vec<f64>>) -> Result<[f64; 3]> {
+    match gravity {
+        None => Ok(DEFAULT_GRAVITY),
+        Some(g) if g.len() == 3 && g.iter().all(|v| v.is_finite()) => Ok([g[0], g[1], g[2]]),
+        Some(g) => Err(format!("--gravity takes three finite numbers X,Y,Z (got {g:?})")),
+    }
 }
 
 fn role(m: &Model, i: usize) -> &'static str {
@@ -201,10 +205,7 @@ fn inspect(path: &Path, as_json: bool) -> Result<()> {
 
 fn solve(path: &Path, states: &Path, params: &[String], gravity: Option<Vec<f64>>) -> Result<()> {
     let d = Description::from_file(path).map_err(|e| e.to_string())?;
-    let g = gravity.map_or(DEFAULT_GRAVITY, |g| [g[0], g[1], g[2]]);
-    if !g.iter().all(|v| v.is_finite()) {
-        return Err("--gravity must be three finite numbers".into());
-    }
+    let g = gravity_arg(gravity)?;
     let ids = ParamId::parse_list(&d, params)?;
     let mut p = Pipeline::new(d, g, &ids).map_err(|e| e.to_string())?;
     let src = states.display().to_string();

@@ -84,12 +84,22 @@ impl Description {
         if root.tag_name().name() != "robot" || root.tag_name().namespace().is_some() {
             return Err(err(line_of(&doc, root), format!("the root element is <{}>, not <robot>", root.tag_name().name())));
         }
-        let robot = urdf_rs::read_from_string(text).map_err(|e| err(0, format!("invalid URDF: {e}")))?;
-
         // Only un-prefixed <link>/<joint> are URDF (urdf-rs also takes `<x:joint>` as a joint).
         let is = |n: &roxmltree::Node, tag: &str| n.is_element() && n.tag_name().name() == tag && n.tag_name().namespace().is_none();
         let link_nodes: Vec<_> = root.children().filter(|n| is(n, "link")).collect();
         let joint_nodes: Vec<_> = root.children().filter(|n| is(n, "joint")).collect();
+        // What urdf-rs would only report without a line.
+        for node in &link_nodes {
+            let name = node.attribute("name").unwrap_or("?");
+            if let Some(inode) = node.children().find(|n| is(n, "inertial")) {
+                for tag in ["mass", "inertia"] {
+                    if !inode.children().any(|n| is(&n, tag)) {
+                        return Err(err(line_of(&doc, inode), format!("link '{name}': <inertial> has no <{tag}>")));
+                    }
+                }
+            }
+        }
+        let robot = urdf_rs::read_from_string(text).map_err(|e| err(0, format!("invalid URDF: {e}")))?;
 
         let mut links = Vec::new();
         let mut link_index: HashMap<String, usize> = HashMap::new();
@@ -104,12 +114,6 @@ impl Description {
                 None => None,
                 Some(inode) => {
                     let l = line_of(&doc, inode);
-                    if !inode.children().any(|n| is(&n, "mass")) {
-                        return Err(err(l, format!("link '{name}': <inertial> has no <mass>")));
-                    }
-                    if !inode.children().any(|n| is(&n, "inertia")) {
-                        return Err(err(l, format!("link '{name}': <inertial> has no <inertia>")));
-                    }
                     let i = &parsed.inertial;
                     let d = InertialDesc {
                         mass: i.mass.value,

@@ -2,6 +2,8 @@
 //! Helpers shared by the integration tests: a seeded random generator, loading, finite
 //! differences. Nothing here computes dynamics.
 
+pub mod paper;
+
 use loopdyn::model::{Description, ParamId};
 use loopdyn::pipeline::Pipeline;
 
