@@ -28,12 +28,22 @@ pub const RANK_TOL: f64 = 1e-9;
 
 impl<S: Scalar> Lstsq<S> {
     pub fn new(rows: usize, cols: usize, rhs: usize) -> Self {
-        Lstsq { a: DMatrix::zeros(rows, cols), b: DMatrix::zeros(rows, rhs), perm: vec![0; cols], norms: vec![0.0; cols] }
+        Lstsq {
+            a: DMatrix::zeros(rows, cols),
+            b: DMatrix::zeros(rows, rhs),
+            perm: vec![0; cols],
+            norms: vec![0.0; cols],
+        }
     }
 
     /// Solves `a x = b` in the least-squares sense (`a` is rows × cols with full column rank),
     /// writing `x` (cols × rhs) into `x`.
-    pub fn solve(&mut self, a: &DMatrix<S>, b: &DMatrix<S>, x: &mut DMatrix<S>) -> Result<(), RankDeficient> {
+    pub fn solve(
+        &mut self,
+        a: &DMatrix<S>,
+        b: &DMatrix<S>,
+        x: &mut DMatrix<S>,
+    ) -> Result<(), RankDeficient> {
         let (m, n) = a.shape();
         let k = b.ncols();
         self.a.copy_from(a);
@@ -46,9 +56,13 @@ impl<S: Scalar> Lstsq<S> {
         for j in 0..n {
             // Pivot: the remaining column with the largest norm below row j.
             for c in j..n {
-                self.norms[c] = (j..m).map(|r| qa[(r, c)].re() * qa[(r, c)].re()).sum::<f64>();
+                self.norms[c] = (j..m)
+                    .map(|r| qa[(r, c)].re() * qa[(r, c)].re())
+                    .sum::<f64>();
             }
-            let p = (j..n).max_by(|&x, &y| self.norms[x].total_cmp(&self.norms[y])).unwrap_or(j);
+            let p = (j..n)
+                .max_by(|&x, &y| self.norms[x].total_cmp(&self.norms[y]))
+                .unwrap_or(j);
             if p != j {
                 qa.swap_columns(j, p);
                 self.perm.swap(j, p);
@@ -61,8 +75,14 @@ impl<S: Scalar> Lstsq<S> {
             if j == 0 {
                 r00 = norm.re();
             }
-            if j >= m || !(norm.re() > RANK_TOL * r00) || r00 == 0.0 {
-                return Err(RankDeficient { rank: j, ratio: if r00 > 0.0 { norm.re() / r00 } else { 0.0 } });
+            if j >= m
+                || r00 == 0.0
+                || norm.re().partial_cmp(&(RANK_TOL * r00)) != Some(std::cmp::Ordering::Greater)
+            {
+                return Err(RankDeficient {
+                    rank: j,
+                    ratio: if r00 > 0.0 { norm.re() / r00 } else { 0.0 },
+                });
             }
             // Householder reflector v = x − α e1 with α = −sign(x0)‖x‖ (no cancellation).
             let alpha = if qa[(j, j)].re() >= 0.0 { -norm } else { norm };
@@ -125,7 +145,7 @@ mod tests {
         let mut ls = Lstsq::new(3, 2, 1);
         let mut x = DMatrix::zeros(2, 1);
         ls.solve(&a, &b, &mut x).unwrap();
-        assert!((x - x_true).norm() < 1e-14);
+        assert!((&x - &x_true).norm() < 1e-14);
         let dep = DMatrix::from_row_slice(3, 2, &[1.0, 2.0, 2.0, 4.0, -1.0, -2.0]);
         let err = ls.solve(&dep, &b, &mut x).unwrap_err();
         assert_eq!(err.rank, 1);

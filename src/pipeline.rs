@@ -19,7 +19,11 @@ pub struct Pipeline {
 }
 
 impl Pipeline {
-    pub fn new(description: Description, gravity: [f64; 3], params: &[ParamId]) -> Result<Pipeline, ModelError> {
+    pub fn new(
+        description: Description,
+        gravity: [f64; 3],
+        params: &[ParamId],
+    ) -> Result<Pipeline, ModelError> {
         let model = Model::with_gravity(&description, gravity)?;
         let sensitivity = TorqueSensitivity::new(&description, &model, params)?;
         Ok(Pipeline {
@@ -35,10 +39,27 @@ impl Pipeline {
 
     /// Solves one sample of a stream (warm-started from the previous one).
     pub fn step(&mut self, qa: &[f64], qda: &[f64], qdda: &[f64]) -> Result<(), ClosureError> {
-        solve(&self.model, &mut self.cws, &mut self.ws, qa, qda, qdda, Guess::Stream)?;
-        rnea(&self.model, &mut self.ws, &self.cws.q, &self.cws.qd, &self.cws.qdd, &self.model.gravity, &mut self.tau_tree);
+        solve(
+            &self.model,
+            &mut self.cws,
+            &mut self.ws,
+            qa,
+            qda,
+            qdda,
+            Guess::Stream,
+        )?;
+        rnea(
+            &self.model,
+            &mut self.ws,
+            &self.cws.q,
+            &self.cws.qd,
+            &self.cws.qdd,
+            &self.model.gravity,
+            &mut self.tau_tree,
+        );
         project(&self.cws.w, &self.tau_tree, &mut self.tau_c);
-        self.sensitivity.compute(&self.model, &mut self.ws, &self.cws, qa, qda, qdda)
+        self.sensitivity
+            .compute(&self.model, &mut self.ws, &self.cws, qa, qda, qdda)
     }
 
     /// How far a given position of tree joint `i` is from the solved one (angles modulo 2π).

@@ -32,21 +32,36 @@ pub fn lift3<S: Scalar>(x: &Vector3<f64>) -> V3<S> {
 
 impl<S: Scalar> Motion<S> {
     pub fn zero() -> Self {
-        Motion { w: V3::zeros(), v: V3::zeros() }
+        Motion {
+            w: V3::zeros(),
+            v: V3::zeros(),
+        }
     }
     pub fn scale(&self, k: S) -> Self {
-        Motion { w: self.w * k, v: self.v * k }
+        Motion {
+            w: self.w * k,
+            v: self.v * k,
+        }
     }
     pub fn add(&self, o: &Self) -> Self {
-        Motion { w: self.w + o.w, v: self.v + o.v }
+        Motion {
+            w: self.w + o.w,
+            v: self.v + o.v,
+        }
     }
     /// Motion cross product `self ×m o` (the derivative of `o` carried by velocity `self`).
     pub fn cross_motion(&self, o: &Motion<S>) -> Motion<S> {
-        Motion { w: self.w.cross(&o.w), v: self.w.cross(&o.v) + self.v.cross(&o.w) }
+        Motion {
+            w: self.w.cross(&o.w),
+            v: self.w.cross(&o.v) + self.v.cross(&o.w),
+        }
     }
     /// Force cross product `self ×f f`.
     pub fn cross_force(&self, f: &Force<S>) -> Force<S> {
-        Force { n: self.w.cross(&f.n) + self.v.cross(&f.f), f: self.w.cross(&f.f) }
+        Force {
+            n: self.w.cross(&f.n) + self.v.cross(&f.f),
+            f: self.w.cross(&f.f),
+        }
     }
     /// Velocity of the point `p` (same coordinates) of a body moving with this spatial velocity.
     pub fn point_velocity(&self, p: &V3<S>) -> V3<S> {
@@ -56,10 +71,16 @@ impl<S: Scalar> Motion<S> {
 
 impl<S: Scalar> Force<S> {
     pub fn zero() -> Self {
-        Force { n: V3::zeros(), f: V3::zeros() }
+        Force {
+            n: V3::zeros(),
+            f: V3::zeros(),
+        }
     }
     pub fn add(&self, o: &Self) -> Self {
-        Force { n: self.n + o.n, f: self.f + o.f }
+        Force {
+            n: self.n + o.n,
+            f: self.f + o.f,
+        }
     }
     /// The power pairing ⟨m, f⟩ (a joint torque is ⟨S, f⟩).
     pub fn dot(&self, m: &Motion<S>) -> S {
@@ -77,15 +98,24 @@ pub struct Transform<S: Scalar> {
 
 impl<S: Scalar> Transform<S> {
     pub fn identity() -> Self {
-        Transform { rot: M3::identity(), pos: V3::zeros() }
+        Transform {
+            rot: M3::identity(),
+            pos: V3::zeros(),
+        }
     }
     /// `self ∘ child`: the pose of a grandchild frame, given its pose in this frame's child.
     pub fn compose(&self, child: &Transform<S>) -> Transform<S> {
-        Transform { rot: self.rot * child.rot, pos: self.pos + self.rot * child.pos }
+        Transform {
+            rot: self.rot * child.rot,
+            pos: self.pos + self.rot * child.pos,
+        }
     }
     pub fn inverse(&self) -> Transform<S> {
         let rt = self.rot.transpose();
-        Transform { rot: rt, pos: -(rt * self.pos) }
+        Transform {
+            rot: rt,
+            pos: -(rt * self.pos),
+        }
     }
     pub fn apply_point(&self, p: &V3<S>) -> V3<S> {
         self.rot * p + self.pos
@@ -93,17 +123,26 @@ impl<S: Scalar> Transform<S> {
     /// A parent-coordinates motion expressed in the child frame.
     pub fn motion_to_child(&self, m: &Motion<S>) -> Motion<S> {
         let rt = self.rot.transpose();
-        Motion { w: rt * m.w, v: rt * (m.v + m.w.cross(&self.pos)) }
+        Motion {
+            w: rt * m.w,
+            v: rt * (m.v + m.w.cross(&self.pos)),
+        }
     }
     /// A child-coordinates motion expressed in the parent frame.
     pub fn motion_to_parent(&self, m: &Motion<S>) -> Motion<S> {
         let w = self.rot * m.w;
-        Motion { w, v: self.rot * m.v + self.pos.cross(&w) }
+        Motion {
+            w,
+            v: self.rot * m.v + self.pos.cross(&w),
+        }
     }
     /// A child-coordinates force expressed in the parent frame.
     pub fn force_to_parent(&self, f: &Force<S>) -> Force<S> {
         let ff = self.rot * f.f;
-        Force { n: self.rot * f.n + self.pos.cross(&ff), f: ff }
+        Force {
+            n: self.rot * f.n + self.pos.cross(&ff),
+            f: ff,
+        }
     }
 }
 
@@ -122,7 +161,11 @@ pub const N_INERTIAL: usize = 10;
 
 impl<S: Scalar> Inertia<S> {
     pub fn zero() -> Self {
-        Inertia { m: S::zero(), h: V3::zeros(), i: M3::zeros() }
+        Inertia {
+            m: S::zero(),
+            h: V3::zeros(),
+            i: M3::zeros(),
+        }
     }
 
     /// A body of mass `m` with its centre of mass at `c` and inertia `i_com` about the centre of
@@ -134,12 +177,19 @@ impl<S: Scalar> Inertia<S> {
     }
 
     pub fn add(&self, o: &Self) -> Self {
-        Inertia { m: self.m + o.m, h: self.h + o.h, i: self.i + o.i }
+        Inertia {
+            m: self.m + o.m,
+            h: self.h + o.h,
+            i: self.i + o.i,
+        }
     }
 
     /// `I·v`, the momentum of a body moving with `v`.
     pub fn mul_motion(&self, v: &Motion<S>) -> Force<S> {
-        Force { n: self.i * v.w + self.h.cross(&v.v), f: v.v * self.m - self.h.cross(&v.w) }
+        Force {
+            n: self.i * v.w + self.h.cross(&v.v),
+            f: v.v * self.m - self.h.cross(&v.w),
+        }
     }
 
     /// This inertia (given in a child frame) expressed in the parent frame of `x`.
@@ -148,22 +198,41 @@ impl<S: Scalar> Inertia<S> {
         let i_rot = x.rot * self.i * x.rot.transpose();
         let p = &x.pos;
         let pd = p.dot(&h) * S::from_f64(2.0);
-        let i = i_rot + (M3::identity() * p.dot(p) - p * p.transpose()) * self.m
-            + M3::identity() * pd
-            - p * h.transpose()
-            - h * p.transpose();
-        Inertia { m: self.m, h: h + p * self.m, i }
+        let i =
+            i_rot + (M3::identity() * p.dot(p) - p * p.transpose()) * self.m + M3::identity() * pd
+                - p * h.transpose()
+                - h * p.transpose();
+        Inertia {
+            m: self.m,
+            h: h + p * self.m,
+            i,
+        }
     }
 
     /// `[m, hx, hy, hz, ixx, ixy, ixz, iyy, iyz, izz]`, the body's block of the regressor.
     pub fn to_params(&self) -> [S; N_INERTIAL] {
         let i = &self.i;
-        [self.m, self.h.x, self.h.y, self.h.z, i[(0, 0)], i[(0, 1)], i[(0, 2)], i[(1, 1)], i[(1, 2)], i[(2, 2)]]
+        [
+            self.m,
+            self.h.x,
+            self.h.y,
+            self.h.z,
+            i[(0, 0)],
+            i[(0, 1)],
+            i[(0, 2)],
+            i[(1, 1)],
+            i[(1, 2)],
+            i[(2, 2)],
+        ]
     }
 
     pub fn from_params(p: &[S; N_INERTIAL]) -> Self {
         let i = M3::new(p[4], p[5], p[6], p[5], p[7], p[8], p[6], p[8], p[9]);
-        Inertia { m: p[0], h: V3::new(p[1], p[2], p[3]), i }
+        Inertia {
+            m: p[0],
+            h: V3::new(p[1], p[2], p[3]),
+            i,
+        }
     }
 }
 
@@ -201,9 +270,14 @@ mod tests {
     #[test]
     fn inertia_transport_matches_point_masses() {
         // Two point masses: transport the sum, then compare with the sum built directly.
-        let x = Transform { rot: rpy(0.3, -0.7, 1.1), pos: v3(0.4, -0.2, 0.9) };
+        let x = Transform {
+            rot: rpy(0.3, -0.7, 1.1),
+            pos: v3(0.4, -0.2, 0.9),
+        };
         let pts = [(1.5, v3(0.1, 0.2, -0.3)), (0.7, v3(-0.5, 0.4, 0.2))];
-        let child = pts.iter().fold(Inertia::zero(), |acc, (m, c)| acc.add(&Inertia::from_com(*m, c, &M3::zeros())));
+        let child = pts.iter().fold(Inertia::zero(), |acc, (m, c)| {
+            acc.add(&Inertia::from_com(*m, c, &M3::zeros()))
+        });
         let direct = pts.iter().fold(Inertia::zero(), |acc, (m, c)| {
             acc.add(&Inertia::from_com(*m, &x.apply_point(c), &M3::zeros()))
         });
@@ -214,9 +288,18 @@ mod tests {
 
     #[test]
     fn transforms_preserve_power() {
-        let x = Transform { rot: rpy(0.2, 0.5, -0.4), pos: v3(1.0, 2.0, -0.5) };
-        let m = Motion { w: v3(0.3, -1.0, 0.2), v: v3(0.5, 0.1, -0.7) };
-        let f = Force { n: v3(1.0, 0.4, -0.2), f: v3(-0.3, 0.8, 0.6) };
+        let x = Transform {
+            rot: rpy(0.2, 0.5, -0.4),
+            pos: v3(1.0, 2.0, -0.5),
+        };
+        let m = Motion {
+            w: v3(0.3, -1.0, 0.2),
+            v: v3(0.5, 0.1, -0.7),
+        };
+        let f = Force {
+            n: v3(1.0, 0.4, -0.2),
+            f: v3(-0.3, 0.8, 0.6),
+        };
         // ⟨X m, X* f⟩ with the child-side force and the child-side motion.
         let m_child = x.motion_to_child(&m);
         let p_child = f.dot(&m_child);

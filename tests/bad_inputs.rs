@@ -22,7 +22,10 @@ fn expect(text: &str, parts: &[&str]) {
     for p in parts {
         assert!(msg.contains(p), "message {msg:?} lacks {p:?}");
     }
-    assert!(msg.starts_with("bad.urdf"), "message {msg:?} does not name the file");
+    assert!(
+        msg.starts_with("bad.urdf"),
+        "message {msg:?} does not name the file"
+    );
 }
 
 const MINI: &str = r#"<robot name="r">
@@ -38,7 +41,10 @@ fn the_minimal_robot_loads() {
 
 #[test]
 fn malformed_xml() {
-    expect("<robot name=\"r\">\n  <link name=\"a\">\n</robot>", &["bad.urdf:3", "malformed XML"]);
+    expect(
+        "<robot name=\"r\">\n  <link name=\"a\">\n</robot>",
+        &["bad.urdf:3", "malformed XML"],
+    );
 }
 
 #[test]
@@ -48,7 +54,10 @@ fn root_element_is_not_robot() {
 
 #[test]
 fn inertial_without_inertia() {
-    let t = MINI.replace(r#"<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>"#, "");
+    let t = MINI.replace(
+        r#"<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>"#,
+        "",
+    );
     expect(&t, &["bad.urdf:3", "link 'b'", "has no <inertia>"]);
 }
 
@@ -60,12 +69,18 @@ fn inertial_without_mass() {
 
 #[test]
 fn negative_mass() {
-    expect(&MINI.replace(r#"<mass value="1"/>"#, r#"<mass value="-2"/>"#), &["link 'b'", "negative mass"]);
+    expect(
+        &MINI.replace(r#"<mass value="1"/>"#, r#"<mass value="-2"/>"#),
+        &["link 'b'", "negative mass"],
+    );
 }
 
 #[test]
 fn impossible_inertia() {
-    let t = MINI.replace(r#"ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1""#, r#"ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="5""#);
+    let t = MINI.replace(
+        r#"ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1""#,
+        r#"ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="5""#,
+    );
     expect(&t, &["link 'b'", "triangle inequality"]);
     let t = MINI.replace(r#"ixx="1" ixy="0""#, r#"ixx="1" ixy="3""#);
     expect(&t, &["not positive semi-definite"]);
@@ -74,12 +89,23 @@ fn impossible_inertia() {
 #[test]
 fn two_parents() {
     let t = MINI.replace("</robot>", r#"<link name="c"/><joint name="k" type="fixed"><parent link="c"/><child link="b"/></joint></robot>"#);
-    expect(&t, &["link 'b' has two parents", "'j'", "'k'", "<loop:loop_joint>"]);
+    expect(
+        &t,
+        &[
+            "link 'b' has two parents",
+            "'j'",
+            "'k'",
+            "<loop:loop_joint>",
+        ],
+    );
 }
 
 #[test]
 fn a_cycle() {
-    let t = MINI.replace("</robot>", r#"<joint name="k" type="fixed"><parent link="b"/><child link="a"/></joint></robot>"#);
+    let t = MINI.replace(
+        "</robot>",
+        r#"<joint name="k" type="fixed"><parent link="b"/><child link="a"/></joint></robot>"#,
+    );
     expect(&t, &["cycle"]);
 }
 
@@ -91,17 +117,31 @@ fn two_roots() {
 
 #[test]
 fn joint_to_a_missing_link() {
-    expect(&MINI.replace(r#"<child link="b"/>"#, r#"<child link="nope"/>"#), &["bad.urdf:4", "joint 'j'", "child link 'nope'", "not defined"]);
+    expect(
+        &MINI.replace(r#"<child link="b"/>"#, r#"<child link="nope"/>"#),
+        &[
+            "bad.urdf:4",
+            "joint 'j'",
+            "child link 'nope'",
+            "not defined",
+        ],
+    );
 }
 
 #[test]
 fn floating_joint() {
-    expect(&MINI.replace(r#"type="revolute""#, r#"type="floating""#), &["joint 'j'", "Floating"]);
+    expect(
+        &MINI.replace(r#"type="revolute""#, r#"type="floating""#),
+        &["joint 'j'", "Floating"],
+    );
 }
 
 #[test]
 fn zero_axis() {
-    expect(&MINI.replace(r#"<axis xyz="0 0 1"/>"#, r#"<axis xyz="0 0 0"/>"#), &["joint 'j'", "zero or invalid axis"]);
+    expect(
+        &MINI.replace(r#"<axis xyz="0 0 1"/>"#, r#"<axis xyz="0 0 0"/>"#),
+        &["joint 'j'", "zero or invalid axis"],
+    );
 }
 
 #[test]
@@ -112,34 +152,61 @@ fn duplicate_joint() {
 
 #[test]
 fn bad_loop_type() {
-    expect(&five_link().replace(r#"name="cut35" type="revolute""#, r#"name="cut35" type="hinge""#), &["loop joint 'cut35'", "type 'hinge'"]);
+    expect(
+        &five_link().replace(
+            r#"name="cut35" type="revolute""#,
+            r#"name="cut35" type="hinge""#,
+        ),
+        &["loop joint 'cut35'", "type 'hinge'"],
+    );
 }
 
 #[test]
 fn loop_to_an_unknown_link() {
-    expect(&five_link().replace(r#"<loop:child link="link5""#, r#"<loop:child link="link9""#), &["loop joint 'cut35'", "'link9' is not a link"]);
+    expect(
+        &five_link().replace(r#"<loop:child link="link5""#, r#"<loop:child link="link9""#),
+        &["loop joint 'cut35'", "'link9' is not a link"],
+    );
 }
 
 #[test]
 fn unknown_actuated_joint() {
-    expect(&five_link().replace(r#"joints="joint1 joint2 joint4""#, r#"joints="joint1 joint2 joint7""#), &["actuated joint 'joint7' is not a joint"]);
+    expect(
+        &five_link().replace(
+            r#"joints="joint1 joint2 joint4""#,
+            r#"joints="joint1 joint2 joint7""#,
+        ),
+        &["actuated joint 'joint7' is not a joint"],
+    );
 }
 
 #[test]
 fn loop_without_actuated_set() {
-    expect(&five_link().replace(r#"<loop:actuated joints="joint1 joint2 joint4"/>"#, ""), &["needs <loop:actuated"]);
+    expect(
+        &five_link().replace(r#"<loop:actuated joints="joint1 joint2 joint4"/>"#, ""),
+        &["needs <loop:actuated"],
+    );
 }
 
 #[test]
 fn actuated_set_that_the_loop_constrains() {
     // Four actuated joints on a one-degree-of-freedom-less mechanism: joint 5 cannot follow.
-    expect(&five_link().replace(r#"joints="joint1 joint2 joint4""#, r#"joints="joint1 joint2 joint4 joint5""#), &["constrain the actuated joints"]);
+    expect(
+        &five_link().replace(
+            r#"joints="joint1 joint2 joint4""#,
+            r#"joints="joint1 joint2 joint4 joint5""#,
+        ),
+        &["constrain the actuated joints"],
+    );
 }
 
 #[test]
 fn passive_joint_without_loop() {
     let t = std::fs::read_to_string(common::urdf("five_link_explicit.urdf")).unwrap();
-    let t = t.replace(r#"<loop:coupling joint="joint5" offset="0">"#, r#"<loop:coupling joint="joint9" offset="0">"#);
+    let t = t.replace(
+        r#"<loop:coupling joint="joint5" offset="0">"#,
+        r#"<loop:coupling joint="joint9" offset="0">"#,
+    );
     expect(&t, &["coupled joint 'joint9' is not a joint"]);
     let t = std::fs::read_to_string(common::urdf("five_link_explicit.urdf")).unwrap();
     let start = t.find(r#"<loop:coupling joint="joint5""#).unwrap();
@@ -151,10 +218,15 @@ fn passive_joint_without_loop() {
 #[test]
 fn coupling_cycle() {
     let t = std::fs::read_to_string(common::urdf("five_link_explicit.urdf")).unwrap();
-    let t = t.replace(r#"<loop:term joint="joint2" coefficient="1"/>"#, r#"<loop:term joint="joint3" coefficient="1"/>"#).replace(
-        r#"<loop:term joint="joint2" coefficient="-1"/>"#,
-        r#"<loop:term joint="joint5" coefficient="-1"/>"#,
-    );
+    let t = t
+        .replace(
+            r#"<loop:term joint="joint2" coefficient="1"/>"#,
+            r#"<loop:term joint="joint3" coefficient="1"/>"#,
+        )
+        .replace(
+            r#"<loop:term joint="joint2" coefficient="-1"/>"#,
+            r#"<loop:term joint="joint5" coefficient="-1"/>"#,
+        );
     expect(&t, &["explicit relations form a cycle", "joint3", "joint5"]);
 }
 
@@ -162,37 +234,86 @@ fn coupling_cycle() {
 fn loop_that_cannot_close() {
     // Link 5's frame 0.5 m off: the tips can never meet (l2 + l3 = 2 < distance needed is fine,
     // but out of the arm's plane no planar joint can reach).
-    expect(&five_link().replace(r#"<loop:child link="link5" xyz="1 0 0""#, r#"<loop:child link="link5" xyz="1 0.5 0""#), &["do not close", "cut35"]);
+    expect(
+        &five_link().replace(
+            r#"<loop:child link="link5" xyz="1 0 0""#,
+            r#"<loop:child link="link5" xyz="1 0.5 0""#,
+        ),
+        &["do not close", "cut35"],
+    );
 }
 
 #[test]
 fn unknown_annotation_element() {
-    expect(&five_link().replace("<loop:reference>", "<loop:refrence>").replace("</loop:reference>", "</loop:refrence>"), &["unknown annotation element <loop:refrence>"]);
+    expect(
+        &five_link()
+            .replace("<loop:reference>", "<loop:refrence>")
+            .replace("</loop:reference>", "</loop:refrence>"),
+        &["unknown annotation element <loop:refrence>"],
+    );
 }
 
 #[test]
 fn parameter_names() {
     let d = Description::from_file(&common::urdf("five_link.urdf")).unwrap();
-    assert!(ParamId::parse(&d, "link9/mass").unwrap_err().contains("no link named 'link9'"));
-    assert!(ParamId::parse(&d, "link2/weight").unwrap_err().contains("unknown kind 'weight'"));
-    assert!(ParamId::parse(&d, "joint2/origin_q").unwrap_err().contains("unknown kind"));
-    assert!(ParamId::parse(&d, "mass").unwrap_err().contains("not of the form"));
-    assert!(ParamId::parse(&d, "base_link/mass").unwrap_err().contains("has no <inertial>"));
-    assert_eq!(ParamId::parse(&d, "joint3/origin_x").unwrap().name(&d), "joint3/origin_x");
+    assert!(
+        ParamId::parse(&d, "link9/mass")
+            .unwrap_err()
+            .contains("no link named 'link9'")
+    );
+    assert!(
+        ParamId::parse(&d, "link2/weight")
+            .unwrap_err()
+            .contains("unknown kind 'weight'")
+    );
+    assert!(
+        ParamId::parse(&d, "joint2/origin_q")
+            .unwrap_err()
+            .contains("unknown kind")
+    );
+    assert!(
+        ParamId::parse(&d, "mass")
+            .unwrap_err()
+            .contains("not of the form")
+    );
+    assert!(
+        ParamId::parse(&d, "base_link/mass")
+            .unwrap_err()
+            .contains("has no <inertial>")
+    );
+    assert_eq!(
+        ParamId::parse(&d, "joint3/origin_x").unwrap().name(&d),
+        "joint3/origin_x"
+    );
 }
 
 fn cli(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_loopdyn")).args(args).output().unwrap();
-    (out.status.success(), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+    let out = Command::new(env!("CARGO_BIN_EXE_loopdyn"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
 }
 
 fn csv_error(csv: &str, parts: &[&str]) {
     let dir = std::env::temp_dir().join(format!("loopdyn-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(format!("{:x}.csv", csv.len() * 31 + csv.bytes().map(|b| b as usize).sum::<usize>()));
+    let path = dir.join(format!(
+        "{:x}.csv",
+        csv.len() * 31 + csv.bytes().map(|b| b as usize).sum::<usize>()
+    ));
     std::fs::write(&path, csv).unwrap();
     let urdf = common::urdf("five_link.urdf");
-    let (ok, _, err) = cli(&["solve", urdf.to_str().unwrap(), "--states", path.to_str().unwrap()]);
+    let (ok, _, err) = cli(&[
+        "solve",
+        urdf.to_str().unwrap(),
+        "--states",
+        path.to_str().unwrap(),
+    ]);
     assert!(!ok, "accepted {csv:?}");
     assert!(!err.contains("panicked"), "{err}");
     for p in parts {
@@ -200,41 +321,70 @@ fn csv_error(csv: &str, parts: &[&str]) {
     }
 }
 
-const HEAD: &str = "t,q:joint1,q:joint2,q:joint4,dq:joint1,dq:joint2,dq:joint4,ddq:joint1,ddq:joint2,ddq:joint4";
+const HEAD: &str =
+    "t,q:joint1,q:joint2,q:joint4,dq:joint1,dq:joint2,dq:joint4,ddq:joint1,ddq:joint2,ddq:joint4";
 
 #[test]
 fn csv_unknown_joint_column() {
-    csv_error(&format!("{HEAD},q:joint9\n0,0,1.5,0,1,2,1,0,0,0,0\n"), &[":1:", "column 'q:joint9'", "not a joint"]);
+    csv_error(
+        &format!("{HEAD},q:joint9\n0,0,1.5,0,1,2,1,0,0,0,0\n"),
+        &[":1:", "column 'q:joint9'", "not a joint"],
+    );
 }
 
 #[test]
 fn csv_nan() {
-    csv_error(&format!("{HEAD}\n0,0,1.5,0,1,2,1,0,0,0\n0.001,NaN,1.5,0,1,2,1,0,0,0\n"), &[":3:", "column 'q:joint1'", "not finite"]);
+    csv_error(
+        &format!("{HEAD}\n0,0,1.5,0,1,2,1,0,0,0\n0.001,NaN,1.5,0,1,2,1,0,0,0\n"),
+        &[":3:", "column 'q:joint1'", "not finite"],
+    );
 }
 
 #[test]
 fn csv_missing_actuated_column() {
     let head = HEAD.replace(",ddq:joint4", "");
-    csv_error(&format!("{head}\n0,0,1.5,0,1,2,1,0,0\n"), &["missing column 'ddq:joint4'"]);
+    csv_error(
+        &format!("{head}\n0,0,1.5,0,1,2,1,0,0\n"),
+        &["missing column 'ddq:joint4'"],
+    );
 }
 
 #[test]
 fn csv_ragged_row() {
-    csv_error(&format!("{HEAD}\n0,0,1.5,0,1,2,1,0,0\n"), &[":2:", "9 values", "10 columns"]);
+    csv_error(
+        &format!("{HEAD}\n0,0,1.5,0,1,2,1,0,0\n"),
+        &[":2:", "9 values", "10 columns"],
+    );
 }
 
 #[test]
 fn csv_bad_quantity_and_duplicate() {
-    csv_error(&format!("{HEAD},torque:joint1\n"), &["column 'torque:joint1'", "unknown quantity"]);
-    csv_error(&format!("{HEAD},q:joint1\n"), &["column 'q:joint1'", "appears twice"]);
+    csv_error(
+        &format!("{HEAD},torque:joint1\n"),
+        &["column 'torque:joint1'", "unknown quantity"],
+    );
+    csv_error(
+        &format!("{HEAD},q:joint1\n"),
+        &["column 'q:joint1'", "appears twice"],
+    );
     csv_error("", &["empty"]);
 }
 
 #[test]
 fn cli_unknown_parameter_and_missing_file() {
     let urdf = common::urdf("five_link.urdf");
-    let (ok, _, err) = cli(&["solve", urdf.to_str().unwrap(), "--states", "/nonexistent.csv", "--params", "link2/weight"]);
+    let (ok, _, err) = cli(&[
+        "solve",
+        urdf.to_str().unwrap(),
+        "--states",
+        "/nonexistent.csv",
+        "--params",
+        "link2/weight",
+    ]);
     assert!(!ok && err.contains("unknown kind 'weight'"), "{err}");
     let (ok, _, err) = cli(&["inspect", "/nonexistent.urdf"]);
-    assert!(!ok && err.contains("/nonexistent.urdf") && err.contains("cannot read"), "{err}");
+    assert!(
+        !ok && err.contains("/nonexistent.urdf") && err.contains("cannot read"),
+        "{err}"
+    );
 }

@@ -11,16 +11,35 @@ fn two_link_matches_eq3_and_eq16() {
     let mut p = pipeline("two_link.urdf", &["link2/mass", "link1/mass"]);
     let mut rng = Rng::new(1);
     for _ in 0..200 {
-        let (q, dq, ddq) = (rng.vec(2, -PI, PI), rng.vec(2, -3.0, 3.0), rng.vec(2, -5.0, 5.0));
+        let (q, dq, ddq) = (
+            rng.vec(2, -PI, PI),
+            rng.vec(2, -3.0, 3.0),
+            rng.vec(2, -5.0, 5.0),
+        );
         p.step(&q, &dq, &ddq).unwrap();
         let want = eq3(&q, &dq, &ddq, 2.0, 1.5);
         let eta = eq16(&q, &dq, &ddq);
         for k in 0..2 {
-            assert_close("tau (eq. 3)", p.tau_c[k], want[k], 1e-12 * want[k].abs().max(1.0));
-            assert_close("d tau / d m2 (eq. 16)", p.sensitivity.eta[(k, 0)], eta[k], 1e-12 * eta[k].abs().max(1.0));
+            assert_close(
+                "tau (eq. 3)",
+                p.tau_c[k],
+                want[k],
+                1e-12 * want[k].abs().max(1.0),
+            );
+            assert_close(
+                "d tau / d m2 (eq. 16)",
+                p.sensitivity.eta[(k, 0)],
+                eta[k],
+                1e-12 * eta[k].abs().max(1.0),
+            );
             // Eq. 3 is linear in m1: its m1-coefficient is eq. 3 at m1 = 1, m2 = 0 without the m2 part.
             let d_m1 = eq3(&q, &dq, &ddq, 1.0, 0.0)[k];
-            assert_close("d tau / d m1", p.sensitivity.eta[(k, 1)], d_m1, 1e-12 * d_m1.abs().max(1.0));
+            assert_close(
+                "d tau / d m1",
+                p.sensitivity.eta[(k, 1)],
+                d_m1,
+                1e-12 * d_m1.abs().max(1.0),
+            );
         }
     }
 }
@@ -38,17 +57,27 @@ fn random_states(n: usize, seed: u64) -> Vec<([f64; 3], [f64; 3], [f64; 3])> {
         .collect()
 }
 
-
 #[test]
 fn five_link_w_is_eq9() {
-    let want = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, 1.0], [0.0, 1.0, -1.0]];
+    let want = [
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, -1.0, 1.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 1.0, -1.0],
+    ];
     for file in ["five_link.urdf", "five_link_explicit.urdf"] {
         let mut p = pipeline(file, &[]);
         for (qa, dqa, ddqa) in random_states(50, 2) {
             p.step(&qa, &dqa, &ddqa).unwrap();
             for i in 0..5 {
                 for k in 0..3 {
-                    assert_close(&format!("{file}: W[{i}][{k}]"), p.cws.w[(i, k)], want[i][k], 1e-12);
+                    assert_close(
+                        &format!("{file}: W[{i}][{k}]"),
+                        p.cws.w[(i, k)],
+                        want[i][k],
+                        1e-12,
+                    );
                 }
             }
         }
@@ -63,10 +92,20 @@ fn five_link_tau4_is_the_appendix_t4() {
             p.step(&qa, &dqa, &ddqa).unwrap();
             let s = eq8(qa, dqa, ddqa);
             let want = t4(&s.q, &s.dq, &s.ddq, &M, &L);
-            assert_close(&format!("{file}: tau4c vs T[4]"), p.tau_c[2], want, 1e-12 * want.abs().max(1.0));
+            assert_close(
+                &format!("{file}: tau4c vs T[4]"),
+                p.tau_c[2],
+                want,
+                1e-12 * want.abs().max(1.0),
+            );
             // T[4] is linear in the masses: ∂T4/∂m3 and ∂T4/∂m2 (= 0, as Fig. 4 says).
             let d_m3 = t4(&s.q, &s.dq, &s.ddq, &[0.0, 0.0, 0.0, 1.0, 0.0, 0.0], &L);
-            assert_close("d tau4c / d m3", p.sensitivity.eta[(2, 0)], d_m3, 1e-12 * d_m3.abs().max(1.0));
+            assert_close(
+                "d tau4c / d m3",
+                p.sensitivity.eta[(2, 0)],
+                d_m3,
+                1e-12 * d_m3.abs().max(1.0),
+            );
             assert_close("d tau4c / d m2", p.sensitivity.eta[(2, 1)], 0.0, 1e-12);
             // The solved passive joints are eq. 8 (the reference puts q3 on its branch).
             for (i, name) in [(3, "q3"), (5, "q5")] {
@@ -86,7 +125,8 @@ fn trajectory_17_geometric_and_explicit_closures_agree() {
         let t = k as f64 * 1e-3;
         let (qa, dqa, ddqa) = ([t, PI / 2.0 + 2.0 * t, t], [1.0, 2.0, 1.0], [0.0; 3]);
         exp.step(&qa, &dqa, &ddqa).unwrap();
-        geo.step(&qa, &dqa, &ddqa).unwrap_or_else(|e| panic!("t = {t}: {e}"));
+        geo.step(&qa, &dqa, &ddqa)
+            .unwrap_or_else(|e| panic!("t = {t}: {e}"));
         // At t = π/2 the parallelogram folds flat (q2 − q4 = π), a singular configuration of
         // the geometric closure: its constraint Jacobian's condition number grows as
         // 1/|sin(q2 − q4)| and the rounding in its redundant rows reaches the accelerations
@@ -95,27 +135,61 @@ fn trajectory_17_geometric_and_explicit_closures_agree() {
         let tol = 1e-10 * (0.1 / fold).powi(3).max(1.0);
         for a in 0..3 {
             let scale = exp.tau_c[a].abs().max(1.0);
-            assert_close(&format!("t = {t}: tau_c[{a}]"), geo.tau_c[a], exp.tau_c[a], tol * scale);
+            assert_close(
+                &format!("t = {t}: tau_c[{a}]"),
+                geo.tau_c[a],
+                exp.tau_c[a],
+                tol * scale,
+            );
             for s in 0..2 {
-                assert_close("eta", geo.sensitivity.eta[(a, s)], exp.sensitivity.eta[(a, s)], tol * scale);
+                assert_close(
+                    "eta",
+                    geo.sensitivity.eta[(a, s)],
+                    exp.sensitivity.eta[(a, s)],
+                    tol * scale,
+                );
             }
         }
         for i in 0..5 {
-            assert_close(&format!("t = {t}: q[{i}]"), geo.cws.q[i], exp.cws.q[i], 1e-10);
-            assert_close(&format!("t = {t}: dq[{i}]"), geo.cws.qd[i], exp.cws.qd[i], tol);
+            assert_close(
+                &format!("t = {t}: q[{i}]"),
+                geo.cws.q[i],
+                exp.cws.q[i],
+                1e-10,
+            );
+            assert_close(
+                &format!("t = {t}: dq[{i}]"),
+                geo.cws.qd[i],
+                exp.cws.qd[i],
+                tol,
+            );
         }
         // Trajectory 17 has no acceleration of the actuated joints, and τ4c = T[4] still holds.
         let s = eq8(qa, dqa, ddqa);
         let want = t4(&s.q, &s.dq, &s.ddq, &M, &L);
-        assert_close("tau4c vs T[4]", geo.tau_c[2], want, tol * want.abs().max(1.0));
-        assert_close("explicit tau4c vs T[4]", exp.tau_c[2], want, 1e-12 * want.abs().max(1.0));
+        assert_close(
+            "tau4c vs T[4]",
+            geo.tau_c[2],
+            want,
+            tol * want.abs().max(1.0),
+        );
+        assert_close(
+            "explicit tau4c vs T[4]",
+            exp.tau_c[2],
+            want,
+            1e-12 * want.abs().max(1.0),
+        );
         // Fig. 4: torque 4 is independent of m2.
         assert_close("eta m2 on tau4", geo.sensitivity.eta[(2, 0)], 0.0, 1e-12);
     }
 }
 
 /// τ_c · q̇_a = dE/dt, with E from closed-form positions of the bodies (no library dynamics).
-fn power_balance(file: &str, traj: &dyn Fn(f64) -> (Vec<f64>, Vec<f64>, Vec<f64>), bodies: &dyn Fn(f64) -> Vec<(f64, [f64; 3], f64, f64)>) {
+fn power_balance(
+    file: &str,
+    traj: &dyn Fn(f64) -> (Vec<f64>, Vec<f64>, Vec<f64>),
+    bodies: &dyn Fn(f64) -> Vec<(f64, [f64; 3], f64, f64)>,
+) {
     // bodies(t): (mass, centre of mass, angle of the link about the plane's normal, inertia about it)
     let energy = |t: f64| -> f64 {
         let h = 1e-5;
@@ -123,7 +197,9 @@ fn power_balance(file: &str, traj: &dyn Fn(f64) -> (Vec<f64>, Vec<f64>, Vec<f64>
         let mut e = 0.0;
         for k in 0..b.len() {
             let (m, p, _, i) = b[k];
-            let v: Vec<f64> = (0..3).map(|c| (bp[k].1[c] - bm[k].1[c]) / (2.0 * h)).collect();
+            let v: Vec<f64> = (0..3)
+                .map(|c| (bp[k].1[c] - bm[k].1[c]) / (2.0 * h))
+                .collect();
             let w = (bp[k].2 - bm[k].2) / (2.0 * h);
             e += 0.5 * m * v.iter().map(|x| x * x).sum::<f64>() + 0.5 * i * w * w + m * G * p[2];
         }
@@ -136,13 +212,36 @@ fn power_balance(file: &str, traj: &dyn Fn(f64) -> (Vec<f64>, Vec<f64>, Vec<f64>
         p.step(&qa, &dqa, &ddqa).unwrap();
         let power: f64 = p.tau_c.iter().zip(&dqa).map(|(a, b)| a * b).sum();
         let de = derivative(&mut |s| vec![energy(s)], t, 1e-3)[0];
-        assert_close(&format!("{file} t = {t}: power vs dE/dt"), power, de, 1e-6 * power.abs().max(1.0));
+        assert_close(
+            &format!("{file} t = {t}: power vs dE/dt"),
+            power,
+            de,
+            1e-6 * power.abs().max(1.0),
+        );
     }
 }
 
 #[test]
 fn five_link_power_balance() {
-    let traj = |t: f64| (vec![0.3 * t.sin(), 1.2 + 0.4 * (1.3 * t).sin(), 0.2 * (0.7 * t).cos()], vec![0.3 * t.cos(), 0.52 * (1.3 * t).cos(), -0.14 * (0.7 * t).sin()], vec![-0.3 * t.sin(), -0.676 * (1.3 * t).sin(), -0.098 * (0.7 * t).cos()]);
+    let traj = |t: f64| {
+        (
+            vec![
+                0.3 * t.sin(),
+                1.2 + 0.4 * (1.3 * t).sin(),
+                0.2 * (0.7 * t).cos(),
+            ],
+            vec![
+                0.3 * t.cos(),
+                0.52 * (1.3 * t).cos(),
+                -0.14 * (0.7 * t).sin(),
+            ],
+            vec![
+                -0.3 * t.sin(),
+                -0.676 * (1.3 * t).sin(),
+                -0.098 * (0.7 * t).cos(),
+            ],
+        )
+    };
     let bodies = move |t: f64| {
         let (qa, _, _) = traj(t);
         let (q1, q2, q4) = (qa[0], qa[1], qa[2]);
@@ -151,11 +250,21 @@ fn five_link_power_balance() {
         let pts = [
             (2.0, 0.0, 1.0),
             (1.0, 0.5 * q2.cos(), 2.0 + 0.5 * q2.sin()),
-            (1.0, q2.cos() + 0.5 * q4.cos(), 2.0 + q2.sin() + 0.5 * q4.sin()),
+            (
+                1.0,
+                q2.cos() + 0.5 * q4.cos(),
+                2.0 + q2.sin() + 0.5 * q4.sin(),
+            ),
             (1.0, 0.5 * q4.cos(), 2.0 + 0.5 * q4.sin()),
-            (1.0, q4.cos() + 0.5 * q2.cos(), 2.0 + q4.sin() + 0.5 * q2.sin()),
+            (
+                1.0,
+                q4.cos() + 0.5 * q2.cos(),
+                2.0 + q4.sin() + 0.5 * q2.sin(),
+            ),
         ];
-        pts.iter().map(|&(m, r, z)| (m, [r * q1.cos(), r * q1.sin(), z], 0.0, 0.0)).collect::<Vec<_>>()
+        pts.iter()
+            .map(|&(m, r, z)| (m, [r * q1.cos(), r * q1.sin(), z], 0.0, 0.0))
+            .collect::<Vec<_>>()
     };
     power_balance("five_link.urdf", &traj, &bodies);
     power_balance("five_link_explicit.urdf", &traj, &bodies);
@@ -178,19 +287,25 @@ fn four_bar_angles(theta: f64) -> (f64, f64) {
 
 #[test]
 fn four_bar_power_balance_catches_the_jdot_qdot_term() {
-    let theta = |t: f64| 1.5707963267948966 + 1.5 * t + 0.8 * t * t;
+    let theta = |t: f64| PI / 2.0 + 1.5 * t + 0.8 * t * t;
     let traj = move |t: f64| (vec![theta(t)], vec![1.5 + 1.6 * t], vec![1.6]);
     let bodies = move |t: f64| {
         let th = theta(t);
         let (phi, psi) = four_bar_angles(th);
         // Rotation about −y by angle α: (x, z) ↦ (x cos α − z sin α, x sin α + z cos α).
-        let rot = |x: f64, z: f64, al: f64| (x * al.cos() - z * al.sin(), x * al.sin() + z * al.cos());
+        let rot =
+            |x: f64, z: f64, al: f64| (x * al.cos() - z * al.sin(), x * al.sin() + z * al.cos());
         let crank = rot(0.25, 0.01, th);
         let (cx, cz) = rot(0.65, 0.0, phi);
         let rocker = rot(0.45, -0.02, psi);
         vec![
             (1.0, [crank.0, 0.0, crank.1], th, 0.0213),
-            (2.0, [0.5 * th.cos() + cx, 0.02, 0.5 * th.sin() + cz], phi, 0.2822),
+            (
+                2.0,
+                [0.5 * th.cos() + cx, 0.02, 0.5 * th.sin() + cz],
+                phi,
+                0.2822,
+            ),
             (1.5, [1.2 + rocker.0, 0.0, rocker.1], psi, 0.1014),
         ]
     };

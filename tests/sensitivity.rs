@@ -42,7 +42,12 @@ fn check_robot(file: &str, qa: &[f64], seed: u64) -> (usize, Vec<String>) {
         let tau = pipe.tau_c.iter().fold(0.0f64, |a, b| a.max(b.abs()));
         let noise = 100.0 * f64::EPSILON * tau / h;
         for (a, want) in fd.iter().enumerate() {
-            assert_close(&format!("{file}: d tau_c[{a}] / d {name}"), pipe.sensitivity.eta[(a, 0)], *want, 1e-6 * scale + noise);
+            assert_close(
+                &format!("{file}: d tau_c[{a}] / d {name}"),
+                pipe.sensitivity.eta[(a, 0)],
+                *want,
+                1e-6 * scale + noise,
+            );
         }
         checked += 1;
     }
@@ -52,7 +57,10 @@ fn check_robot(file: &str, qa: &[f64], seed: u64) -> (usize, Vec<String>) {
 #[test]
 fn two_link_all_parameters() {
     let (n, rejected) = check_robot("two_link.urdf", &[0.4, -0.9], 11);
-    assert_eq!((n, rejected.len()), (ParamId::all(&description("two_link.urdf")).len(), 0));
+    assert_eq!(
+        (n, rejected.len()),
+        (ParamId::all(&description("two_link.urdf")).len(), 0)
+    );
 }
 
 #[test]
@@ -67,8 +75,18 @@ fn five_link_geometric_all_parameters_that_keep_the_loop() {
     let (n, rejected) = check_robot("five_link.urdf", &[0.3, 2.1, 0.4], 13);
     // Out-of-plane offsets and tilts of the loop's joints would open the planar loop.
     for r in &rejected {
-        assert!(["joint2/", "joint3/", "joint4/", "joint5/"].iter().any(|j| r.starts_with(j)), "{r} rejected");
-        assert!(["origin_y", "origin_roll", "origin_yaw"].iter().any(|k| r.ends_with(k)), "{r} rejected");
+        assert!(
+            ["joint2/", "joint3/", "joint4/", "joint5/"]
+                .iter()
+                .any(|j| r.starts_with(j)),
+            "{r} rejected"
+        );
+        assert!(
+            ["origin_y", "origin_roll", "origin_yaw"]
+                .iter()
+                .any(|k| r.ends_with(k)),
+            "{r} rejected"
+        );
     }
     assert!(rejected.iter().any(|r| r == "joint3/origin_y"));
     assert!(n >= 80 - 12, "{n} checked, rejected {rejected:?}");
@@ -77,7 +95,14 @@ fn five_link_geometric_all_parameters_that_keep_the_loop() {
 #[test]
 fn four_bar_all_parameters_that_keep_the_loop() {
     let (n, rejected) = check_robot("four_bar.urdf", &[2.2], 14);
-    assert!(rejected.iter().all(|r| ["origin_y", "origin_roll", "origin_yaw"].iter().any(|k| r.ends_with(k))), "{rejected:?}");
+    assert!(
+        rejected
+            .iter()
+            .all(|r| ["origin_y", "origin_roll", "origin_yaw"]
+                .iter()
+                .any(|k| r.ends_with(k))),
+        "{rejected:?}"
+    );
     assert_eq!(n + rejected.len(), 48);
     assert!(n >= 39);
 }

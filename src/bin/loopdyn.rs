@@ -17,7 +17,11 @@ use loopdyn::pipeline::Pipeline;
 use loopdyn::spatial::N_INERTIAL;
 
 #[derive(Parser)]
-#[command(name = "loopdyn", version, about = "Inverse dynamics and sensitivities of robots with closed kinematic chains")]
+#[command(
+    name = "loopdyn",
+    version,
+    about = "Inverse dynamics and sensitivities of robots with closed kinematic chains"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -40,20 +44,20 @@ enum Command {
         /// Parameters for eta columns, comma-separated (e.g. link2/mass,joint3/origin_x).
         #[arg(long, value_delimiter = ',')]
         params: Vec<String>,
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         gravity: Option<Vec<f64>>,
     },
     /// The open tree's terms at one state, as JSON: τ (RNEA), D (CRBA), C, G and the regressor.
     Terms {
         urdf: PathBuf,
         /// Every tree joint's position, in `inspect`'s tree order, comma-separated.
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         q: Vec<f64>,
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         dq: Vec<f64>,
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         ddq: Vec<f64>,
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         gravity: Option<Vec<f64>>,
     },
 }
@@ -62,8 +66,19 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect { urdf, json } => inspect(&urdf, json),
-        Command::Solve { urdf, states, params, gravity } => solve(&urdf, &states, &params, gravity),
-        Command::Terms { urdf, q, dq, ddq, gravity } => terms(&urdf, &q, &dq, &ddq, gravity),
+        Command::Solve {
+            urdf,
+            states,
+            params,
+            gravity,
+        } => solve(&urdf, &states, &params, gravity),
+        Command::Terms {
+            urdf,
+            q,
+            dq,
+            ddq,
+            gravity,
+        } => terms(&urdf, &q, &dq, &ddq, gravity),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -93,7 +108,9 @@ fn gravity_arg(gravity: Option<Vec<f64>>) -> Result<[f64; 3]> {
     match gravity {
         None => Ok(DEFAULT_GRAVITY),
         Some(g) if g.len() == 3 && g.iter().all(|v| v.is_finite()) => Ok([g[0], g[1], g[2]]),
-        Some(g) => Err(format!("--gravity takes three finite numbers X,Y,Z (got {g:?})")),
+        Some(g) => Err(format!(
+            "--gravity takes three finite numbers X,Y,Z (got {g:?})"
+        )),
     }
 }
 
@@ -111,9 +128,17 @@ fn role(m: &Model, i: usize) -> &'static str {
 fn inspect(path: &Path, as_json: bool) -> Result<()> {
     let (d, m, _) = load(path, None)?;
     let n = m.n();
-    let father: Vec<i64> = (0..=n).map(|i| if i == 0 { -1 } else { m.father[i] as i64 }).collect();
+    let father: Vec<i64> = (0..=n)
+        .map(|i| if i == 0 { -1 } else { m.father[i] as i64 })
+        .collect();
     let numbered: Vec<String> = (0..=n)
-        .map(|i| if i == 0 { d.links[m.topology.root].name.clone() } else { d.links[d.joints[m.topology.joint[i]].child].name.clone() })
+        .map(|i| {
+            if i == 0 {
+                d.links[m.topology.root].name.clone()
+            } else {
+                d.links[d.joints[m.topology.joint[i]].child].name.clone()
+            }
+        })
         .collect();
     let params: Vec<String> = ParamId::all(&d).iter().map(|p| p.name(&d)).collect();
     let joints: Vec<_> = d
@@ -149,12 +174,22 @@ fn inspect(path: &Path, as_json: bool) -> Result<()> {
         .iter()
         .map(|c| {
             let indep: Vec<usize> = m.closure.independent().collect();
-            let terms: Vec<_> = c.coef.iter().zip(&indep).filter(|(k, _)| **k != 0.0).map(|(k, &j)| json!({"joint": m.joint_names[j], "coefficient": k})).collect();
+            let terms: Vec<_> = c
+                .coef
+                .iter()
+                .zip(&indep)
+                .filter(|(k, _)| **k != 0.0)
+                .map(|(k, &j)| json!({"joint": m.joint_names[j], "coefficient": k}))
+                .collect();
             json!({"joint": m.joint_names[c.joint], "offset": c.offset, "terms": terms})
         })
         .collect();
     let mut o = String::new();
-    let names = |js: &[usize]| js.iter().map(|&j| m.joint_names[j].clone()).collect::<Vec<_>>();
+    let names = |js: &[usize]| {
+        js.iter()
+            .map(|&j| m.joint_names[j].clone())
+            .collect::<Vec<_>>()
+    };
     if as_json {
         let out = json!({
             "robot": d.name,
@@ -172,25 +207,58 @@ fn inspect(path: &Path, as_json: bool) -> Result<()> {
         emit(&(serde_json::to_string_pretty(&out).expect("JSON of plain values") + "\n"));
         return Ok(());
     }
-    let _ = writeln!(o, "robot '{}': {} links, {} tree joints ({} actuated, {} passive, {} coupled)", d.name, d.links.len(), n, m.closure.actuated.len(), m.closure.passive.len(), m.closure.coupled.len());
-    let _ = writeln!(o, "\nFATHER array (the paper's Table 1; link 0 is the base):");
+    let _ = writeln!(
+        o,
+        "robot '{}': {} links, {} tree joints ({} actuated, {} passive, {} coupled)",
+        d.name,
+        d.links.len(),
+        n,
+        m.closure.actuated.len(),
+        m.closure.passive.len(),
+        m.closure.coupled.len()
+    );
+    let _ = writeln!(
+        o,
+        "\nFATHER array (the paper's Table 1; link 0 is the base):"
+    );
     let w = numbered.iter().map(|s| s.len()).max().unwrap_or(4).max(6);
     let _ = write!(o, "{:<8}", "link");
-    (0..=n).for_each(|i| { let _ = write!(o, "{i:>4}"); });
+    (0..=n).for_each(|i| {
+        let _ = write!(o, "{i:>4}");
+    });
     let _ = write!(o, "\n{:<8}", "FATHER");
-    father.iter().for_each(|f| { let _ = write!(o, "{f:>4}"); });
+    father.iter().for_each(|f| {
+        let _ = write!(o, "{f:>4}");
+    });
     let _ = writeln!(o, "\n");
     let _ = writeln!(o, "{:>3}  {:<w$}  {:<w$}  role", "#", "link", "joint");
     for i in 0..=n {
-        let (j, r) = if i == 0 { ("(base)".to_string(), "") } else { (m.joint_names[i].clone(), role(&m, i)) };
+        let (j, r) = if i == 0 {
+            ("(base)".to_string(), "")
+        } else {
+            (m.joint_names[i].clone(), role(&m, i))
+        };
         let _ = writeln!(o, "{i:>3}  {:<w$}  {:<w$}  {r}", numbered[i], j);
     }
-    let fixed: Vec<&str> = d.joints.iter().filter(|j| j.kind == JointType::Fixed).map(|j| j.name.as_str()).collect();
+    let fixed: Vec<&str> = d
+        .joints
+        .iter()
+        .filter(|j| j.kind == JointType::Fixed)
+        .map(|j| j.name.as_str())
+        .collect();
     if !fixed.is_empty() {
-        let _ = writeln!(o, "fixed joints (folded into their parent link): {}", fixed.join(", "));
+        let _ = writeln!(
+            o,
+            "fixed joints (folded into their parent link): {}",
+            fixed.join(", ")
+        );
     }
     for l in &d.annotation.loops {
-        let _ = writeln!(o, "loop joint '{}' ({:?}): {} ↔ {}", l.name, l.kind, l.parent.link, l.child.link);
+        let _ = writeln!(
+            o,
+            "loop joint '{}' ({:?}): {} ↔ {}",
+            l.name, l.kind, l.parent.link, l.child.link
+        );
     }
     for c in &couplings {
         let _ = writeln!(o, "coupling: {c}");
@@ -214,7 +282,9 @@ fn solve(path: &Path, states: &Path, params: &[String], gravity: Option<Vec<f64>
     let m = &p.model;
     let col_err = |c: &str, why: String| format!("{src}:1: column '{c}': {why}");
 
-    let t_col = table.column("t").ok_or_else(|| format!("{src}:1: no column 't'"))?;
+    let t_col = table
+        .column("t")
+        .ok_or_else(|| format!("{src}:1: no column 't'"))?;
     // Every column must be t or <q|dq|ddq>:<tree joint>.
     let mut passive_cols: Vec<(usize, usize)> = Vec::new();
     for (ci, name) in table.header.iter().enumerate() {
@@ -222,15 +292,28 @@ fn solve(path: &Path, states: &Path, params: &[String], gravity: Option<Vec<f64>
             continue;
         }
         let Some((kind, joint)) = name.split_once(':') else {
-            return Err(col_err(name, "expected t, q:<joint>, dq:<joint> or ddq:<joint>".into()));
+            return Err(col_err(
+                name,
+                "expected t, q:<joint>, dq:<joint> or ddq:<joint>".into(),
+            ));
         };
         if !["q", "dq", "ddq"].contains(&kind) {
-            return Err(col_err(name, format!("unknown quantity '{kind}' (q, dq or ddq)")));
+            return Err(col_err(
+                name,
+                format!("unknown quantity '{kind}' (q, dq or ddq)"),
+            ));
         }
         let i = match m.joint_index(joint) {
             Some(i) => i,
-            None if p.description.joint(joint).is_some() => return Err(col_err(name, format!("'{joint}' is a fixed joint"))),
-            None => return Err(col_err(name, format!("'{joint}' is not a joint of {}", path.display()))),
+            None if p.description.joint(joint).is_some() => {
+                return Err(col_err(name, format!("'{joint}' is a fixed joint")));
+            }
+            None => {
+                return Err(col_err(
+                    name,
+                    format!("'{joint}' is not a joint of {}", path.display()),
+                ));
+            }
         };
         if !m.closure.actuated.contains(&i) && kind == "q" {
             passive_cols.push((ci, i));
@@ -242,13 +325,22 @@ fn solve(path: &Path, states: &Path, params: &[String], gravity: Option<Vec<f64>
             .iter()
             .map(|&i| {
                 let c = format!("{kind}:{}", m.joint_names[i]);
-                table.column(&c).ok_or_else(|| format!("{src}:1: missing column '{c}' (actuated joint)"))
+                table
+                    .column(&c)
+                    .ok_or_else(|| format!("{src}:1: missing column '{c}' (actuated joint)"))
             })
             .collect()
     };
     let (qc, dqc, ddqc) = (need("q")?, need("dq")?, need("ddq")?);
-    let act: Vec<String> = m.closure.actuated.iter().map(|&i| m.joint_names[i].clone()).collect();
-    let solved: Vec<usize> = (1..=m.n()).filter(|i| !m.closure.actuated.contains(i)).collect();
+    let act: Vec<String> = m
+        .closure
+        .actuated
+        .iter()
+        .map(|&i| m.joint_names[i].clone())
+        .collect();
+    let solved: Vec<usize> = (1..=m.n())
+        .filter(|i| !m.closure.actuated.contains(i))
+        .collect();
 
     let mut header = vec!["t".to_string()];
     header.extend(act.iter().map(|j| format!("tau:{j}")));
@@ -275,7 +367,8 @@ fn solve(path: &Path, states: &Path, params: &[String], gravity: Option<Vec<f64>
             qda[k] = row[dqc[k]];
             qdda[k] = row[ddqc[k]];
         }
-        p.step(&qa, &qda, &qdda).map_err(|e| format!("{src}:{line}: t = {}: {e}", row[t_col]))?;
+        p.step(&qa, &qda, &qdda)
+            .map_err(|e| format!("{src}:{line}: t = {}: {e}", row[t_col]))?;
         let mut cells = vec![row[t_col]];
         cells.extend(&p.tau_c);
         cells.extend(&p.tau_tree);
@@ -287,16 +380,27 @@ fn solve(path: &Path, states: &Path, params: &[String], gravity: Option<Vec<f64>
             cells.extend((0..na).map(|a| p.sensitivity.eta[(a, k)]));
         }
         if !passive_cols.is_empty() {
-            let dev = passive_cols.iter().map(|&(c, i)| p.deviation(i, row[c])).fold(0.0, f64::max);
+            let dev = passive_cols
+                .iter()
+                .map(|&(c, i)| p.deviation(i, row[c]))
+                .fold(0.0, f64::max);
             worst = worst.max(dev);
             cells.push(dev);
         }
-        out.push_str(&cells.iter().map(|v| fmt_f64(*v)).collect::<Vec<_>>().join(","));
+        out.push_str(
+            &cells
+                .iter()
+                .map(|v| fmt_f64(*v))
+                .collect::<Vec<_>>()
+                .join(","),
+        );
         out.push('\n');
     }
     emit(&out);
     if worst > 1e-6 {
-        eprintln!("warning: {src}: given passive positions are up to {worst:.3e} from the closure solution");
+        eprintln!(
+            "warning: {src}: given passive positions are up to {worst:.3e} from the closure solution"
+        );
     }
     Ok(())
 }
@@ -306,7 +410,11 @@ fn terms(path: &Path, q: &[f64], dq: &[f64], ddq: &[f64], gravity: Option<Vec<f6
     let n = m.n();
     for (name, v) in [("--q", q), ("--dq", dq), ("--ddq", ddq)] {
         if v.len() != n {
-            return Err(format!("{name} has {} values; the tree has {n} joints ({})", v.len(), m.joint_names[1..].join(", ")));
+            return Err(format!(
+                "{name} has {} values; the tree has {n} joints ({})",
+                v.len(),
+                m.joint_names[1..].join(", ")
+            ));
         }
         if v.iter().any(|x| !x.is_finite()) {
             return Err(format!("{name} has a non-finite value"));
@@ -321,11 +429,18 @@ fn terms(path: &Path, q: &[f64], dq: &[f64], ddq: &[f64], gravity: Option<Vec<f6
     bias_and_gravity(&m, &mut ws, q, dq, &mut c, &mut g);
     let mut y = DMatrix::zeros(n, N_INERTIAL * n);
     regressor(&m, &mut ws, q, dq, ddq, &m.gravity, &mut y);
-    let rows = |a: &DMatrix<f64>| (0..a.nrows()).map(|i| a.row(i).iter().copied().collect::<Vec<_>>()).collect::<Vec<_>>();
+    let rows = |a: &DMatrix<f64>| {
+        (0..a.nrows())
+            .map(|i| a.row(i).iter().copied().collect::<Vec<_>>())
+            .collect::<Vec<_>>()
+    };
     let columns: Vec<String> = (1..=n)
         .flat_map(|i| {
             let link = d.links[d.joints[m.topology.joint[i]].child].name.clone();
-            ["m", "hx", "hy", "hz", "ixx", "ixy", "ixz", "iyy", "iyz", "izz"].map(move |k| format!("{link}/{k}"))
+            [
+                "m", "hx", "hy", "hz", "ixx", "ixy", "ixz", "iyy", "iyz", "izz",
+            ]
+            .map(move |k| format!("{link}/{k}"))
         })
         .collect();
     let _ = INERTIAL_KINDS;

@@ -34,17 +34,33 @@ pub struct Jet<S: Scalar> {
 impl<S: Scalar> Jet<S> {
     fn point(p: V3<S>, m: &Motion<S>, a: &Motion<S>) -> Self {
         let d = m.v + m.w.cross(&p);
-        Jet { x: p, d, dd: a.v + a.w.cross(&p) + m.w.cross(&d) }
+        Jet {
+            x: p,
+            d,
+            dd: a.v + a.w.cross(&p) + m.w.cross(&d),
+        }
     }
     fn direction(u: V3<S>, m: &Motion<S>, a: &Motion<S>) -> Self {
         let d = m.w.cross(&u);
-        Jet { x: u, d, dd: a.w.cross(&u) + m.w.cross(&d) }
+        Jet {
+            x: u,
+            d,
+            dd: a.w.cross(&u) + m.w.cross(&d),
+        }
     }
     fn sub(&self, o: &Self) -> Self {
-        Jet { x: self.x - o.x, d: self.d - o.d, dd: self.dd - o.dd }
+        Jet {
+            x: self.x - o.x,
+            d: self.d - o.d,
+            dd: self.dd - o.dd,
+        }
     }
     fn add(&self, o: &Self) -> Self {
-        Jet { x: self.x + o.x, d: self.d + o.d, dd: self.dd + o.dd }
+        Jet {
+            x: self.x + o.x,
+            d: self.d + o.d,
+            dd: self.dd + o.dd,
+        }
     }
     fn cross(&self, o: &Self) -> Self {
         let two = S::from_f64(2.0);
@@ -55,7 +71,11 @@ impl<S: Scalar> Jet<S> {
         }
     }
     fn scale(&self, k: S) -> Self {
-        Jet { x: self.x * k, d: self.d * k, dd: self.dd * k }
+        Jet {
+            x: self.x * k,
+            d: self.d * k,
+            dd: self.dd * k,
+        }
     }
 }
 
@@ -71,7 +91,15 @@ impl<S: Scalar> LoopModel<S> {
     /// Residual jets, `rows()` of them in groups of three, for frames P and C at base poses
     /// `xp`, `xc` (already including the loop-frame offsets) riding on links with motions
     /// `(mp, ap)` and `(mc, ac)`.
-    pub fn residual(&self, xp: &Transform<S>, xc: &Transform<S>, mp: &Motion<S>, ap: &Motion<S>, mc: &Motion<S>, ac: &Motion<S>) -> [Jet<S>; 2] {
+    pub fn residual(
+        &self,
+        xp: &Transform<S>,
+        xc: &Transform<S>,
+        mp: &Motion<S>,
+        ap: &Motion<S>,
+        mc: &Motion<S>,
+        ac: &Motion<S>,
+    ) -> [Jet<S>; 2] {
         let pp = Jet::point(xp.pos, mp, ap);
         let pc = Jet::point(xc.pos, mc, ac);
         let dir_p = |u: V3<S>| Jet::direction(xp.rot * u, mp, ap);
@@ -85,7 +113,10 @@ impl<S: Scalar> LoopModel<S> {
                 u
             };
             // ½ Σ e_Pk × e_Ck: zero when the frames are aligned, its rate is ω_C − ω_P there.
-            let s = dir_p(e(0)).cross(&dir_c(e(0))).add(&dir_p(e(1)).cross(&dir_c(e(1)))).add(&dir_p(e(2)).cross(&dir_c(e(2))));
+            let s = dir_p(e(0))
+                .cross(&dir_c(e(0)))
+                .add(&dir_p(e(1)).cross(&dir_c(e(1))))
+                .add(&dir_p(e(2)).cross(&dir_c(e(2))));
             s.scale(half)
         };
         match self.kind {

@@ -27,6 +27,14 @@ pub struct Coupled {
     pub coef: Vec<f64>,
 }
 
+/// An explicit relation as written: q_joint = offset + Σ c·q_term.
+struct Relation {
+    joint: usize,
+    offset: f64,
+    terms: Vec<(usize, f64)>,
+    line: u32,
+}
+
 /// How the tree is closed (constant).
 #[derive(Clone, Debug)]
 pub struct ClosureModel<S: Scalar> {
@@ -46,7 +54,11 @@ pub struct ClosureModel<S: Scalar> {
 #[derive(Clone, Debug, PartialEq)]
 pub enum ClosureError {
     /// The passive joints' constraint Jacobian lost rank: the loop is at a singular configuration.
-    Singular { rank: usize, needed: usize, ratio: f64 },
+    Singular {
+        rank: usize,
+        needed: usize,
+        ratio: f64,
+    },
     /// Newton's method did not close the loops.
     NoConvergence { residual: f64, iterations: usize },
     /// The seeded parameter cannot change without opening a loop (say, an out-of-plane offset
@@ -57,12 +69,22 @@ pub enum ClosureError {
 impl fmt::Display for ClosureError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            ClosureError::Singular { rank, needed, ratio } => write!(
+            ClosureError::Singular {
+                rank,
+                needed,
+                ratio,
+            } => write!(
                 f,
                 "the loop is singular here: the passive joints' constraint Jacobian has rank {rank} < {needed} (pivot ratio {ratio:.2e})"
             ),
-            ClosureError::NoConvergence { residual, iterations } => {
-                write!(f, "the loops do not close: residual {residual:.3e} after {iterations} Newton iterations")
+            ClosureError::NoConvergence {
+                residual,
+                iterations,
+            } => {
+                write!(
+                    f,
+                    "the loops do not close: residual {residual:.3e} after {iterations} Newton iterations"
+                )
             }
             ClosureError::OpensLoop { rate } => write!(
                 f,
@@ -84,25 +106,46 @@ impl<S: Scalar> ClosureModel<S> {
         self.actuated.iter().chain(self.passive.iter()).copied()
     }
 
-    pub fn build(d: &Description, topo: &Topology, link_frame: &[(usize, Transform<S>)]) -> Result<ClosureModel<S>, ModelError> {
+    pub fn build(
+        d: &Description,
+        topo: &Topology,
+        link_frame: &[(usize, Transform<S>)],
+    ) -> Result<ClosureModel<S>, ModelError> {
         let n = topo.n();
-        let tree: HashMap<&str, usize> = (1..=n).map(|i| (d.joints[topo.joint[i]].name.as_str(), i)).collect();
+        let tree: HashMap<&str, usize> = (1..=n)
+            .map(|i| (d.joints[topo.joint[i]].name.as_str(), i))
+            .collect();
         let ann = &d.annotation;
         let err = |line: u32, msg: String| ModelError::new(d.source.clone(), line, msg);
         let moving = |name: &str, line: u32, role: &str| -> Result<usize, ModelError> {
             match (tree.get(name), d.joint(name)) {
                 (Some(&i), _) => Ok(i),
-                (None, Some(_)) => Err(err(line, format!("{role} '{name}' is a fixed joint; only moving joints can be {role}s"))),
-                (None, None) => Err(err(line, format!("{role} '{name}' is not a joint of the URDF"))),
+                (None, Some(_)) => Err(err(
+                    line,
+                    format!("{role} '{name}' is a fixed joint; only moving joints can be {role}s"),
+                )),
+                (None, None) => Err(err(
+                    line,
+                    format!("{role} '{name}' is not a joint of the URDF"),
+                )),
             }
         };
 
         // Explicit relations: <loop:coupling> and <mimic>, as (joint, offset, [(joint, c)]).
-        let mut relations: Vec<(usize, f64, Vec<(usize, f64)>, u32)> = Vec::new();
+        let mut relations: Vec<Relation> = Vec::new();
         for c in &ann.couplings {
             let j = moving(&c.joint, c.line, "coupled joint")?;
-            let terms = c.terms.iter().map(|(t, k)| Ok((moving(t, c.line, "coupling term")?, *k))).collect::<Result<Vec<_>, ModelError>>()?;
-            relations.push((j, c.offset, terms, c.line));
+            let terms = c
+                .terms
+                .iter()
+                .map(|(t, k)| Ok((moving(t, c.line, "coupling term")?, *k)))
+                .collect::<Result<Vec<_>, ModelError>>()?;
+            relations.push(Relation {
+                joint: j,
+                offset: c.offset,
+                terms,
+                line: c.line,
+            });
         }
         for jd in &d.joints {
             if let Some(m) = &jd.mimic {
@@ -111,13 +154,25 @@ impl<S: Scalar> ClosureModel<S> {
                 }
                 let j = tree[jd.name.as_str()];
                 let t = moving(&m.joint, jd.line, "mimicked joint")?;
-                relations.push((j, m.offset, vec![(t, m.multiplier)], jd.line));
+                relations.push(Relation {
+                    joint: j,
+                    offset: m.offset,
+                    terms: vec![(t, m.multiplier)],
+                    line: jd.line,
+                });
             }
         }
         let mut relation_of: HashMap<usize, usize> = HashMap::new();
-        for (r, (j, _, _, line)) in relations.iter().enumerate() {
+        for (r, rel) in relations.iter().enumerate() {
+            let (j, line) = (&rel.joint, &rel.line);
             if relation_of.insert(*j, r).is_some() {
-                return Err(err(*line, format!("joint '{}' has two explicit relations (coupling or mimic)", d.joints[topo.joint[*j]].name)));
+                return Err(err(
+                    *line,
+                    format!(
+                        "joint '{}' has two explicit relations (coupling or mimic)",
+                        d.joints[topo.joint[*j]].name
+                    ),
+                ));
             }
         }
 
@@ -127,10 +182,16 @@ impl<S: Scalar> ClosureModel<S> {
                 for name in names {
                     let i = moving(name, *line, "actuated joint")?;
                     if relation_of.contains_key(&i) {
-                        return Err(err(*line, format!("joint '{name}' is both actuated and coupled")));
+                        return Err(err(
+                            *line,
+                            format!("joint '{name}' is both actuated and coupled"),
+                        ));
                     }
                     if a.contains(&i) {
-                        return Err(err(*line, format!("joint '{name}' is listed twice in <loop:actuated>")));
+                        return Err(err(
+                            *line,
+                            format!("joint '{name}' is listed twice in <loop:actuated>"),
+                        ));
                     }
                     a.push(i);
                 }
@@ -144,13 +205,21 @@ impl<S: Scalar> ClosureModel<S> {
         // URDF order, the order of τ_c everywhere.
         let mut actuated = actuated;
         actuated.sort_by_key(|&i| topo.joint[i]);
-        let passive: Vec<usize> = (1..=n).filter(|i| !actuated.contains(i) && !relation_of.contains_key(i)).collect();
+        let passive: Vec<usize> = (1..=n)
+            .filter(|i| !actuated.contains(i) && !relation_of.contains_key(i))
+            .collect();
         if !passive.is_empty() && ann.loops.is_empty() {
-            let names: Vec<&str> = passive.iter().map(|&i| d.joints[topo.joint[i]].name.as_str()).collect();
-            return Err(err(ann.actuated.as_ref().map_or(0, |a| a.1), format!(
-                "joints {} are neither actuated nor coupled, and no <loop:loop_joint> fixes them",
-                names.join(", ")
-            )));
+            let names: Vec<&str> = passive
+                .iter()
+                .map(|&i| d.joints[topo.joint[i]].name.as_str())
+                .collect();
+            return Err(err(
+                ann.actuated.as_ref().map_or(0, |a| a.1),
+                format!(
+                    "joints {} are neither actuated nor coupled, and no <loop:loop_joint> fixes them",
+                    names.join(", ")
+                ),
+            ));
         }
 
         // Flatten every relation onto the independent coordinates, catching cycles.
@@ -159,7 +228,7 @@ impl<S: Scalar> ClosureModel<S> {
         let mut flat: HashMap<usize, (f64, Vec<f64>)> = HashMap::new();
         fn flatten(
             j: usize,
-            relations: &[(usize, f64, Vec<(usize, f64)>, u32)],
+            relations: &[Relation],
             relation_of: &HashMap<usize, usize>,
             indep: &[usize],
             flat: &mut HashMap<usize, (f64, Vec<f64>)>,
@@ -178,7 +247,7 @@ impl<S: Scalar> ClosureModel<S> {
                 return Err(stack.clone());
             }
             stack.push(j);
-            let (_, offset, terms, _) = &relations[relation_of[&j]];
+            let Relation { offset, terms, .. } = &relations[relation_of[&j]];
             let mut out = (*offset, vec![0.0; indep.len()]);
             for (t, k) in terms {
                 let (o, c) = flatten(*t, relations, relation_of, indep, flat, stack)?;
@@ -192,40 +261,90 @@ impl<S: Scalar> ClosureModel<S> {
             Ok(out)
         }
         let mut coupled = Vec::new();
-        for (j, _, _, line) in &relations {
-            let (offset, coef) = flatten(*j, &relations, &relation_of, &indep, &mut flat, &mut Vec::new()).map_err(|cycle| {
-                let names: Vec<&str> = cycle.iter().map(|&i| d.joints[topo.joint[i]].name.as_str()).collect();
-                err(*line, format!("the explicit relations form a cycle: {}", names.join(" → ")))
+        for Relation { joint: j, line, .. } in &relations {
+            let (offset, coef) = flatten(
+                *j,
+                &relations,
+                &relation_of,
+                &indep,
+                &mut flat,
+                &mut Vec::new(),
+            )
+            .map_err(|cycle| {
+                let names: Vec<&str> = cycle
+                    .iter()
+                    .map(|&i| d.joints[topo.joint[i]].name.as_str())
+                    .collect();
+                err(
+                    *line,
+                    format!("the explicit relations form a cycle: {}", names.join(" → ")),
+                )
             })?;
             debug_assert_eq!(coef.len(), n_ind);
-            coupled.push(Coupled { joint: *j, offset, coef });
+            coupled.push(Coupled {
+                joint: *j,
+                offset,
+                coef,
+            });
         }
         // Evaluate relations in tree order (any order is right once flattened).
         coupled.sort_by_key(|c| c.joint);
 
         let mut loops = Vec::new();
         for l in &ann.loops {
-            let frame = |f: &crate::model::annotation::LoopFrame, role: &str| -> Result<(usize, Transform<S>), ModelError> {
-                let li = d.link(&f.link).ok_or_else(|| err(l.line, format!("loop joint '{}': {role} link '{}' is not a link of the URDF", l.name, f.link)))?;
+            let frame = |f: &crate::model::annotation::LoopFrame,
+                         role: &str|
+             -> Result<(usize, Transform<S>), ModelError> {
+                let li = d.link(&f.link).ok_or_else(|| {
+                    err(
+                        l.line,
+                        format!(
+                            "loop joint '{}': {role} link '{}' is not a link of the URDF",
+                            l.name, f.link
+                        ),
+                    )
+                })?;
                 let (body, x) = &link_frame[li];
-                let off = Transform { rot: rpy(S::from_f64(f.rpy[0]), S::from_f64(f.rpy[1]), S::from_f64(f.rpy[2])), pos: lift3(&f.xyz.into()) };
+                let off = Transform {
+                    rot: rpy(
+                        S::from_f64(f.rpy[0]),
+                        S::from_f64(f.rpy[1]),
+                        S::from_f64(f.rpy[2]),
+                    ),
+                    pos: lift3(&f.xyz.into()),
+                };
                 Ok((*body, x.compose(&off)))
             };
             let parent = frame(&l.parent, "parent")?;
             let child = frame(&l.child, "child")?;
             if parent.0 == child.0 {
-                return Err(err(l.line, format!(
-                    "loop joint '{}' joins links '{}' and '{}', which are rigidly attached to each other: no loop is closed",
-                    l.name, l.parent.link, l.child.link
-                )));
+                return Err(err(
+                    l.line,
+                    format!(
+                        "loop joint '{}' joins links '{}' and '{}', which are rigidly attached to each other: no loop is closed",
+                        l.name, l.parent.link, l.child.link
+                    ),
+                ));
             }
             let axis: V3<S> = lift3(&l.axis.into());
-            loops.push(LoopModel { name: l.name.clone(), kind: l.kind, parent, child, axis });
+            loops.push(LoopModel {
+                name: l.name.clone(),
+                kind: l.kind,
+                parent,
+                child,
+                axis,
+            });
         }
         let mut reference_q = vec![0.0; n];
         for (name, v, line) in &ann.reference {
             reference_q[moving(name, *line, "reference joint")? - 1] = *v;
         }
-        Ok(ClosureModel { actuated, passive, coupled, loops, reference_q })
+        Ok(ClosureModel {
+            actuated,
+            passive,
+            coupled,
+            loops,
+            reference_q,
+        })
     }
 }

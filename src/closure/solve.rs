@@ -153,7 +153,11 @@ pub fn solve<S: Scalar>(
                 for (k, &j) in c.actuated.iter().enumerate() {
                     cws.q[j - 1] = qa[k];
                 }
-                let polish = if matches!(guess, Guess::Exact(_)) { 2 } else { 0 };
+                let polish = if matches!(guess, Guess::Exact(_)) {
+                    2
+                } else {
+                    0
+                };
                 let r = newton(model, cws, ws, independent, polish);
                 match r {
                     Err(_) if matches!(guess, Guess::Passive(_)) => {
@@ -163,7 +167,9 @@ pub fn solve<S: Scalar>(
                 }
             }
             Guess::Stream => match cws.prev.take() {
-                Some((q_prev, x_prev)) => continuation(model, cws, ws, independent, &q_prev, Some(&x_prev), qa)?,
+                Some((q_prev, x_prev)) => {
+                    continuation(model, cws, ws, independent, &q_prev, Some(&x_prev), qa)?
+                }
                 None => continuation(model, cws, ws, independent, &c.reference_q, None, qa)?,
             },
         }
@@ -186,7 +192,13 @@ pub fn solve<S: Scalar>(
         for i in 0..cws.bias.nrows() {
             cws.bias[(i, 0)] = -cws.bias[(i, 0)];
         }
-        cws.ls.solve(&cws.jp, &cws.bias, &mut cws.y).map_err(|e| ClosureError::Singular { rank: e.rank, needed: c.passive.len(), ratio: e.ratio })?;
+        cws.ls
+            .solve(&cws.jp, &cws.bias, &mut cws.y)
+            .map_err(|e| ClosureError::Singular {
+                rank: e.rank,
+                needed: c.passive.len(),
+                ratio: e.ratio,
+            })?;
         for (k, &j) in c.passive.iter().enumerate() {
             cws.qdd[j - 1] += cws.y[(k, 0)];
         }
@@ -198,7 +210,10 @@ pub fn solve<S: Scalar>(
             cws.qdd[cp.joint - 1] += a;
         }
     }
-    cws.prev = Some((cws.q.iter().map(|v| v.re()).collect(), cws.x_pa.map(|v| v.re())));
+    cws.prev = Some((
+        cws.q.iter().map(|v| v.re()).collect(),
+        cws.x_pa.map(|v| v.re()),
+    ));
     Ok(())
 }
 
@@ -215,7 +230,12 @@ fn continuation<S: Scalar>(
     qa: &[S],
 ) -> Result<(), ClosureError> {
     let c = &model.closure;
-    let span = c.actuated.iter().enumerate().map(|(k, &j)| (qa[k].re() - start[j - 1]).abs()).fold(0.0, f64::max);
+    let span = c
+        .actuated
+        .iter()
+        .enumerate()
+        .map(|(k, &j)| (qa[k].re() - start[j - 1]).abs())
+        .fold(0.0, f64::max);
     let steps = ((span / CONTINUATION_STEP).ceil() as usize).max(1);
     for (v, x) in cws.q.iter_mut().zip(start) {
         *v = S::from_f64(*x);
@@ -251,14 +271,22 @@ fn continuation<S: Scalar>(
 }
 
 /// Newton's method on the passive positions in `cws.q` (actuated entries already set).
-fn newton<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>, ws: &mut Workspace<S>, independent: &[usize], polish: usize) -> Result<(), ClosureError> {
+fn newton<S: Scalar>(
+    model: &Model<S>,
+    cws: &mut ClosureWorkspace<S>,
+    ws: &mut Workspace<S>,
+    independent: &[usize],
+    polish: usize,
+) -> Result<(), ClosureError> {
     let np = model.closure.passive.len();
     let mut res = f64::INFINITY;
     let mut extra = 0;
     for iter in 0..MAX_ITER {
         set_coupled(&model.closure.coupled, independent, &mut cws.q);
         jacobian(model, cws, ws, independent);
-        res = (0..cws.r.nrows()).map(|i| cws.r[(i, 0)].re().abs()).fold(0.0, f64::max);
+        res = (0..cws.r.nrows())
+            .map(|i| cws.r[(i, 0)].re().abs())
+            .fold(0.0, f64::max);
         if !res.is_finite() {
             break;
         }
@@ -273,9 +301,21 @@ fn newton<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>, ws: &mut W
         for i in 0..cws.r.nrows() {
             cws.r[(i, 0)] = -cws.r[(i, 0)];
         }
-        cws.ls.solve(&cws.jp, &cws.r, &mut cws.delta).map_err(|e| ClosureError::Singular { rank: e.rank, needed: np, ratio: e.ratio })?;
-        let big = (0..np).map(|k| cws.delta[(k, 0)].re().abs()).fold(0.0, f64::max);
-        let scale = if big > MAX_STEP { S::from_f64(MAX_STEP / big) } else { S::one() };
+        cws.ls
+            .solve(&cws.jp, &cws.r, &mut cws.delta)
+            .map_err(|e| ClosureError::Singular {
+                rank: e.rank,
+                needed: np,
+                ratio: e.ratio,
+            })?;
+        let big = (0..np)
+            .map(|k| cws.delta[(k, 0)].re().abs())
+            .fold(0.0, f64::max);
+        let scale = if big > MAX_STEP {
+            S::from_f64(MAX_STEP / big)
+        } else {
+            S::one()
+        };
         for (k, &j) in model.closure.passive.iter().enumerate() {
             cws.q[j - 1] += cws.delta[(k, 0)] * scale;
         }
@@ -286,27 +326,47 @@ fn newton<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>, ws: &mut W
             return closed_tangent(cws);
         }
     }
-    Err(ClosureError::NoConvergence { residual: res, iterations: MAX_ITER })
+    Err(ClosureError::NoConvergence {
+        residual: res,
+        iterations: MAX_ITER,
+    })
 }
 
 /// With a seeded parameter, the loops must stay closed to first order too.
 fn closed_tangent<S: Scalar>(cws: &ClosureWorkspace<S>) -> Result<(), ClosureError> {
-    let rate = (0..cws.r.nrows()).map(|i| cws.r[(i, 0)].tangent().abs()).fold(0.0, f64::max);
-    if rate > 1e-8 { Err(ClosureError::OpensLoop { rate }) } else { Ok(()) }
+    let rate = (0..cws.r.nrows())
+        .map(|i| cws.r[(i, 0)].tangent().abs())
+        .fold(0.0, f64::max);
+    if rate > 1e-8 {
+        Err(ClosureError::OpensLoop { rate })
+    } else {
+        Ok(())
+    }
 }
 
 /// Base-coordinate motion of joint i's unit velocity.
 fn world_axis<S: Scalar>(model: &Model<S>, x: &Transform<S>, i: usize) -> Motion<S> {
     let a = x.rot * model.axis[i];
     match model.kind[i] {
-        JointType::Prismatic => Motion { w: V3::zeros(), v: a },
-        _ => Motion { w: a, v: x.pos.cross(&a) },
+        JointType::Prismatic => Motion {
+            w: V3::zeros(),
+            v: a,
+        },
+        _ => Motion {
+            w: a,
+            v: x.pos.cross(&a),
+        },
     }
 }
 
 /// Residual `cws.r` and the reduced Jacobians `cws.jp` (passive) and `cws.ja` (actuated), with
 /// coupled joints substituted, at `cws.q`.
-fn jacobian<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>, ws: &mut Workspace<S>, independent: &[usize]) {
+fn jacobian<S: Scalar>(
+    model: &Model<S>,
+    cws: &mut ClosureWorkspace<S>,
+    ws: &mut Workspace<S>,
+    independent: &[usize],
+) {
     let c = &model.closure;
     let n = model.n();
     forward_kinematics(model, ws, &cws.q);
@@ -364,7 +424,11 @@ fn jacobian<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>, ws: &mut
 }
 
 /// W and ∂q_p/∂q_a at `cws.q` (Jacobians must be current, as after [`newton`]).
-fn velocity_map<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>, independent: &[usize]) -> Result<(), ClosureError> {
+fn velocity_map<S: Scalar>(
+    model: &Model<S>,
+    cws: &mut ClosureWorkspace<S>,
+    independent: &[usize],
+) -> Result<(), ClosureError> {
     let c = &model.closure;
     let na = c.actuated.len();
     if !c.loops.is_empty() {
@@ -375,7 +439,11 @@ fn velocity_map<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>, inde
         }
         cws.ls_vel
             .solve(&cws.jp, &cws.neg_ja, &mut cws.x_pa)
-            .map_err(|e| ClosureError::Singular { rank: e.rank, needed: c.passive.len(), ratio: e.ratio })?;
+            .map_err(|e| ClosureError::Singular {
+                rank: e.rank,
+                needed: c.passive.len(),
+                ratio: e.ratio,
+            })?;
     }
     cws.w.fill(S::zero());
     for (k, &j) in c.actuated.iter().enumerate() {
@@ -402,7 +470,11 @@ fn velocity_map<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>, inde
 }
 
 /// J̇q̇ into `cws.bias`, at `cws.q`, `cws.qd` (world axes must be current).
-fn bias_acceleration<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>, ws: &Workspace<S>) {
+fn bias_acceleration<S: Scalar>(
+    model: &Model<S>,
+    cws: &mut ClosureWorkspace<S>,
+    ws: &Workspace<S>,
+) {
     let n = model.n();
     cws.vel_w[0] = Motion::zero();
     cws.acc_w[0] = Motion::zero();
@@ -417,7 +489,14 @@ fn bias_acceleration<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>,
         let xp = ws.x_world[l.parent.0].compose(&l.parent.1);
         let xc = ws.x_world[l.child.0].compose(&l.child.1);
         let (p, c) = (l.parent.0, l.child.0);
-        let jets = l.residual(&xp, &xc, &cws.vel_w[p], &cws.acc_w[p], &cws.vel_w[c], &cws.acc_w[c]);
+        let jets = l.residual(
+            &xp,
+            &xc,
+            &cws.vel_w[p],
+            &cws.acc_w[p],
+            &cws.vel_w[c],
+            &cws.acc_w[c],
+        );
         for (k, jet) in jets.iter().enumerate().take(l.rows() / 3) {
             for e in 0..3 {
                 cws.bias[(row + 3 * k + e, 0)] = jet.dd[e];
@@ -446,7 +525,12 @@ pub fn check_mobility(model: &mut Model<f64>) -> Result<(), String> {
         return Ok(());
     }
     let na = c.actuated.len();
-    let names = |js: &[usize]| js.iter().map(|&j| model.joint_names[j].clone()).collect::<Vec<_>>().join(", ");
+    let names = |js: &[usize]| {
+        js.iter()
+            .map(|&j| model.joint_names[j].clone())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let mut ws = Workspace::new(model);
     let mut cws = ClosureWorkspace::new(model);
     let zeros = vec![0.0; na];

@@ -8,19 +8,35 @@ use crate::scalar::Scalar;
 use crate::spatial::{Motion, V3};
 
 /// τ = D(q) q̈ + C(q, q̇) + G(q) of the tree for gravity `g` (base coordinates).
-pub fn rnea<S: Scalar>(model: &Model<S>, ws: &mut Workspace<S>, q: &[S], qd: &[S], qdd: &[S], g: &V3<S>, tau: &mut [S]) {
+pub fn rnea<S: Scalar>(
+    model: &Model<S>,
+    ws: &mut Workspace<S>,
+    q: &[S],
+    qd: &[S],
+    qdd: &[S],
+    g: &V3<S>,
+    tau: &mut [S],
+) {
     forward_kinematics(model, ws, q);
     let n = model.n();
     ws.v[0] = Motion::zero();
-    ws.a[0] = Motion { w: V3::zeros(), v: -g };
+    ws.a[0] = Motion {
+        w: V3::zeros(),
+        v: -g,
+    };
     for i in 1..=n {
         let f = model.father[i];
         let x = &ws.x_up[i];
         let vj = joint_motion(model, i, qd[i - 1]);
         ws.v[i] = x.motion_to_child(&ws.v[f]).add(&vj);
-        ws.a[i] = x.motion_to_child(&ws.a[f]).add(&joint_motion(model, i, qdd[i - 1])).add(&ws.v[i].cross_motion(&vj));
+        ws.a[i] = x
+            .motion_to_child(&ws.a[f])
+            .add(&joint_motion(model, i, qdd[i - 1]))
+            .add(&ws.v[i].cross_motion(&vj));
         let inertia = &model.inertia[i];
-        ws.f[i] = inertia.mul_motion(&ws.a[i]).add(&ws.v[i].cross_force(&inertia.mul_motion(&ws.v[i])));
+        ws.f[i] = inertia
+            .mul_motion(&ws.a[i])
+            .add(&ws.v[i].cross_force(&inertia.mul_motion(&ws.v[i])));
     }
     for i in (1..=n).rev() {
         tau[i - 1] = ws.f[i].dot(&joint_motion(model, i, S::one()));
@@ -33,7 +49,14 @@ pub fn rnea<S: Scalar>(model: &Model<S>, ws: &mut Workspace<S>, q: &[S], qd: &[S
 }
 
 /// The paper's eq. 2 terms C(q, q̇) (no gravity) and G(q), each by one RNEA.
-pub fn bias_and_gravity<S: Scalar>(model: &Model<S>, ws: &mut Workspace<S>, q: &[S], qd: &[S], c: &mut [S], gv: &mut [S]) {
+pub fn bias_and_gravity<S: Scalar>(
+    model: &Model<S>,
+    ws: &mut Workspace<S>,
+    q: &[S],
+    qd: &[S],
+    c: &mut [S],
+    gv: &mut [S],
+) {
     let n = model.n();
     let zero = vec![S::zero(); n];
     rnea(model, ws, q, qd, &zero, &V3::zeros(), c);

@@ -35,8 +35,14 @@ impl<S: Scalar> Workspace<S> {
 pub(crate) fn joint_motion<S: Scalar>(model: &Model<S>, i: usize, qd: S) -> Motion<S> {
     let s = model.axis[i] * qd;
     match model.kind[i] {
-        JointType::Prismatic => Motion { w: V3::zeros(), v: s },
-        _ => Motion { w: s, v: V3::zeros() },
+        JointType::Prismatic => Motion {
+            w: V3::zeros(),
+            v: s,
+        },
+        _ => Motion {
+            w: s,
+            v: V3::zeros(),
+        },
     }
 }
 

@@ -77,7 +77,11 @@ pub struct Annotation {
 
 pub fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotation, ModelError> {
     let mut out = Annotation::default();
-    for node in doc.root_element().children().filter(|n| n.is_element() && n.tag_name().namespace() == Some(NAMESPACE)) {
+    for node in doc
+        .root_element()
+        .children()
+        .filter(|n| n.is_element() && n.tag_name().namespace() == Some(NAMESPACE))
+    {
         let line = line_of(doc, node);
         let err = |msg: String| ModelError::new(source.to_string(), line, msg);
         match node.tag_name().name() {
@@ -88,11 +92,22 @@ pub fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotation, Mode
                     "prismatic" => LoopKind::Prismatic,
                     "spherical" => LoopKind::Spherical,
                     "fixed" => LoopKind::Fixed,
-                    other => return Err(err(format!("loop joint '{name}' has type '{other}': use revolute, prismatic, spherical or fixed"))),
+                    other => {
+                        return Err(err(format!(
+                            "loop joint '{name}' has type '{other}': use revolute, prismatic, spherical or fixed"
+                        )));
+                    }
                 };
                 let frame = |tag: &str| -> Result<LoopFrame, ModelError> {
-                    let f = child(&node, tag).ok_or_else(|| err(format!("loop joint '{name}' has no <loop:{tag}>")))?;
-                    let e = |m: String| ModelError::new(source.to_string(), line_of(doc, f), format!("loop joint '{name}', <loop:{tag}>: {m}"));
+                    let f = child(&node, tag)
+                        .ok_or_else(|| err(format!("loop joint '{name}' has no <loop:{tag}>")))?;
+                    let e = |m: String| {
+                        ModelError::new(
+                            source.to_string(),
+                            line_of(doc, f),
+                            format!("loop joint '{name}', <loop:{tag}>: {m}"),
+                        )
+                    };
                     Ok(LoopFrame {
                         link: attr(&f, "link").map_err(e)?.to_string(),
                         xyz: triple(&f, "xyz", [0.0; 3]).map_err(e)?,
@@ -102,9 +117,13 @@ pub fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotation, Mode
                 let parent = frame("parent")?;
                 let child_frame = frame("child")?;
                 let axis = match child(&node, "axis") {
-                    Some(a) => triple(&a, "xyz", [1.0, 0.0, 0.0]).map_err(|m| err(format!("loop joint '{name}', <loop:axis>: {m}")))?,
+                    Some(a) => triple(&a, "xyz", [1.0, 0.0, 0.0])
+                        .map_err(|m| err(format!("loop joint '{name}', <loop:axis>: {m}")))?,
                     None if matches!(kind, LoopKind::Revolute | LoopKind::Prismatic) => {
-                        return Err(err(format!("loop joint '{name}' is {kind:?} and needs a <loop:axis>").to_lowercase()));
+                        return Err(err(format!(
+                            "loop joint '{name}' is {kind:?} and needs a <loop:axis>"
+                        )
+                        .to_lowercase()));
                     }
                     None => [1.0, 0.0, 0.0],
                 };
@@ -128,41 +147,75 @@ pub fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotation, Mode
                 if out.actuated.is_some() {
                     return Err(err("<loop:actuated> appears twice".into()));
                 }
-                let names: Vec<String> = attr(&node, "joints").map_err(&err)?.split_whitespace().map(str::to_string).collect();
+                let names: Vec<String> = attr(&node, "joints")
+                    .map_err(&err)?
+                    .split_whitespace()
+                    .map(str::to_string)
+                    .collect();
                 out.actuated = Some((names, line));
             }
             "coupling" => {
                 let joint = attr(&node, "joint").map_err(&err)?.to_string();
                 let offset = match node.attribute("offset") {
                     None => 0.0,
-                    Some(s) => number(s).map_err(|m| err(format!("coupling of '{joint}': offset {m}")))?,
+                    Some(s) => {
+                        number(s).map_err(|m| err(format!("coupling of '{joint}': offset {m}")))?
+                    }
                 };
                 let mut terms = Vec::new();
-                for t in node.children().filter(|n| n.is_element() && n.tag_name().namespace() == Some(NAMESPACE)) {
-                    let e = |m: String| ModelError::new(source.to_string(), line_of(doc, t), format!("coupling of '{joint}': {m}"));
+                for t in node
+                    .children()
+                    .filter(|n| n.is_element() && n.tag_name().namespace() == Some(NAMESPACE))
+                {
+                    let e = |m: String| {
+                        ModelError::new(
+                            source.to_string(),
+                            line_of(doc, t),
+                            format!("coupling of '{joint}': {m}"),
+                        )
+                    };
                     if t.tag_name().name() != "term" {
-                        return Err(e(format!("unexpected <loop:{}> (only <loop:term> belongs here)", t.tag_name().name())));
+                        return Err(e(format!(
+                            "unexpected <loop:{}> (only <loop:term> belongs here)",
+                            t.tag_name().name()
+                        )));
                     }
                     let j = attr(&t, "joint").map_err(e)?.to_string();
-                    let c = number(attr(&t, "coefficient").map_err(e)?).map_err(|m| e(format!("coefficient {m}")))?;
+                    let c = number(attr(&t, "coefficient").map_err(e)?)
+                        .map_err(|m| e(format!("coefficient {m}")))?;
                     terms.push((j, c));
                 }
-                out.couplings.push(CouplingDesc { joint, offset, terms, line });
+                out.couplings.push(CouplingDesc {
+                    joint,
+                    offset,
+                    terms,
+                    line,
+                });
             }
             "reference" => {
                 for t in node.children().filter(|n| n.is_element()) {
                     let l = line_of(doc, t);
-                    let e = |m: String| ModelError::new(source.to_string(), l, format!("<loop:reference>: {m}"));
-                    if t.tag_name().name() != "position" || t.tag_name().namespace() != Some(NAMESPACE) {
-                        return Err(e(format!("unexpected <{}> (only <loop:position> belongs here)", t.tag_name().name())));
+                    let e = |m: String| {
+                        ModelError::new(source.to_string(), l, format!("<loop:reference>: {m}"))
+                    };
+                    if t.tag_name().name() != "position"
+                        || t.tag_name().namespace() != Some(NAMESPACE)
+                    {
+                        return Err(e(format!(
+                            "unexpected <{}> (only <loop:position> belongs here)",
+                            t.tag_name().name()
+                        )));
                     }
                     let j = attr(&t, "joint").map_err(e)?.to_string();
-                    let v = number(attr(&t, "value").map_err(e)?).map_err(|m| e(format!("value {m}")))?;
+                    let v = number(attr(&t, "value").map_err(e)?)
+                        .map_err(|m| e(format!("value {m}")))?;
                     out.reference.push((j, v, l));
                 }
             }
             other => {
-                return Err(err(format!("unknown annotation element <loop:{other}> (known: loop_joint, actuated, coupling, reference)")));
+                return Err(err(format!(
+                    "unknown annotation element <loop:{other}> (known: loop_joint, actuated, coupling, reference)"
+                )));
             }
         }
     }
@@ -170,11 +223,18 @@ pub fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotation, Mode
 }
 
 fn child<'a, 'i>(node: &roxmltree::Node<'a, 'i>, tag: &str) -> Option<roxmltree::Node<'a, 'i>> {
-    node.children().find(|n| n.is_element() && n.tag_name().name() == tag && n.tag_name().namespace() == Some(NAMESPACE))
+    node.children().find(|n| {
+        n.is_element() && n.tag_name().name() == tag && n.tag_name().namespace() == Some(NAMESPACE)
+    })
 }
 
 fn attr<'a>(node: &roxmltree::Node<'a, '_>, name: &str) -> Result<&'a str, String> {
-    node.attribute(name).ok_or_else(|| format!("<loop:{}> has no '{name}' attribute", node.tag_name().name()))
+    node.attribute(name).ok_or_else(|| {
+        format!(
+            "<loop:{}> has no '{name}' attribute",
+            node.tag_name().name()
+        )
+    })
 }
 
 fn number(s: &str) -> Result<f64, String> {
@@ -185,7 +245,13 @@ fn number(s: &str) -> Result<f64, String> {
 }
 
 fn triple(node: &roxmltree::Node, name: &str, default: [f64; 3]) -> Result<[f64; 3], String> {
-    let Some(s) = node.attribute(name) else { return Ok(default) };
-    let v: Vec<f64> = s.split_whitespace().map(number).collect::<Result<_, _>>().map_err(|m| format!("{name}: {m}"))?;
+    let Some(s) = node.attribute(name) else {
+        return Ok(default);
+    };
+    let v: Vec<f64> = s
+        .split_whitespace()
+        .map(number)
+        .collect::<Result<_, _>>()
+        .map_err(|m| format!("{name}: {m}"))?;
     <[f64; 3]>::try_from(v).map_err(|_| format!("{name}=\"{s}\" must have three numbers"))
 }

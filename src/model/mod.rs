@@ -24,13 +24,21 @@ pub struct ModelError {
 
 impl ModelError {
     pub fn new(source: String, line: u32, message: String) -> Self {
-        ModelError { source, line, message }
+        ModelError {
+            source,
+            line,
+            message,
+        }
     }
 }
 
 impl fmt::Display for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.line > 0 { write!(f, "{}:{}: {}", self.source, self.line, self.message) } else { write!(f, "{}: {}", self.source, self.message) }
+        if self.line > 0 {
+            write!(f, "{}:{}: {}", self.source, self.line, self.message)
+        } else {
+            write!(f, "{}: {}", self.source, self.message)
+        }
     }
 }
 
@@ -69,13 +77,21 @@ impl<S: Scalar> Model<S> {
 
     /// Builds the model; with `seed`, every quantity carries the derivative with respect to that
     /// parameter (meaningful for `S = Dual`).
-    pub fn build(d: &Description, gravity: [f64; 3], seed: Option<ParamId>) -> Result<Model<S>, ModelError> {
+    pub fn build(
+        d: &Description,
+        gravity: [f64; 3],
+        seed: Option<ParamId>,
+    ) -> Result<Model<S>, ModelError> {
         let topology = Topology::new(d);
         let n = topology.n();
         let origin = |ji: usize| -> Transform<S> {
             let j = &d.joints[ji];
             let p = |kind: usize, v: f64| {
-                if seed == Some(ParamId::Origin { joint: ji, kind }) { S::seeded(v) } else { S::from_f64(v) }
+                if seed == Some(ParamId::Origin { joint: ji, kind }) {
+                    S::seeded(v)
+                } else {
+                    S::from_f64(v)
+                }
             };
             Transform {
                 rot: rpy(p(3, j.rpy[0]), p(4, j.rpy[1]), p(5, j.rpy[2])),
@@ -85,7 +101,14 @@ impl<S: Scalar> Model<S> {
         let link_frame: Vec<(usize, Transform<S>)> = topology
             .link_body
             .iter()
-            .map(|(body, chain)| (*body, chain.iter().fold(Transform::identity(), |x, &ji| x.compose(&origin(ji)))))
+            .map(|(body, chain)| {
+                (
+                    *body,
+                    chain
+                        .iter()
+                        .fold(Transform::identity(), |x, &ji| x.compose(&origin(ji))),
+                )
+            })
             .collect();
 
         let mut kind = vec![JointType::Fixed];
@@ -105,10 +128,18 @@ impl<S: Scalar> Model<S> {
         for (l, link) in d.links.iter().enumerate() {
             let Some(i) = &link.inertial else { continue };
             let p = |kind: usize, v: f64| {
-                if seed == Some(ParamId::Inertial { link: l, kind }) { S::seeded(v) } else { S::from_f64(v) }
+                if seed == Some(ParamId::Inertial { link: l, kind }) {
+                    S::seeded(v)
+                } else {
+                    S::from_f64(v)
+                }
             };
             let [xx, xy, xz, yy, yz, zz] = [4, 5, 6, 7, 8, 9].map(|k| p(k, i.inertia[k - 4]));
-            let r = rpy(S::from_f64(i.rpy[0]), S::from_f64(i.rpy[1]), S::from_f64(i.rpy[2]));
+            let r = rpy(
+                S::from_f64(i.rpy[0]),
+                S::from_f64(i.rpy[1]),
+                S::from_f64(i.rpy[2]),
+            );
             let i_com = r * M3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz) * r.transpose();
             let c = V3::new(p(1, i.xyz[0]), p(2, i.xyz[1]), p(3, i.xyz[2]));
             let own = Inertia::from_com(p(0, i.mass), &c, &i_com);
@@ -135,15 +166,25 @@ impl<S: Scalar> Model<S> {
     pub fn joint_transform(&self, i: usize, q: S) -> Transform<S> {
         let x = &self.x_tree[i];
         match self.kind[i] {
-            JointType::Revolute => Transform { rot: x.rot * axis_angle(&self.axis[i], q), pos: x.pos },
-            JointType::Prismatic => Transform { rot: x.rot, pos: x.pos + x.rot * (self.axis[i] * q) },
+            JointType::Revolute => Transform {
+                rot: x.rot * axis_angle(&self.axis[i], q),
+                pos: x.pos,
+            },
+            JointType::Prismatic => Transform {
+                rot: x.rot,
+                pos: x.pos + x.rot * (self.axis[i] * q),
+            },
             JointType::Fixed => *x,
         }
     }
 
     /// Tree index of the joint named `name`.
     pub fn joint_index(&self, name: &str) -> Option<usize> {
-        self.joint_names.iter().skip(1).position(|n| n == name).map(|i| i + 1)
+        self.joint_names
+            .iter()
+            .skip(1)
+            .position(|n| n == name)
+            .map(|i| i + 1)
     }
 }
 
@@ -156,7 +197,8 @@ impl Model<f64> {
 
     pub fn with_gravity(d: &Description, gravity: [f64; 3]) -> Result<Model<f64>, ModelError> {
         let mut m = Model::build(d, gravity, None)?;
-        crate::closure::check_mobility(&mut m).map_err(|msg| ModelError::new(d.source.clone(), 0, msg))?;
+        crate::closure::check_mobility(&mut m)
+            .map_err(|msg| ModelError::new(d.source.clone(), 0, msg))?;
         Ok(m)
     }
 }

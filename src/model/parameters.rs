@@ -16,8 +16,17 @@ use std::fmt;
 
 use super::urdf::Description;
 
-pub const INERTIAL_KINDS: [&str; 10] = ["mass", "com_x", "com_y", "com_z", "ixx", "ixy", "ixz", "iyy", "iyz", "izz"];
-pub const ORIGIN_KINDS: [&str; 6] = ["origin_x", "origin_y", "origin_z", "origin_roll", "origin_pitch", "origin_yaw"];
+pub const INERTIAL_KINDS: [&str; 10] = [
+    "mass", "com_x", "com_y", "com_z", "ixx", "ixy", "ixz", "iyy", "iyz", "izz",
+];
+pub const ORIGIN_KINDS: [&str; 6] = [
+    "origin_x",
+    "origin_y",
+    "origin_z",
+    "origin_roll",
+    "origin_pitch",
+    "origin_yaw",
+];
 
 /// A parameter of the description: indices into [`INERTIAL_KINDS`] / [`ORIGIN_KINDS`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -34,8 +43,13 @@ impl ParamId {
     /// Every parameter of the description: the inertial ones of each link that has an
     /// `<inertial>` (masses first, in link order), then the origins of every joint.
     pub fn all(d: &Description) -> Vec<ParamId> {
-        let links: Vec<usize> = (0..d.links.len()).filter(|&l| d.links[l].inertial.is_some()).collect();
-        let mut out: Vec<ParamId> = links.iter().map(|&link| ParamId::Inertial { link, kind: 0 }).collect();
+        let links: Vec<usize> = (0..d.links.len())
+            .filter(|&l| d.links[l].inertial.is_some())
+            .collect();
+        let mut out: Vec<ParamId> = links
+            .iter()
+            .map(|&link| ParamId::Inertial { link, kind: 0 })
+            .collect();
         for &link in &links {
             out.extend((1..INERTIAL_KINDS.len()).map(|kind| ParamId::Inertial { link, kind }));
         }
@@ -54,18 +68,24 @@ impl ParamId {
     }
 
     pub fn parse(d: &Description, name: &str) -> Result<ParamId, String> {
-        let (owner, kind) = name
-            .rsplit_once('/')
-            .ok_or_else(|| format!("parameter '{name}' is not of the form <link>/<kind> or <joint>/<kind>"))?;
+        let (owner, kind) = name.rsplit_once('/').ok_or_else(|| {
+            format!("parameter '{name}' is not of the form <link>/<kind> or <joint>/<kind>")
+        })?;
         if let Some(k) = INERTIAL_KINDS.iter().position(|&s| s == kind) {
-            let link = d.link(owner).ok_or_else(|| format!("parameter '{name}': no link named '{owner}'"))?;
+            let link = d
+                .link(owner)
+                .ok_or_else(|| format!("parameter '{name}': no link named '{owner}'"))?;
             if d.links[link].inertial.is_none() {
-                return Err(format!("parameter '{name}': link '{owner}' has no <inertial>"));
+                return Err(format!(
+                    "parameter '{name}': link '{owner}' has no <inertial>"
+                ));
             }
             return Ok(ParamId::Inertial { link, kind: k });
         }
         if let Some(k) = ORIGIN_KINDS.iter().position(|&s| s == kind) {
-            let joint = d.joint(owner).ok_or_else(|| format!("parameter '{name}': no joint named '{owner}'"))?;
+            let joint = d
+                .joint(owner)
+                .ok_or_else(|| format!("parameter '{name}': no joint named '{owner}'"))?;
             return Ok(ParamId::Origin { joint, kind: k });
         }
         Err(format!(
@@ -95,7 +115,10 @@ impl ParamId {
     pub fn value(&self, d: &Description) -> f64 {
         match *self {
             ParamId::Inertial { link, kind } => {
-                let i = d.links[link].inertial.as_ref().expect("parsed: link has <inertial>");
+                let i = d.links[link]
+                    .inertial
+                    .as_ref()
+                    .expect("parsed: link has <inertial>");
                 match kind {
                     0 => i.mass,
                     1..=3 => i.xyz[kind - 1],
@@ -104,7 +127,11 @@ impl ParamId {
             }
             ParamId::Origin { joint, kind } => {
                 let j = &d.joints[joint];
-                if kind < 3 { j.xyz[kind] } else { j.rpy[kind - 3] }
+                if kind < 3 {
+                    j.xyz[kind]
+                } else {
+                    j.rpy[kind - 3]
+                }
             }
         }
     }
@@ -115,7 +142,10 @@ impl ParamId {
         let mut d = d.clone();
         match *self {
             ParamId::Inertial { link, kind } => {
-                let i = d.links[link].inertial.as_mut().expect("parsed: link has <inertial>");
+                let i = d.links[link]
+                    .inertial
+                    .as_mut()
+                    .expect("parsed: link has <inertial>");
                 match kind {
                     0 => i.mass = v,
                     1..=3 => i.xyz[kind - 1] = v,
@@ -124,7 +154,11 @@ impl ParamId {
             }
             ParamId::Origin { joint, kind } => {
                 let j = &mut d.joints[joint];
-                if kind < 3 { j.xyz[kind] = v } else { j.rpy[kind - 3] = v }
+                if kind < 3 {
+                    j.xyz[kind] = v
+                } else {
+                    j.rpy[kind - 3] = v
+                }
             }
         }
         d
@@ -136,8 +170,12 @@ struct Named<'a>(&'a ParamId, &'a Description);
 impl fmt::Display for Named<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self.0 {
-            ParamId::Inertial { link, kind } => write!(f, "{}/{}", self.1.links[link].name, INERTIAL_KINDS[kind]),
-            ParamId::Origin { joint, kind } => write!(f, "{}/{}", self.1.joints[joint].name, ORIGIN_KINDS[kind]),
+            ParamId::Inertial { link, kind } => {
+                write!(f, "{}/{}", self.1.links[link].name, INERTIAL_KINDS[kind])
+            }
+            ParamId::Origin { joint, kind } => {
+                write!(f, "{}/{}", self.1.joints[joint].name, ORIGIN_KINDS[kind])
+            }
         }
     }
 }

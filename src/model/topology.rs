@@ -24,8 +24,15 @@ pub struct Topology {
 
 impl Topology {
     pub fn new(d: &Description) -> Topology {
-        let root = (0..d.links.len()).find(|&l| d.joints.iter().all(|j| j.child != l)).expect("validated: one root");
-        let mut t = Topology { root, father: vec![0], joint: vec![usize::MAX], link_body: vec![(0, Vec::new()); d.links.len()] };
+        let root = (0..d.links.len())
+            .find(|&l| d.joints.iter().all(|j| j.child != l))
+            .expect("validated: one root");
+        let mut t = Topology {
+            root,
+            father: vec![0],
+            joint: vec![usize::MAX],
+            link_body: vec![(0, Vec::new()); d.links.len()],
+        };
         t.walk(d, root, 0, Vec::new());
         t
     }
@@ -37,7 +44,12 @@ impl Topology {
 
     fn walk(&mut self, d: &Description, link: usize, body: usize, chain: Vec<usize>) {
         self.link_body[link] = (body, chain.clone());
-        for (ji, j) in d.joints.iter().enumerate().filter(|(_, j)| j.parent == link) {
+        for (ji, j) in d
+            .joints
+            .iter()
+            .enumerate()
+            .filter(|(_, j)| j.parent == link)
+        {
             if j.kind == JointType::Fixed {
                 let mut c = chain.clone();
                 c.push(ji);

@@ -18,7 +18,10 @@ use crate::spatial::N_INERTIAL;
 
 enum Method {
     /// Link `body` and ∂π_body/∂p.
-    Regressor { body: usize, dpi: [f64; N_INERTIAL] },
+    Regressor {
+        body: usize,
+        dpi: [f64; N_INERTIAL],
+    },
     Forward(Box<ForwardMode>),
 }
 
@@ -46,7 +49,11 @@ pub struct TorqueSensitivity {
 }
 
 impl TorqueSensitivity {
-    pub fn new(d: &Description, model: &Model<f64>, params: &[ParamId]) -> Result<Self, ModelError> {
+    pub fn new(
+        d: &Description,
+        model: &Model<f64>,
+        params: &[ParamId],
+    ) -> Result<Self, ModelError> {
         let g = [model.gravity.x, model.gravity.y, model.gravity.z];
         let (n, na) = (model.n(), model.closure.n_actuated());
         let mut methods = Vec::new();
@@ -66,20 +73,41 @@ impl TorqueSensitivity {
                         ws: Workspace::new(&seeded),
                         cws: ClosureWorkspace::new(&seeded),
                         model: seeded,
-                        qa: model.closure.actuated.iter().map(|&j| Dual::from_f64(q_ref[j - 1])).collect(),
+                        qa: model
+                            .closure
+                            .actuated
+                            .iter()
+                            .map(|&j| Dual::from_f64(q_ref[j - 1]))
+                            .collect(),
                         qda: vec![Dual::default(); na],
                         qdda: vec![Dual::default(); na],
                         tau: vec![Dual::default(); n],
                         tau_c: vec![Dual::default(); na],
                     };
                     // A parameter that would open a loop has no torque sensitivity: say so now.
-                    solve(&f.model, &mut f.cws, &mut f.ws, &f.qa, &f.qda, &f.qdda, Guess::Exact(&q_ref))
-                        .map_err(|e| ModelError::new(d.source.clone(), 0, format!("parameter '{}': {e}", p.name(d))))?;
+                    solve(
+                        &f.model,
+                        &mut f.cws,
+                        &mut f.ws,
+                        &f.qa,
+                        &f.qda,
+                        &f.qdda,
+                        Guess::Exact(&q_ref),
+                    )
+                    .map_err(|e| {
+                        ModelError::new(
+                            d.source.clone(),
+                            0,
+                            format!("parameter '{}': {e}", p.name(d)),
+                        )
+                    })?;
                     Method::Forward(Box::new(f))
                 }
             });
         }
-        let uses_regressor = methods.iter().any(|m| matches!(m, Method::Regressor { .. }));
+        let uses_regressor = methods
+            .iter()
+            .any(|m| matches!(m, Method::Regressor { .. }));
         Ok(TorqueSensitivity {
             params: params.to_vec(),
             methods,
@@ -91,9 +119,25 @@ impl TorqueSensitivity {
     }
 
     /// η at the closed-chain state in `cws` (solved for `qa`, `qda`, `qdda` just before).
-    pub fn compute(&mut self, model: &Model<f64>, ws: &mut Workspace<f64>, cws: &ClosureWorkspace<f64>, qa: &[f64], qda: &[f64], qdda: &[f64]) -> Result<(), ClosureError> {
+    pub fn compute(
+        &mut self,
+        model: &Model<f64>,
+        ws: &mut Workspace<f64>,
+        cws: &ClosureWorkspace<f64>,
+        qa: &[f64],
+        qda: &[f64],
+        qdda: &[f64],
+    ) -> Result<(), ClosureError> {
         if self.uses_regressor {
-            regressor(model, ws, &cws.q, &cws.qd, &cws.qdd, &model.gravity, &mut self.y);
+            regressor(
+                model,
+                ws,
+                &cws.q,
+                &cws.qd,
+                &cws.qdd,
+                &model.gravity,
+                &mut self.y,
+            );
         }
         let n = model.n();
         for (k, method) in self.methods.iter_mut().enumerate() {
@@ -126,8 +170,24 @@ impl TorqueSensitivity {
                             *x = Dual::from_f64(*v);
                         }
                     }
-                    solve(&f.model, &mut f.cws, &mut f.ws, &f.qa, &f.qda, &f.qdda, Guess::Exact(&cws.q))?;
-                    rnea(&f.model, &mut f.ws, &f.cws.q, &f.cws.qd, &f.cws.qdd, &f.model.gravity, &mut f.tau);
+                    solve(
+                        &f.model,
+                        &mut f.cws,
+                        &mut f.ws,
+                        &f.qa,
+                        &f.qda,
+                        &f.qdda,
+                        Guess::Exact(&cws.q),
+                    )?;
+                    rnea(
+                        &f.model,
+                        &mut f.ws,
+                        &f.cws.q,
+                        &f.cws.qd,
+                        &f.cws.qdd,
+                        &f.model.gravity,
+                        &mut f.tau,
+                    );
                     project(&f.cws.w, &f.tau, &mut f.tau_c);
                     for i in 0..n {
                         self.eta_tree[(i, k)] = f.tau[i].eps;

@@ -10,7 +10,9 @@ use loopdyn::pipeline::Pipeline;
 pub const G: f64 = 9.81;
 
 pub fn urdf(name: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf").join(name)
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("urdf")
+        .join(name)
 }
 
 pub fn description(name: &str) -> Description {
@@ -19,7 +21,11 @@ pub fn description(name: &str) -> Description {
 
 pub fn pipeline(name: &str, params: &[&str]) -> Pipeline {
     let d = description(name);
-    let ids = ParamId::parse_list(&d, &params.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+    let ids = ParamId::parse_list(
+        &d,
+        &params.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+    )
+    .unwrap();
     Pipeline::new(d, [0.0, 0.0, -G], &ids).unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -46,13 +52,23 @@ impl Rng {
 pub fn derivative(f: &mut dyn FnMut(f64) -> Vec<f64>, x: f64, h: f64) -> Vec<f64> {
     let mut central = |h: f64| {
         let (a, b) = (f(x + h), f(x - h));
-        a.iter().zip(&b).map(|(a, b)| (a - b) / (2.0 * h)).collect::<Vec<f64>>()
+        a.iter()
+            .zip(&b)
+            .map(|(a, b)| (a - b) / (2.0 * h))
+            .collect::<Vec<f64>>()
     };
     let d1 = central(h);
     let d2 = central(h / 2.0);
-    d1.iter().zip(&d2).map(|(a, b)| (4.0 * b - a) / 3.0).collect()
+    d1.iter()
+        .zip(&d2)
+        .map(|(a, b)| (4.0 * b - a) / 3.0)
+        .collect()
 }
 
 pub fn assert_close(what: &str, got: f64, want: f64, tol: f64) {
-    assert!((got - want).abs() <= tol, "{what}: got {got:.15e}, want {want:.15e} (|diff| {:.3e} > {tol:.1e})", (got - want).abs());
+    assert!(
+        (got - want).abs() <= tol,
+        "{what}: got {got:.15e}, want {want:.15e} (|diff| {:.3e} > {tol:.1e})",
+        (got - want).abs()
+    );
 }
