@@ -21,6 +21,7 @@ pub mod dynamics;
 pub mod io;
 pub mod linalg;
 pub mod model;
+pub mod node;
 pub mod pipeline;
 pub mod scalar;
 pub mod sensitivity;

@@ -1,0 +1,3 @@
+# diagnostic_msgs/msg/KeyValue (mirrored by src/node/messages.rs)
+string key
+string value

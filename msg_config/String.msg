@@ -1,0 +1,2 @@
+# std_msgs/msg/String (mirrored by src/node/messages.rs)
+string data

@@ -1,0 +1,9 @@
+//! Everything ROS: arguments, parameters, names, messages, and the node itself. The math is in
+//! the rest of the crate; [`processor`] maps one JointState onto it without any DDS.
+
+pub mod args;
+pub mod estimator;
+pub mod messages;
+pub mod names;
+pub mod params;
+pub mod processor;

@@ -1,0 +1,216 @@
+//! One JointState in, every output message's values out — no DDS here, so the node and the bag
+//! tool run exactly the same code. Messages are preallocated and refilled in place.
+
+use std::collections::HashMap;
+
+use super::estimator::{AccelerationSource, Estimator, Step};
+use super::messages::{Header, JointState};
+use crate::model::{ModelError, ParamId};
+use crate::pipeline::Pipeline;
+use crate::sensitivity::TorqueSensitivity;
+
+/// Why an input message produced nothing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Reject {
+    LengthMismatch,
+    DuplicateJoint,
+    MissingJoint,
+    NonFinite,
+    NonIncreasingStamp,
+    LoopNotClosed,
+    NonFiniteResult,
+}
+
+impl Reject {
+    pub const ALL: [Reject; 7] = [
+        Reject::LengthMismatch,
+        Reject::DuplicateJoint,
+        Reject::MissingJoint,
+        Reject::NonFinite,
+        Reject::NonIncreasingStamp,
+        Reject::LoopNotClosed,
+        Reject::NonFiniteResult,
+    ];
+
+    /// The key used in logs and on `/diagnostics` (`rejected_<key>`).
+    pub fn key(&self) -> &'static str {
+        match self {
+            Reject::LengthMismatch => "length_mismatch",
+            Reject::DuplicateJoint => "duplicate_joint",
+            Reject::MissingJoint => "missing_joint",
+            Reject::NonFinite => "non_finite",
+            Reject::NonIncreasingStamp => "non_increasing_stamp",
+            Reject::LoopNotClosed => "loop_not_closed",
+            Reject::NonFiniteResult => "non_finite_result",
+        }
+    }
+
+    pub fn index(&self) -> usize {
+        Reject::ALL.iter().position(|r| r == self).expect("listed")
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    Published,
+    Primed,
+}
+
+/// A passive joint given in the input further than this from the loop solution is reported.
+pub const PASSIVE_TOLERANCE: f64 = 1e-3;
+
+pub struct Processor {
+    pub pipeline: Pipeline,
+    pub estimator: Estimator,
+    /// Tree index of every tree joint, by name.
+    slot: HashMap<String, usize>,
+    /// Per tree joint: its index in the current message, or `usize::MAX`.
+    found: Vec<usize>,
+    qa: Vec<f64>,
+    qda: Vec<f64>,
+    /// Passive positions given with the last two messages (tree order, NaN = not given).
+    passive_given: [Vec<f64>; 2],
+    headers: [Header; 2],
+    pub torques: JointState,
+    pub tree: JointState,
+    /// One message per sensitivity parameter, in `pipeline.sensitivity.params` order.
+    pub sensitivity: Vec<JointState>,
+    /// Largest distance of a given passive position from the solution, last published sample.
+    pub passive_deviation: f64,
+    /// The reason of the last [`Reject::LoopNotClosed`].
+    pub last_error: String,
+}
+
+impl Processor {
+    pub fn new(pipeline: Pipeline, source: AccelerationSource) -> Self {
+        let m = &pipeline.model;
+        let n = m.n();
+        let na = m.closure.n_actuated();
+        let actuated: Vec<String> = m.closure.actuated.iter().map(|&i| m.joint_names[i].clone()).collect();
+        let slot = (1..=n).map(|i| (m.joint_names[i].clone(), i)).collect();
+        let torques = JointState { name: actuated.clone(), position: vec![0.0; na], velocity: vec![0.0; na], effort: vec![0.0; na], ..Default::default() };
+        let tree = JointState { name: m.joint_names[1..].to_vec(), position: vec![0.0; n], velocity: vec![0.0; n], effort: vec![0.0; n], ..Default::default() };
+        let mut p = Processor {
+            estimator: Estimator::new(na, source),
+            slot,
+            found: vec![usize::MAX; n + 1],
+            qa: vec![0.0; na],
+            qda: vec![0.0; na],
+            passive_given: [vec![f64::NAN; n], vec![f64::NAN; n]],
+            headers: [Header::default(), Header::default()],
+            torques,
+            tree,
+            sensitivity: Vec::new(),
+            passive_deviation: 0.0,
+            last_error: String::new(),
+            pipeline,
+        };
+        p.size_sensitivity();
+        p
+    }
+
+    fn size_sensitivity(&mut self) {
+        let na = self.torques.name.len();
+        let template = JointState { name: self.torques.name.clone(), effort: vec![0.0; na], ..Default::default() };
+        self.sensitivity = vec![template; self.pipeline.sensitivity.params.len()];
+    }
+
+    /// Changes the torque-sensitivity parameters (at run time: allocates, once).
+    pub fn set_parameters(&mut self, params: &[ParamId]) -> Result<(), ModelError> {
+        self.pipeline.sensitivity = TorqueSensitivity::new(&self.pipeline.description, &self.pipeline.model, params)?;
+        self.size_sensitivity();
+        Ok(())
+    }
+
+    pub fn set_acceleration_source(&mut self, source: AccelerationSource) {
+        self.estimator.source = source;
+        self.estimator.reset();
+    }
+
+    /// Forgets the stream (the next sample primes the estimator again).
+    pub fn restart(&mut self) {
+        self.estimator.reset();
+        self.pipeline.cws.reset();
+    }
+
+    pub fn process(&mut self, msg: &JointState) -> Result<Outcome, Reject> {
+        let n_names = msg.name.len();
+        if msg.position.len() != n_names || !(msg.velocity.is_empty() || msg.velocity.len() == n_names) || !(msg.effort.is_empty() || msg.effort.len() == n_names) {
+            return Err(Reject::LengthMismatch);
+        }
+        self.found.fill(usize::MAX);
+        for (k, name) in msg.name.iter().enumerate() {
+            if let Some(&i) = self.slot.get(name.as_str()) {
+                if self.found[i] != usize::MAX {
+                    return Err(Reject::DuplicateJoint);
+                }
+                if !msg.position[k].is_finite() || msg.velocity.get(k).is_some_and(|v| !v.is_finite()) {
+                    return Err(Reject::NonFinite);
+                }
+                self.found[i] = k;
+            }
+        }
+        let has_qd = !msg.velocity.is_empty();
+        let c = &self.pipeline.model.closure;
+        for (a, &i) in c.actuated.iter().enumerate() {
+            let k = self.found[i];
+            if k == usize::MAX {
+                return Err(Reject::MissingJoint);
+            }
+            self.qa[a] = msg.position[k];
+            self.qda[a] = if has_qd { msg.velocity[k] } else { 0.0 };
+        }
+        let t = msg.header.stamp.seconds();
+        let step = self.estimator.push(t, &self.qa, if has_qd { Some(&self.qda) } else { None });
+        if step == Step::NotIncreasing {
+            return Err(Reject::NonIncreasingStamp);
+        }
+        // Keep the header and passive positions of this sample for a lagged publication.
+        self.headers.swap(0, 1);
+        self.headers[0].stamp = msg.header.stamp;
+        self.headers[0].frame_id.clone_from(&msg.header.frame_id);
+        self.passive_given.swap(0, 1);
+        for i in 1..self.found.len() {
+            let k = self.found[i];
+            self.passive_given[0][i - 1] = if k == usize::MAX || c.actuated.contains(&i) { f64::NAN } else { msg.position[k] };
+        }
+        let Step::Ready { lag } = step else { return Ok(Outcome::Primed) };
+
+        let e = &self.estimator;
+        if let Err(err) = self.pipeline.step(&e.q, &e.qd, &e.qdd) {
+            self.last_error = err.to_string();
+            // The next sample must not be predicted from a state that did not close.
+            self.pipeline.cws.reset();
+            return Err(Reject::LoopNotClosed);
+        }
+        let p = &self.pipeline;
+        let finite = p.tau_c.iter().chain(&p.tau_tree).chain(&p.cws.q).chain(&p.cws.qd).all(|v| v.is_finite())
+            && p.sensitivity.eta.iter().all(|v| v.is_finite());
+        if !finite {
+            return Err(Reject::NonFiniteResult);
+        }
+        let header = &self.headers[lag];
+        for m in std::iter::once(&mut self.torques).chain(std::iter::once(&mut self.tree)).chain(self.sensitivity.iter_mut()) {
+            m.header.stamp = header.stamp;
+            m.header.frame_id.clone_from(&header.frame_id);
+        }
+        self.torques.position.copy_from_slice(&e.q);
+        self.torques.velocity.copy_from_slice(&e.qd);
+        self.torques.effort.copy_from_slice(&p.tau_c);
+        self.tree.position.copy_from_slice(&p.cws.q);
+        self.tree.velocity.copy_from_slice(&p.cws.qd);
+        self.tree.effort.copy_from_slice(&p.tau_tree);
+        for (k, m) in self.sensitivity.iter_mut().enumerate() {
+            for (a, v) in m.effort.iter_mut().enumerate() {
+                *v = p.sensitivity.eta[(a, k)];
+            }
+        }
+        self.passive_deviation = 0.0;
+        for (i, &given) in self.passive_given[lag].iter().enumerate() {
+            if given.is_finite() {
+                self.passive_deviation = self.passive_deviation.max(p.deviation(i + 1, given));
+            }
+        }
+        Ok(Outcome::Published)
+    }
+}
