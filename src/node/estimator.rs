@@ -166,7 +166,7 @@ mod tests {
 
     fn run(source: AccelerationSource, with_qd: bool) -> Vec<(f64, f64, f64, f64)> {
         // q = sin t sampled unevenly.
-        let ts = [0.0, 0.011, 0.019, 0.03, 0.042, 0.05, 0.061];
+        let ts: [f64; 7] = [0.0, 0.011, 0.019, 0.03, 0.042, 0.05, 0.061];
         let mut e = Estimator::new(1, source);
         let mut out = Vec::new();
         for (k, &t) in ts.iter().enumerate() {

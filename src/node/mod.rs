@@ -2,8 +2,10 @@
 //! the rest of the crate; [`processor`] maps one JointState onto it without any DDS.
 
 pub mod args;
+pub mod diagnostics;
 pub mod estimator;
 pub mod messages;
 pub mod names;
 pub mod params;
 pub mod processor;
+pub mod ros;

@@ -1,0 +1,97 @@
+//! What the node counts, and its `/diagnostics` message.
+
+use super::messages::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
+use super::processor::Reject;
+
+const WINDOW: usize = 4096;
+
+/// Counters since start-up, and processing times of the last [`WINDOW`] messages.
+#[derive(Clone, Debug)]
+pub struct Stats {
+    pub received: u64,
+    pub published: u64,
+    pub primed: u64,
+    pub rejected: [u64; Reject::ALL.len()],
+    /// Messages that arrived before any robot model was loaded.
+    pub rejected_no_model: u64,
+    pub passive_mismatch: u64,
+    pub restarts: u64,
+    /// Largest loop-closure residual of any published sample (m or rad).
+    pub worst_residual: f64,
+    times_ns: Vec<u64>,
+    next: usize,
+    scratch: Vec<u64>,
+}
+
+impl Default for Stats {
+    fn default() -> Self {
+        Stats {
+            received: 0,
+            published: 0,
+            primed: 0,
+            rejected: [0; Reject::ALL.len()],
+            rejected_no_model: 0,
+            passive_mismatch: 0,
+            restarts: 0,
+            worst_residual: 0.0,
+            times_ns: Vec::with_capacity(WINDOW),
+            next: 0,
+            scratch: Vec::with_capacity(WINDOW),
+        }
+    }
+}
+
+impl Stats {
+    pub fn record_time(&mut self, ns: u64) {
+        if self.times_ns.len() < WINDOW {
+            self.times_ns.push(ns);
+        } else {
+            self.times_ns[self.next] = ns;
+        }
+        self.next = (self.next + 1) % WINDOW;
+    }
+
+    pub fn rejected_total(&self) -> u64 {
+        self.rejected.iter().sum::<u64>() + self.rejected_no_model
+    }
+
+    /// (p50, p99) of the processing times in microseconds.
+    pub fn percentiles(&mut self) -> (f64, f64) {
+        if self.times_ns.is_empty() {
+            return (0.0, 0.0);
+        }
+        self.scratch.clear();
+        self.scratch.extend_from_slice(&self.times_ns);
+        self.scratch.sort_unstable();
+        let at = |p: f64| self.scratch[((self.scratch.len() - 1) as f64 * p).round() as usize] as f64 / 1e3;
+        (at(0.5), at(0.99))
+    }
+
+    pub fn message(&mut self, stamp: Time, node: &str, robot: &str, state: &str) -> DiagnosticArray {
+        let (p50, p99) = self.percentiles();
+        let mut values = vec![
+            kv("messages_received", self.received),
+            kv("messages_published", self.published),
+            kv("messages_priming", self.primed),
+            kv("messages_rejected", self.rejected_total()),
+        ];
+        for r in Reject::ALL {
+            values.push(kv(&format!("rejected_{}", r.key()), self.rejected[r.index()]));
+        }
+        values.push(kv("rejected_no_model", self.rejected_no_model));
+        values.push(kv("passive_mismatch", self.passive_mismatch));
+        values.push(kv("stream_restarts", self.restarts));
+        values.push(KeyValue { key: "processing_time_p50_us".into(), value: format!("{p50:.1}") });
+        values.push(KeyValue { key: "processing_time_p99_us".into(), value: format!("{p99:.1}") });
+        values.push(KeyValue { key: "worst_loop_closure_residual".into(), value: format!("{:.3e}", self.worst_residual) });
+        let level = if state != "ok" { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
+        DiagnosticArray {
+            header: Header { stamp, frame_id: String::new() },
+            status: vec![DiagnosticStatus { level, name: format!("{node}: inverse dynamics"), message: state.to_string(), hardware_id: robot.to_string(), values }],
+        }
+    }
+}
+
+fn kv(key: &str, v: u64) -> KeyValue {
+    KeyValue { key: key.to_string(), value: v.to_string() }
+}

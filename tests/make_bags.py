@@ -1,0 +1,145 @@
+#!/usr/bin/env python3
+"""Writes the test bags (rosbag2, MCAP) deterministically with rosbags:
+
+  traj17_all       the paper's trajectory 17 (q1 = t, q2 = pi/2 + 2t, q4 = t) at 1 kHz for 2 s,
+                   all five joints (passive ones from eq. 8), names in a shuffled order
+  traj17_actuated  the same with only the actuated joints 1, 2, 4
+  smooth           a smooth trajectory with nonzero accelerations, 1 kHz, 2 s, velocities given
+  bad              the smooth trajectory at 200 Hz with bad messages interleaved (see BAD)
+
+usage: make_bags.py OUTDIR
+"""
+
+import math
+import pathlib
+import sys
+
+import numpy as np
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+TS = get_typestore(Stores.ROS2_JAZZY)
+JointState = TS.types["sensor_msgs/msg/JointState"]
+Header = TS.types["std_msgs/msg/Header"]
+Time = TS.types["builtin_interfaces/msg/Time"]
+T0 = 100.0  # stamps start here (seconds)
+
+
+def traj17(t):
+    q = {"joint1": t, "joint2": math.pi / 2 + 2 * t, "joint4": t}
+    dq = {"joint1": 1.0, "joint2": 2.0, "joint4": 1.0}
+    q["joint3"] = 2 * math.pi - q["joint2"] + q["joint4"]
+    q["joint5"] = q["joint2"] - q["joint4"]
+    dq["joint3"] = -dq["joint2"] + dq["joint4"]
+    dq["joint5"] = dq["joint2"] - dq["joint4"]
+    ddq = {k: 0.0 for k in q}
+    return q, dq, ddq
+
+
+def smooth(t):
+    q = {"joint1": 0.3 * math.sin(t), "joint2": 1.2 + 0.4 * math.sin(1.3 * t), "joint4": 0.2 * math.cos(0.7 * t)}
+    dq = {"joint1": 0.3 * math.cos(t), "joint2": 0.52 * math.cos(1.3 * t), "joint4": -0.14 * math.sin(0.7 * t)}
+    ddq = {"joint1": -0.3 * math.sin(t), "joint2": -0.676 * math.sin(1.3 * t), "joint4": -0.098 * math.cos(0.7 * t)}
+    return q, dq, ddq
+
+
+def stamp(t):
+    ns = int(round((T0 + t) * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def joint_state(t, names, q, dq, velocity=True, frame="arm"):
+    return JointState(
+        header=Header(stamp=stamp(t), frame_id=frame),
+        name=list(names),
+        position=np.array([q[n] for n in names], dtype=np.float64),
+        velocity=np.array([dq[n] for n in names] if velocity else [], dtype=np.float64),
+        effort=np.array([], dtype=np.float64),
+    )
+
+
+# The bad messages of the `bad` bag: (reason key on /diagnostics, builder) inserted after
+# every 20th good message, cycling through the list.
+def _bad_builders():
+    names = ["joint1", "joint2", "joint4"]
+
+    def nan(t, q, dq):
+        m = joint_state(t, names, q, dq)
+        m.position[1] = float("nan")
+        return m
+
+    def inf_velocity(t, q, dq):
+        m = joint_state(t, names, q, dq)
+        m.velocity[0] = float("inf")
+        return m
+
+    def short(t, q, dq):
+        m = joint_state(t, names, q, dq)
+        m.position = m.position[:2]
+        return m
+
+    def missing(t, q, dq):
+        return joint_state(t, ["joint1", "joint2"], q, dq)
+
+    def duplicate(t, q, dq):
+        return joint_state(t, ["joint1", "joint2", "joint4", "joint2"], q, dq)
+
+    return [("non_finite", nan), ("non_finite", inf_velocity), ("length_mismatch", short), ("missing_joint", missing), ("duplicate_joint", duplicate)]
+
+
+BAD = _bad_builders()
+
+
+def write(path, messages):
+    path = pathlib.Path(path)
+    if path.exists():
+        for f in path.iterdir():
+            f.unlink()
+        path.rmdir()
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conn = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=TS)
+        for t_rec, msg in messages:
+            w.write(conn, int(round((T0 + t_rec) * 1e9)), TS.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
+
+
+def main(out):
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ts = [k / 1000 for k in range(2000)]
+    shuffled = ["joint5", "joint1", "joint3", "joint4", "joint2"]
+    write(out / "traj17_all", [(t, joint_state(t, shuffled, *traj17(t)[:2])) for t in ts])
+    write(out / "traj17_actuated", [(t, joint_state(t, ["joint1", "joint2", "joint4"], *traj17(t)[:2])) for t in ts])
+    write(out / "smooth", [(t, joint_state(t, ["joint4", "joint2", "joint1", "gripper"], {**smooth(t)[0], "gripper": 0.01}, {**smooth(t)[1], "gripper": 0.0})) for t in ts])
+    bad = []
+    names = ["joint1", "joint2", "joint4"]
+    k_bad = 0
+    for k in range(400):
+        t = k / 200
+        q, dq, _ = smooth(t)
+        bad.append((t, joint_state(t, names, q, dq)))
+        if k % 20 == 10:
+            reason, build = BAD[k_bad % len(BAD)]
+            bad.append((t + 1e-4, build(t + 1e-3, q, dq)))
+            k_bad += 1
+        if k % 50 == 25:
+            # a repeated stamp
+            bad.append((t + 2e-4, joint_state(t, names, q, dq)))
+    write(out / "bad", bad)
+
+
+def expected_rejects():
+    """Reject counts the `bad` bag must produce, by reason."""
+    counts = {}
+    k_bad = 0
+    for k in range(400):
+        if k % 20 == 10:
+            reason = BAD[k_bad % len(BAD)][0]
+            counts[reason] = counts.get(reason, 0) + 1
+            k_bad += 1
+        if k % 50 == 25:
+            counts["non_increasing_stamp"] = counts.get("non_increasing_stamp", 0) + 1
+    return counts
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "bags")
