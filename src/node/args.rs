@@ -22,7 +22,9 @@ impl LogLevel {
             "warn" | "warning" => Ok(LogLevel::Warn),
             "error" => Ok(LogLevel::Error),
             "fatal" => Ok(LogLevel::Fatal),
-            _ => Err(format!("log level '{s}' is not one of debug, info, warn, error, fatal")),
+            _ => Err(format!(
+                "log level '{s}' is not one of debug, info, warn, error, fatal"
+            )),
         }
     }
 }
@@ -60,12 +62,27 @@ pub fn yaml_value(v: &serde_yaml::Value) -> Result<ParameterValue, String> {
         Y::String(s) => ParameterValue::String(s.clone()),
         Y::Sequence(items) if items.is_empty() => ParameterValue::StringArray(Vec::new()),
         Y::Sequence(items) => {
-            let vals: Vec<ParameterValue> = items.iter().map(yaml_value).collect::<Result<_, _>>()?;
+            let vals: Vec<ParameterValue> =
+                items.iter().map(yaml_value).collect::<Result<_, _>>()?;
             let all = |f: fn(&ParameterValue) -> bool| vals.iter().all(f);
             if all(|v| matches!(v, ParameterValue::Boolean(_))) {
-                ParameterValue::BooleanArray(vals.iter().map(|v| matches!(v, ParameterValue::Boolean(true))).collect())
+                ParameterValue::BooleanArray(
+                    vals.iter()
+                        .map(|v| matches!(v, ParameterValue::Boolean(true)))
+                        .collect(),
+                )
             } else if all(|v| matches!(v, ParameterValue::Integer(_))) {
-                ParameterValue::IntegerArray(vals.iter().map(|v| if let ParameterValue::Integer(i) = v { *i } else { 0 }).collect())
+                ParameterValue::IntegerArray(
+                    vals.iter()
+                        .map(|v| {
+                            if let ParameterValue::Integer(i) = v {
+                                *i
+                            } else {
+                                0
+                            }
+                        })
+                        .collect(),
+                )
             } else if all(|v| matches!(v, ParameterValue::Integer(_) | ParameterValue::Double(_))) {
                 ParameterValue::DoubleArray(
                     vals.iter()
@@ -77,7 +94,17 @@ pub fn yaml_value(v: &serde_yaml::Value) -> Result<ParameterValue, String> {
                         .collect(),
                 )
             } else if all(|v| matches!(v, ParameterValue::String(_))) {
-                ParameterValue::StringArray(vals.into_iter().map(|v| if let ParameterValue::String(s) = v { s } else { String::new() }).collect())
+                ParameterValue::StringArray(
+                    vals.into_iter()
+                        .map(|v| {
+                            if let ParameterValue::String(s) = v {
+                                s
+                            } else {
+                                String::new()
+                            }
+                        })
+                        .collect(),
+                )
             } else {
                 return Err("an array must hold values of one type".into());
             }
@@ -93,12 +120,18 @@ fn split_assign(s: &str) -> Option<(&str, &str)> {
 
 impl RosArgs {
     pub fn parse(args: &[String]) -> Result<RosArgs, String> {
-        let mut out = RosArgs { rosout: true, stdout: true, ..Default::default() };
+        let mut out = RosArgs {
+            rosout: true,
+            stdout: true,
+            ..Default::default()
+        };
         let mut i = 0;
         let mut in_ros = false;
         let value = |i: &mut usize, flag: &str| -> Result<String, String> {
             *i += 1;
-            args.get(*i).cloned().ok_or_else(|| format!("{flag} needs a value"))
+            args.get(*i)
+                .cloned()
+                .ok_or_else(|| format!("{flag} needs a value"))
         };
         while i < args.len() {
             let a = args[i].as_str();
@@ -116,23 +149,39 @@ impl RosArgs {
                 "--" => in_ros = false,
                 "-p" | "--param" => {
                     let v = value(&mut i, a)?;
-                    let (name, text) = split_assign(&v).ok_or_else(|| format!("{a} '{v}': expected name:=value"))?;
-                    let yaml: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| format!("{a} '{v}': {e}"))?;
-                    let pv = yaml_value(&yaml).map_err(|e| format!("{a} '{v}': {e}"))?;
+                    let (name, text) = split_assign(&v)
+                        .ok_or_else(|| format!("{a} '{v}': expected name:=value"))?;
+                    // An empty value is the empty string (`-p urdf_path:=`).
+                    let pv = if text.trim().is_empty() {
+                        ParameterValue::String(String::new())
+                    } else {
+                        let yaml: serde_yaml::Value =
+                            serde_yaml::from_str(text).map_err(|e| format!("{a} '{v}': {e}"))?;
+                        yaml_value(&yaml).map_err(|e| format!("{a} '{v}': {e}"))?
+                    };
                     out.params.push((name.to_string(), pv));
                 }
                 "--params-file" => out.params_files.push(PathBuf::from(value(&mut i, a)?)),
                 "-r" | "--remap" => {
                     let v = value(&mut i, a)?;
-                    let (lhs, to) = split_assign(&v).ok_or_else(|| format!("{a} '{v}': expected from:=to"))?;
+                    let (lhs, to) =
+                        split_assign(&v).ok_or_else(|| format!("{a} '{v}': expected from:=to"))?;
                     let (node, from) = match lhs.split_once(':') {
-                        Some((n, f)) if !n.is_empty() && !n.starts_with('/') && !n.starts_with('~') => (Some(n.to_string()), f),
+                        Some((n, f))
+                            if !n.is_empty() && !n.starts_with('/') && !n.starts_with('~') =>
+                        {
+                            (Some(n.to_string()), f)
+                        }
                         _ => (None, lhs),
                     };
                     match from {
                         "__node" | "__name" => out.node_name = Some(to.to_string()),
                         "__ns" => out.namespace = Some(to.to_string()),
-                        _ => out.remaps.push(Remap { node, from: from.to_string(), to: to.to_string() }),
+                        _ => out.remaps.push(Remap {
+                            node,
+                            from: from.to_string(),
+                            to: to.to_string(),
+                        }),
                     }
                 }
                 "--log-level" => {
@@ -184,19 +233,41 @@ impl RosEnv {
                 _ => return Err(format!("ROS_DOMAIN_ID='{s}' is not a domain id (0 to 232)")),
             },
         };
-        let range = match get("ROS_AUTOMATIC_DISCOVERY_RANGE").map(|s| s.trim().to_ascii_uppercase()).filter(|s| !s.is_empty()) {
+        let range = match get("ROS_AUTOMATIC_DISCOVERY_RANGE")
+            .map(|s| s.trim().to_ascii_uppercase())
+            .filter(|s| !s.is_empty())
+        {
             Some(r) => match r.as_str() {
                 "SUBNET" | "SYSTEM_DEFAULT" => DiscoveryRange::Subnet,
                 "LOCALHOST" => DiscoveryRange::Localhost,
                 "OFF" => DiscoveryRange::Off,
-                other => return Err(format!("ROS_AUTOMATIC_DISCOVERY_RANGE='{other}' is not one of SUBNET, LOCALHOST, OFF, SYSTEM_DEFAULT")),
+                other => {
+                    return Err(format!(
+                        "ROS_AUTOMATIC_DISCOVERY_RANGE='{other}' is not one of SUBNET, LOCALHOST, OFF, SYSTEM_DEFAULT"
+                    ));
+                }
             },
             // Jazzy still honours the deprecated ROS_LOCALHOST_ONLY=1 when the range is unset.
-            None if get("ROS_LOCALHOST_ONLY").is_some_and(|s| s.trim() == "1") => DiscoveryRange::Localhost,
+            None if get("ROS_LOCALHOST_ONLY").is_some_and(|s| s.trim() == "1") => {
+                DiscoveryRange::Localhost
+            }
             None => DiscoveryRange::Subnet,
         };
-        let static_peers = get("ROS_STATIC_PEERS").map(|s| s.split(';').map(str::trim).filter(|p| !p.is_empty()).map(str::to_string).collect()).unwrap_or_default();
-        Ok(RosEnv { domain_id, range, static_peers, distro: get("ROS_DISTRO") })
+        let static_peers = get("ROS_STATIC_PEERS")
+            .map(|s| {
+                s.split(';')
+                    .map(str::trim)
+                    .filter(|p| !p.is_empty())
+                    .map(str::to_string)
+                    .collect()
+            })
+            .unwrap_or_default();
+        Ok(RosEnv {
+            domain_id,
+            range,
+            static_peers,
+            distro: get("ROS_DISTRO"),
+        })
     }
 }
 
@@ -215,24 +286,78 @@ mod tests {
         ))
         .unwrap();
         assert_eq!(a.user, vec!["--foo", "bar"]);
-        assert_eq!(a.params[0], ("gravity".into(), ParameterValue::DoubleArray(vec![0.0, 0.0, -1.62])));
-        assert_eq!(a.params[1], ("acceleration_source".into(), ParameterValue::String("central".into())));
+        assert_eq!(
+            a.params[0],
+            (
+                "gravity".into(),
+                ParameterValue::DoubleArray(vec![0.0, 0.0, -1.62])
+            )
+        );
+        assert_eq!(
+            a.params[1],
+            (
+                "acceleration_source".into(),
+                ParameterValue::String("central".into())
+            )
+        );
         assert_eq!(a.params_files, vec![PathBuf::from("f.yaml")]);
-        assert_eq!(a.remaps, vec![Remap { node: None, from: "joint_states".into(), to: "/js".into() }]);
-        assert_eq!((a.node_name.as_deref(), a.namespace.as_deref()), (Some("dyn"), Some("/robot")));
+        assert_eq!(
+            a.remaps,
+            vec![Remap {
+                node: None,
+                from: "joint_states".into(),
+                to: "/js".into()
+            }]
+        );
+        assert_eq!(
+            (a.node_name.as_deref(), a.namespace.as_deref()),
+            (Some("dyn"), Some("/robot"))
+        );
         assert_eq!(a.log_level, Some(LogLevel::Debug));
-        assert!(RosArgs::parse(&args("--ros-args --bogus")).unwrap_err().contains("unknown ROS argument"));
-        assert!(RosArgs::parse(&args("--ros-args -p novalue")).unwrap_err().contains("name:=value"));
+        assert!(
+            RosArgs::parse(&args("--ros-args --bogus"))
+                .unwrap_err()
+                .contains("unknown ROS argument")
+        );
+        assert!(
+            RosArgs::parse(&args("--ros-args -p novalue"))
+                .unwrap_err()
+                .contains("name:=value")
+        );
     }
 
     #[test]
     fn environment() {
-        let env = |pairs: &'static [(&'static str, &'static str)]| move |k: &str| pairs.iter().find(|(n, _)| *n == k).map(|(_, v)| v.to_string());
-        let e = RosEnv::from_vars(env(&[("ROS_DOMAIN_ID", "42"), ("ROS_AUTOMATIC_DISCOVERY_RANGE", "localhost")])).unwrap();
+        let env = |pairs: &'static [(&'static str, &'static str)]| {
+            move |k: &str| {
+                pairs
+                    .iter()
+                    .find(|(n, _)| *n == k)
+                    .map(|(_, v)| v.to_string())
+            }
+        };
+        let e = RosEnv::from_vars(env(&[
+            ("ROS_DOMAIN_ID", "42"),
+            ("ROS_AUTOMATIC_DISCOVERY_RANGE", "localhost"),
+        ]))
+        .unwrap();
         assert_eq!((e.domain_id, e.range), (42, DiscoveryRange::Localhost));
-        assert_eq!(RosEnv::from_vars(env(&[("ROS_LOCALHOST_ONLY", "1")])).unwrap().range, DiscoveryRange::Localhost);
-        assert_eq!(RosEnv::from_vars(env(&[])).unwrap().range, DiscoveryRange::Subnet);
+        assert_eq!(
+            RosEnv::from_vars(env(&[("ROS_LOCALHOST_ONLY", "1")]))
+                .unwrap()
+                .range,
+            DiscoveryRange::Localhost
+        );
+        assert_eq!(
+            RosEnv::from_vars(env(&[])).unwrap().range,
+            DiscoveryRange::Subnet
+        );
         assert!(RosEnv::from_vars(env(&[("ROS_DOMAIN_ID", "300")])).is_err());
-        assert_eq!(RosEnv::from_vars(env(&[("ROS_STATIC_PEERS", "192.168.0.2; host.local")])).unwrap().static_peers, vec!["192.168.0.2", "host.local"]);
+        assert_eq!(
+            RosEnv::from_vars(env(&[("ROS_STATIC_PEERS", "192.168.0.2; host.local")]))
+                .unwrap()
+                .static_peers,
+            vec!["192.168.0.2", "host.local"]
+        );
     }
 }

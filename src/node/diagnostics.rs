@@ -63,11 +63,19 @@ impl Stats {
         self.scratch.clear();
         self.scratch.extend_from_slice(&self.times_ns);
         self.scratch.sort_unstable();
-        let at = |p: f64| self.scratch[((self.scratch.len() - 1) as f64 * p).round() as usize] as f64 / 1e3;
+        let at = |p: f64| {
+            self.scratch[((self.scratch.len() - 1) as f64 * p).round() as usize] as f64 / 1e3
+        };
         (at(0.5), at(0.99))
     }
 
-    pub fn message(&mut self, stamp: Time, node: &str, robot: &str, state: &str) -> DiagnosticArray {
+    pub fn message(
+        &mut self,
+        stamp: Time,
+        node: &str,
+        robot: &str,
+        state: &str,
+    ) -> DiagnosticArray {
         let (p50, p99) = self.percentiles();
         let mut values = vec![
             kv("messages_received", self.received),
@@ -76,22 +84,50 @@ impl Stats {
             kv("messages_rejected", self.rejected_total()),
         ];
         for r in Reject::ALL {
-            values.push(kv(&format!("rejected_{}", r.key()), self.rejected[r.index()]));
+            values.push(kv(
+                &format!("rejected_{}", r.key()),
+                self.rejected[r.index()],
+            ));
         }
         values.push(kv("rejected_no_model", self.rejected_no_model));
         values.push(kv("passive_mismatch", self.passive_mismatch));
         values.push(kv("stream_restarts", self.restarts));
-        values.push(KeyValue { key: "processing_time_p50_us".into(), value: format!("{p50:.1}") });
-        values.push(KeyValue { key: "processing_time_p99_us".into(), value: format!("{p99:.1}") });
-        values.push(KeyValue { key: "worst_loop_closure_residual".into(), value: format!("{:.3e}", self.worst_residual) });
-        let level = if state != "ok" { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
+        values.push(KeyValue {
+            key: "processing_time_p50_us".into(),
+            value: format!("{p50:.1}"),
+        });
+        values.push(KeyValue {
+            key: "processing_time_p99_us".into(),
+            value: format!("{p99:.1}"),
+        });
+        values.push(KeyValue {
+            key: "worst_loop_closure_residual".into(),
+            value: format!("{:.3e}", self.worst_residual),
+        });
+        let level = if state != "ok" {
+            DiagnosticStatus::WARN
+        } else {
+            DiagnosticStatus::OK
+        };
         DiagnosticArray {
-            header: Header { stamp, frame_id: String::new() },
-            status: vec![DiagnosticStatus { level, name: format!("{node}: inverse dynamics"), message: state.to_string(), hardware_id: robot.to_string(), values }],
+            header: Header {
+                stamp,
+                frame_id: String::new(),
+            },
+            status: vec![DiagnosticStatus {
+                level,
+                name: format!("{node}: inverse dynamics"),
+                message: state.to_string(),
+                hardware_id: robot.to_string(),
+                values,
+            }],
         }
     }
 }
 
 fn kv(key: &str, v: u64) -> KeyValue {
-    KeyValue { key: key.to_string(), value: v.to_string() }
+    KeyValue {
+        key: key.to_string(),
+        value: v.to_string(),
+    }
 }

@@ -65,8 +65,21 @@ pub struct Estimator {
 
 impl Estimator {
     pub fn new(n: usize, source: AccelerationSource) -> Self {
-        let s = Sample { t: 0.0, q: vec![0.0; n], qd: vec![0.0; n], has_qd: false };
-        Estimator { source, hist: [s.clone(), s.clone(), s], len: 0, q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], restarts: 0 }
+        let s = Sample {
+            t: 0.0,
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            has_qd: false,
+        };
+        Estimator {
+            source,
+            hist: [s.clone(), s.clone(), s],
+            len: 0,
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            qdd: vec![0.0; n],
+            restarts: 0,
+        }
     }
 
     pub fn reset(&mut self) {
@@ -84,7 +97,11 @@ impl Estimator {
             } else if dt <= 0.0 {
                 return Step::NotIncreasing;
             } else {
-                let limit = if self.len > 1 { GAP_MIN.max(GAP_FACTOR * (last.t - self.hist[1].t)) } else { GAP_MIN * GAP_FACTOR };
+                let limit = if self.len > 1 {
+                    GAP_MIN.max(GAP_FACTOR * (last.t - self.hist[1].t))
+                } else {
+                    GAP_MIN * GAP_FACTOR
+                };
                 if dt > limit {
                     self.restarts += 1;
                     self.len = 0;
@@ -114,7 +131,11 @@ impl Estimator {
                 }
                 for j in 0..n {
                     self.q[j] = s0.q[j];
-                    self.qd[j] = if s0.has_qd { s0.qd[j] } else { (s0.q[j] - s1.q[j]) / (s0.t - s1.t) };
+                    self.qd[j] = if s0.has_qd {
+                        s0.qd[j]
+                    } else {
+                        (s0.q[j] - s1.q[j]) / (s0.t - s1.t)
+                    };
                     self.qdd[j] = 0.0;
                 }
                 Step::Ready { lag: 0 }
@@ -148,9 +169,16 @@ impl Estimator {
                     self.q[j] = s1.q[j];
                     if s1.has_qd && s0.has_qd && s2.has_qd {
                         self.qd[j] = s1.qd[j];
-                        self.qdd[j] = (h1 * h1 * s0.qd[j] - h2 * h2 * s2.qd[j] + (h2 * h2 - h1 * h1) * s1.qd[j]) / d;
+                        self.qdd[j] = (h1 * h1 * s0.qd[j] - h2 * h2 * s2.qd[j]
+                            + (h2 * h2 - h1 * h1) * s1.qd[j])
+                            / d;
                     } else {
-                        self.qd[j] = if s1.has_qd { s1.qd[j] } else { (h1 * h1 * s0.q[j] - h2 * h2 * s2.q[j] + (h2 * h2 - h1 * h1) * s1.q[j]) / d };
+                        self.qd[j] = if s1.has_qd {
+                            s1.qd[j]
+                        } else {
+                            (h1 * h1 * s0.q[j] - h2 * h2 * s2.q[j] + (h2 * h2 - h1 * h1) * s1.q[j])
+                                / d
+                        };
                         self.qdd[j] = 2.0 * (h1 * s0.q[j] - (h1 + h2) * s1.q[j] + h2 * s2.q[j]) / d;
                     }
                 }
@@ -171,7 +199,9 @@ mod tests {
         let mut out = Vec::new();
         for (k, &t) in ts.iter().enumerate() {
             let qd = [t.cos()];
-            if let Step::Ready { lag } = e.push(t, &[t.sin()], if with_qd { Some(&qd) } else { None }) {
+            if let Step::Ready { lag } =
+                e.push(t, &[t.sin()], if with_qd { Some(&qd) } else { None })
+            {
                 out.push((ts[k - lag], e.q[0], e.qd[0], e.qdd[0]));
             }
         }
@@ -193,7 +223,11 @@ mod tests {
             for (t, q, qd, qdd) in &c {
                 assert!((q - t.sin()).abs() < 1e-15);
                 assert!((qd - t.cos()).abs() < 1e-4, "qd {qd} at {t}");
-                assert!((qdd + t.sin()).abs() < 2e-2, "qdd {qdd} vs {} at {t}", -t.sin());
+                assert!(
+                    (qdd + t.sin()).abs() < 2e-2,
+                    "qdd {qdd} vs {} at {t}",
+                    -t.sin()
+                );
             }
         }
     }
@@ -205,9 +239,17 @@ mod tests {
         assert_eq!(e.push(0.001, &[0.0], Some(&[0.0])), Step::Ready { lag: 0 });
         assert_eq!(e.push(0.001, &[0.0], Some(&[0.0])), Step::NotIncreasing);
         assert_eq!(e.push(0.0005, &[0.0], Some(&[0.0])), Step::NotIncreasing);
-        assert_eq!(e.push(0.5, &[0.0], Some(&[0.0])), Step::Primed, "a gap restarts");
+        assert_eq!(
+            e.push(0.5, &[0.0], Some(&[0.0])),
+            Step::Primed,
+            "a gap restarts"
+        );
         assert_eq!(e.push(0.501, &[0.0], Some(&[0.0])), Step::Ready { lag: 0 });
-        assert_eq!(e.push(-3.0, &[0.0], Some(&[0.0])), Step::Primed, "a jump back restarts");
+        assert_eq!(
+            e.push(-3.0, &[0.0], Some(&[0.0])),
+            Step::Primed,
+            "a jump back restarts"
+        );
         assert_eq!(e.restarts, 2);
     }
 }

@@ -16,7 +16,10 @@ impl Time {
         self.sec as f64 + self.nanosec as f64 * 1e-9
     }
     pub fn from_nanos(ns: i64) -> Time {
-        Time { sec: ns.div_euclid(1_000_000_000) as i32, nanosec: ns.rem_euclid(1_000_000_000) as u32 }
+        Time {
+            sec: ns.div_euclid(1_000_000_000) as i32,
+            nanosec: ns.rem_euclid(1_000_000_000) as u32,
+        }
     }
     pub fn nanos(&self) -> i64 {
         self.sec as i64 * 1_000_000_000 + self.nanosec as i64

@@ -12,7 +12,10 @@ pub struct Names {
 }
 
 fn valid_token(t: &str) -> bool {
-    !t.is_empty() && t.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') && !t.starts_with(|c: char| c.is_ascii_digit()) && !t.contains("__")
+    !t.is_empty()
+        && t.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && !t.starts_with(|c: char| c.is_ascii_digit())
+        && !t.contains("__")
 }
 
 /// A link or joint name as a ROS name token: every character outside `[A-Za-z0-9_]` becomes
@@ -21,7 +24,11 @@ fn valid_token(t: &str) -> bool {
 pub fn token(s: &str) -> String {
     let mut out = String::with_capacity(s.len() + 1);
     for c in s.chars() {
-        let c = if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' };
+        let c = if c.is_ascii_alphanumeric() || c == '_' {
+            c
+        } else {
+            '_'
+        };
         if !(c == '_' && out.ends_with('_')) {
             out.push(c);
         }
@@ -35,18 +42,40 @@ pub fn token(s: &str) -> String {
 impl Names {
     pub fn new(node: &str, namespace: &str, remaps: Vec<Remap>) -> Result<Names, String> {
         if !valid_token(node) {
-            return Err(format!("node name '{node}' is not a valid ROS name (letters, digits, single '_', not starting with a digit)"));
+            return Err(format!(
+                "node name '{node}' is not a valid ROS name (letters, digits, single '_', not starting with a digit)"
+            ));
         }
-        let ns = if namespace.is_empty() { "/".to_string() } else if namespace.starts_with('/') { namespace.to_string() } else { format!("/{namespace}") };
-        let ns = if ns.len() > 1 { ns.trim_end_matches('/').to_string() } else { ns };
+        let ns = if namespace.is_empty() {
+            "/".to_string()
+        } else if namespace.starts_with('/') {
+            namespace.to_string()
+        } else {
+            format!("/{namespace}")
+        };
+        let ns = if ns.len() > 1 {
+            ns.trim_end_matches('/').to_string()
+        } else {
+            ns
+        };
         if ns != "/" && !ns[1..].split('/').all(valid_token) {
-            return Err(format!("namespace '{namespace}' is not a valid ROS namespace"));
+            return Err(format!(
+                "namespace '{namespace}' is not a valid ROS namespace"
+            ));
         }
-        Ok(Names { node: node.to_string(), namespace: ns, remaps })
+        Ok(Names {
+            node: node.to_string(),
+            namespace: ns,
+            remaps,
+        })
     }
 
     pub fn fully_qualified(&self) -> String {
-        if self.namespace == "/" { format!("/{}", self.node) } else { format!("{}/{}", self.namespace, self.node) }
+        if self.namespace == "/" {
+            format!("/{}", self.node)
+        } else {
+            format!("{}/{}", self.namespace, self.node)
+        }
     }
 
     /// The absolute form of `name` (no remapping).
@@ -76,7 +105,9 @@ impl Names {
                 continue;
             }
             if self.expand(&r.from).is_ok_and(|f| f == full) {
-                return self.expand(&r.to).map_err(|e| format!("remap {}:={}: {e}", r.from, r.to));
+                return self
+                    .expand(&r.to)
+                    .map_err(|e| format!("remap {}:={}: {e}", r.from, r.to));
             }
         }
         Ok(full)
@@ -93,11 +124,25 @@ mod tests {
         assert_eq!(n.resolve("~/torques").unwrap(), "/loopdyn/torques");
         assert_eq!(n.resolve("joint_states").unwrap(), "/joint_states");
         assert_eq!(n.resolve("/diagnostics").unwrap(), "/diagnostics");
-        let r = vec![Remap { node: None, from: "joint_states".into(), to: "/arm/js".into() }, Remap { node: Some("other".into()), from: "~/torques".into(), to: "t".into() }];
+        let r = vec![
+            Remap {
+                node: None,
+                from: "joint_states".into(),
+                to: "/arm/js".into(),
+            },
+            Remap {
+                node: Some("other".into()),
+                from: "~/torques".into(),
+                to: "t".into(),
+            },
+        ];
         let n = Names::new("dyn", "/robot", r).unwrap();
         assert_eq!(n.resolve("joint_states").unwrap(), "/arm/js");
         assert_eq!(n.resolve("~/torques").unwrap(), "/robot/dyn/torques");
-        assert_eq!(n.resolve("~/torque_sensitivity/link2/mass").unwrap(), "/robot/dyn/torque_sensitivity/link2/mass");
+        assert_eq!(
+            n.resolve("~/torque_sensitivity/link2/mass").unwrap(),
+            "/robot/dyn/torque_sensitivity/link2/mass"
+        );
         assert!(Names::new("2bad", "/", vec![]).is_err());
         assert!(n.resolve("bad name").is_err());
     }

@@ -39,7 +39,12 @@ pub fn bundled_urdf() -> String {
     }
     std::env::current_exe()
         .ok()
-        .and_then(|exe| exe.parent()?.parent()?.parent().map(|p| p.join("share/loopdyn/urdf/five_link.urdf")))
+        .and_then(|exe| {
+            exe.parent()?
+                .parent()?
+                .parent()
+                .map(|p| p.join("share/loopdyn/urdf/five_link.urdf"))
+        })
         .filter(|p| p.exists())
         .map_or_else(|| src.display().to_string(), |p| p.display().to_string())
 }
@@ -73,16 +78,42 @@ impl Settings {
         };
         vec![
             ("urdf_path", ParameterValue::String(self.urdf_path.clone())),
-            ("robot_description", ParameterValue::String(self.robot_description.clone())),
-            ("gravity", ParameterValue::DoubleArray(self.gravity.to_vec())),
-            ("sensitivity_parameters", ParameterValue::StringArray(self.sensitivity_parameters.clone().unwrap_or_else(|| default_params.to_vec()))),
+            (
+                "robot_description",
+                ParameterValue::String(self.robot_description.clone()),
+            ),
+            (
+                "gravity",
+                ParameterValue::DoubleArray(self.gravity.to_vec()),
+            ),
+            (
+                "sensitivity_parameters",
+                ParameterValue::StringArray(
+                    self.sensitivity_parameters
+                        .clone()
+                        .unwrap_or_else(|| default_params.to_vec()),
+                ),
+            ),
             ("acceleration_source", ParameterValue::String(source.into())),
             (
                 "joint_states_reliability",
-                ParameterValue::String(if self.joint_states_reliability == Reliability::BestEffort { "best_effort" } else { "reliable" }.into()),
+                ParameterValue::String(
+                    if self.joint_states_reliability == Reliability::BestEffort {
+                        "best_effort"
+                    } else {
+                        "reliable"
+                    }
+                    .into(),
+                ),
             ),
-            ("joint_states_depth", ParameterValue::Integer(self.joint_states_depth as i64)),
-            ("publish_tree_joint_states", ParameterValue::Boolean(self.publish_tree_joint_states)),
+            (
+                "joint_states_depth",
+                ParameterValue::Integer(self.joint_states_depth as i64),
+            ),
+            (
+                "publish_tree_joint_states",
+                ParameterValue::Boolean(self.publish_tree_joint_states),
+            ),
         ]
     }
 
@@ -92,27 +123,56 @@ impl Settings {
         match (name, v) {
             ("urdf_path", P::String(s)) => self.urdf_path = s.clone(),
             ("robot_description", P::String(s)) => self.robot_description = s.clone(),
-            ("gravity", P::DoubleArray(g)) if g.len() == 3 && g.iter().all(|x| x.is_finite()) => self.gravity = [g[0], g[1], g[2]],
-            ("gravity", P::IntegerArray(g)) if g.len() == 3 => self.gravity = [g[0] as f64, g[1] as f64, g[2] as f64],
-            ("gravity", P::DoubleArray(_) | P::IntegerArray(_)) => return Err("parameter 'gravity' must be three finite numbers [x, y, z]".into()),
+            ("gravity", P::DoubleArray(g)) if g.len() == 3 && g.iter().all(|x| x.is_finite()) => {
+                self.gravity = [g[0], g[1], g[2]]
+            }
+            ("gravity", P::IntegerArray(g)) if g.len() == 3 => {
+                self.gravity = [g[0] as f64, g[1] as f64, g[2] as f64]
+            }
+            ("gravity", P::DoubleArray(_) | P::IntegerArray(_)) => {
+                return Err("parameter 'gravity' must be three finite numbers [x, y, z]".into());
+            }
             ("gravity", v) => return Err(type_error(name, "a double array [x, y, z]", v)),
-            ("sensitivity_parameters", P::StringArray(s)) => self.sensitivity_parameters = Some(s.clone()),
-            ("acceleration_source", P::String(s)) => self.acceleration_source = AccelerationSource::parse(s).map_err(|e| format!("parameter 'acceleration_source': {e}"))?,
+            ("sensitivity_parameters", P::StringArray(s)) => {
+                self.sensitivity_parameters = Some(s.clone())
+            }
+            ("acceleration_source", P::String(s)) => {
+                self.acceleration_source = AccelerationSource::parse(s)
+                    .map_err(|e| format!("parameter 'acceleration_source': {e}"))?
+            }
             ("joint_states_reliability", P::String(s)) => {
                 self.joint_states_reliability = match s.as_str() {
                     "best_effort" => Reliability::BestEffort,
                     "reliable" => Reliability::Reliable,
-                    other => return Err(format!("parameter 'joint_states_reliability': '{other}' is not best_effort or reliable")),
+                    other => {
+                        return Err(format!(
+                            "parameter 'joint_states_reliability': '{other}' is not best_effort or reliable"
+                        ));
+                    }
                 }
             }
-            ("joint_states_depth", P::Integer(d)) if (1..=100_000).contains(d) => self.joint_states_depth = *d as usize,
-            ("joint_states_depth", P::Integer(d)) => return Err(format!("parameter 'joint_states_depth' must be 1 to 100000, not {d}")),
+            ("joint_states_depth", P::Integer(d)) if (1..=100_000).contains(d) => {
+                self.joint_states_depth = *d as usize
+            }
+            ("joint_states_depth", P::Integer(d)) => {
+                return Err(format!(
+                    "parameter 'joint_states_depth' must be 1 to 100000, not {d}"
+                ));
+            }
             ("publish_tree_joint_states", P::Boolean(b)) => self.publish_tree_joint_states = *b,
             ("use_sim_time", P::Boolean(_)) => {}
-            ("urdf_path" | "robot_description" | "acceleration_source" | "joint_states_reliability", v) => return Err(type_error(name, "a string", v)),
+            (
+                "urdf_path"
+                | "robot_description"
+                | "acceleration_source"
+                | "joint_states_reliability",
+                v,
+            ) => return Err(type_error(name, "a string", v)),
             ("sensitivity_parameters", v) => return Err(type_error(name, "a string array", v)),
             ("joint_states_depth", v) => return Err(type_error(name, "an integer", v)),
-            ("publish_tree_joint_states" | "use_sim_time", v) => return Err(type_error(name, "a boolean", v)),
+            ("publish_tree_joint_states" | "use_sim_time", v) => {
+                return Err(type_error(name, "a boolean", v));
+            }
             (other, _) => return Err(format!("'{other}' is not a parameter of loopdyn")),
         }
         Ok(())
@@ -123,26 +183,47 @@ impl Settings {
 /// `/loopdyn` or `/robot/loopdyn`): under `/**`, `/**/<name>`, the node's name or its
 /// fully-qualified name (nested namespaces allowed), in file order.
 pub fn read_params_file(path: &Path, fqn: &str) -> Result<Vec<(String, ParameterValue)>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    let doc: serde_yaml::Value = serde_yaml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let doc: serde_yaml::Value =
+        serde_yaml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
     let serde_yaml::Value::Mapping(top) = doc else {
-        return Err(format!("{}: expected a mapping of node names", path.display()));
+        return Err(format!(
+            "{}: expected a mapping of node names",
+            path.display()
+        ));
     };
     let name = fqn.rsplit('/').next().unwrap_or(fqn);
     let matches = |key: &str| {
-        let k = if key.starts_with('/') { key.to_string() } else { format!("/{key}") };
-        k == "/**" || k == format!("/**/{name}") || k == fqn || (k == format!("/{name}") && fqn.matches('/').count() == 1)
+        let k = if key.starts_with('/') {
+            key.to_string()
+        } else {
+            format!("/{key}")
+        };
+        k == "/**"
+            || k == format!("/**/{name}")
+            || k == fqn
+            || (k == format!("/{name}") && fqn.matches('/').count() == 1)
     };
     let mut out = Vec::new();
     let mut stack: Vec<(String, &serde_yaml::Mapping)> = vec![(String::new(), &top)];
     while let Some((prefix, map)) = stack.pop() {
         for (k, v) in map {
-            let key = k.as_str().ok_or_else(|| format!("{}: a key is not a string", path.display()))?;
-            let full = if prefix.is_empty() { key.to_string() } else { format!("{prefix}/{key}") };
-            let serde_yaml::Value::Mapping(inner) = v else { continue };
+            let key = k
+                .as_str()
+                .ok_or_else(|| format!("{}: a key is not a string", path.display()))?;
+            let full = if prefix.is_empty() {
+                key.to_string()
+            } else {
+                format!("{prefix}/{key}")
+            };
+            let serde_yaml::Value::Mapping(inner) = v else {
+                continue;
+            };
             if let Some(serde_yaml::Value::Mapping(params)) = inner.get("ros__parameters") {
                 if matches(&full) {
-                    flatten_params(params, "", &mut out).map_err(|e| format!("{}: node '{full}': {e}", path.display()))?;
+                    flatten_params(params, "", &mut out)
+                        .map_err(|e| format!("{}: node '{full}': {e}", path.display()))?;
                 }
             } else {
                 stack.push((full, inner));
@@ -153,13 +234,24 @@ pub fn read_params_file(path: &Path, fqn: &str) -> Result<Vec<(String, Parameter
 }
 
 /// Nested parameter mappings (`a: {b: 1}`) are dotted names (`a.b`), as in rclcpp.
-fn flatten_params(map: &serde_yaml::Mapping, prefix: &str, out: &mut Vec<(String, ParameterValue)>) -> Result<(), String> {
+fn flatten_params(
+    map: &serde_yaml::Mapping,
+    prefix: &str,
+    out: &mut Vec<(String, ParameterValue)>,
+) -> Result<(), String> {
     for (k, v) in map {
         let key = k.as_str().ok_or("a parameter name is not a string")?;
-        let name = if prefix.is_empty() { key.to_string() } else { format!("{prefix}.{key}") };
+        let name = if prefix.is_empty() {
+            key.to_string()
+        } else {
+            format!("{prefix}.{key}")
+        };
         match v {
             serde_yaml::Value::Mapping(m) => flatten_params(m, &name, out)?,
-            v => out.push((name.clone(), yaml_value(v).map_err(|e| format!("parameter '{name}': {e}"))?)),
+            v => out.push((
+                name.clone(),
+                yaml_value(v).map_err(|e| format!("parameter '{name}': {e}"))?,
+            )),
         }
     }
     Ok(())
@@ -176,8 +268,14 @@ mod tests {
         let f = dir.join("p.yaml");
         std::fs::write(&f, "/**:\n  ros__parameters:\n    gravity: [0.0, 0.0, -1.0]\nloopdyn:\n  ros__parameters:\n    acceleration_source: central\nrobot:\n  loopdyn:\n    ros__parameters:\n      joint_states_depth: 7\nother:\n  ros__parameters:\n    x: 1\n").unwrap();
         let p = read_params_file(&f, "/loopdyn").unwrap();
-        assert!(p.contains(&("gravity".into(), ParameterValue::DoubleArray(vec![0.0, 0.0, -1.0]))));
-        assert!(p.contains(&("acceleration_source".into(), ParameterValue::String("central".into()))));
+        assert!(p.contains(&(
+            "gravity".into(),
+            ParameterValue::DoubleArray(vec![0.0, 0.0, -1.0])
+        )));
+        assert!(p.contains(&(
+            "acceleration_source".into(),
+            ParameterValue::String("central".into())
+        )));
         assert_eq!(p.len(), 2);
         let p = read_params_file(&f, "/robot/loopdyn").unwrap();
         assert!(p.contains(&("joint_states_depth".into(), ParameterValue::Integer(7))));
@@ -187,12 +285,35 @@ mod tests {
     #[test]
     fn checks() {
         let mut s = Settings::default();
-        assert!(s.apply("gravity", &ParameterValue::DoubleArray(vec![0.0, 1.0])).unwrap_err().contains("three"));
-        assert!(s.apply("acceleration_source", &ParameterValue::String("forward".into())).unwrap_err().contains("not one of"));
-        assert!(s.apply("joint_states_depth", &ParameterValue::Integer(0)).is_err());
-        assert!(s.apply("publish_tree_joint_states", &ParameterValue::Integer(1)).unwrap_err().contains("boolean"));
-        assert!(s.apply("nope", &ParameterValue::Integer(1)).unwrap_err().contains("not a parameter"));
-        s.apply("gravity", &ParameterValue::IntegerArray(vec![0, 0, -10])).unwrap();
+        assert!(
+            s.apply("gravity", &ParameterValue::DoubleArray(vec![0.0, 1.0]))
+                .unwrap_err()
+                .contains("three")
+        );
+        assert!(
+            s.apply(
+                "acceleration_source",
+                &ParameterValue::String("forward".into())
+            )
+            .unwrap_err()
+            .contains("not one of")
+        );
+        assert!(
+            s.apply("joint_states_depth", &ParameterValue::Integer(0))
+                .is_err()
+        );
+        assert!(
+            s.apply("publish_tree_joint_states", &ParameterValue::Integer(1))
+                .unwrap_err()
+                .contains("boolean")
+        );
+        assert!(
+            s.apply("nope", &ParameterValue::Integer(1))
+                .unwrap_err()
+                .contains("not a parameter")
+        );
+        s.apply("gravity", &ParameterValue::IntegerArray(vec![0, 0, -10]))
+            .unwrap();
         assert_eq!(s.gravity, [0.0, 0.0, -10.0]);
     }
 }

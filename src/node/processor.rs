@@ -86,10 +86,27 @@ impl Processor {
         let m = &pipeline.model;
         let n = m.n();
         let na = m.closure.n_actuated();
-        let actuated: Vec<String> = m.closure.actuated.iter().map(|&i| m.joint_names[i].clone()).collect();
+        let actuated: Vec<String> = m
+            .closure
+            .actuated
+            .iter()
+            .map(|&i| m.joint_names[i].clone())
+            .collect();
         let slot = (1..=n).map(|i| (m.joint_names[i].clone(), i)).collect();
-        let torques = JointState { name: actuated.clone(), position: vec![0.0; na], velocity: vec![0.0; na], effort: vec![0.0; na], ..Default::default() };
-        let tree = JointState { name: m.joint_names[1..].to_vec(), position: vec![0.0; n], velocity: vec![0.0; n], effort: vec![0.0; n], ..Default::default() };
+        let torques = JointState {
+            name: actuated.clone(),
+            position: vec![0.0; na],
+            velocity: vec![0.0; na],
+            effort: vec![0.0; na],
+            ..Default::default()
+        };
+        let tree = JointState {
+            name: m.joint_names[1..].to_vec(),
+            position: vec![0.0; n],
+            velocity: vec![0.0; n],
+            effort: vec![0.0; n],
+            ..Default::default()
+        };
         let mut p = Processor {
             estimator: Estimator::new(na, source),
             slot,
@@ -111,13 +128,18 @@ impl Processor {
 
     fn size_sensitivity(&mut self) {
         let na = self.torques.name.len();
-        let template = JointState { name: self.torques.name.clone(), effort: vec![0.0; na], ..Default::default() };
+        let template = JointState {
+            name: self.torques.name.clone(),
+            effort: vec![0.0; na],
+            ..Default::default()
+        };
         self.sensitivity = vec![template; self.pipeline.sensitivity.params.len()];
     }
 
     /// Changes the torque-sensitivity parameters (at run time: allocates, once).
     pub fn set_parameters(&mut self, params: &[ParamId]) -> Result<(), ModelError> {
-        self.pipeline.sensitivity = TorqueSensitivity::new(&self.pipeline.description, &self.pipeline.model, params)?;
+        self.pipeline.sensitivity =
+            TorqueSensitivity::new(&self.pipeline.description, &self.pipeline.model, params)?;
         self.size_sensitivity();
         Ok(())
     }
@@ -135,7 +157,10 @@ impl Processor {
 
     pub fn process(&mut self, msg: &JointState) -> Result<Outcome, Reject> {
         let n_names = msg.name.len();
-        if msg.position.len() != n_names || !(msg.velocity.is_empty() || msg.velocity.len() == n_names) || !(msg.effort.is_empty() || msg.effort.len() == n_names) {
+        if msg.position.len() != n_names
+            || !(msg.velocity.is_empty() || msg.velocity.len() == n_names)
+            || !(msg.effort.is_empty() || msg.effort.len() == n_names)
+        {
             return Err(Reject::LengthMismatch);
         }
         self.found.fill(usize::MAX);
@@ -144,7 +169,9 @@ impl Processor {
                 if self.found[i] != usize::MAX {
                     return Err(Reject::DuplicateJoint);
                 }
-                if !msg.position[k].is_finite() || msg.velocity.get(k).is_some_and(|v| !v.is_finite()) {
+                if !msg.position[k].is_finite()
+                    || msg.velocity.get(k).is_some_and(|v| !v.is_finite())
+                {
                     return Err(Reject::NonFinite);
                 }
                 self.found[i] = k;
@@ -161,7 +188,9 @@ impl Processor {
             self.qda[a] = if has_qd { msg.velocity[k] } else { 0.0 };
         }
         let t = msg.header.stamp.seconds();
-        let step = self.estimator.push(t, &self.qa, if has_qd { Some(&self.qda) } else { None });
+        let step = self
+            .estimator
+            .push(t, &self.qa, if has_qd { Some(&self.qda) } else { None });
         if step == Step::NotIncreasing {
             return Err(Reject::NonIncreasingStamp);
         }
@@ -172,9 +201,15 @@ impl Processor {
         self.passive_given.swap(0, 1);
         for i in 1..self.found.len() {
             let k = self.found[i];
-            self.passive_given[0][i - 1] = if k == usize::MAX || c.actuated.contains(&i) { f64::NAN } else { msg.position[k] };
+            self.passive_given[0][i - 1] = if k == usize::MAX || c.actuated.contains(&i) {
+                f64::NAN
+            } else {
+                msg.position[k]
+            };
         }
-        let Step::Ready { lag } = step else { return Ok(Outcome::Primed) };
+        let Step::Ready { lag } = step else {
+            return Ok(Outcome::Primed);
+        };
 
         let e = &self.estimator;
         if let Err(err) = self.pipeline.step(&e.q, &e.qd, &e.qdd) {
@@ -184,13 +219,22 @@ impl Processor {
             return Err(Reject::LoopNotClosed);
         }
         let p = &self.pipeline;
-        let finite = p.tau_c.iter().chain(&p.tau_tree).chain(&p.cws.q).chain(&p.cws.qd).all(|v| v.is_finite())
+        let finite = p
+            .tau_c
+            .iter()
+            .chain(&p.tau_tree)
+            .chain(&p.cws.q)
+            .chain(&p.cws.qd)
+            .all(|v| v.is_finite())
             && p.sensitivity.eta.iter().all(|v| v.is_finite());
         if !finite {
             return Err(Reject::NonFiniteResult);
         }
         let header = &self.headers[lag];
-        for m in std::iter::once(&mut self.torques).chain(std::iter::once(&mut self.tree)).chain(self.sensitivity.iter_mut()) {
+        for m in std::iter::once(&mut self.torques)
+            .chain(std::iter::once(&mut self.tree))
+            .chain(self.sensitivity.iter_mut())
+        {
             m.header.stamp = header.stamp;
             m.header.frame_id.clone_from(&header.frame_id);
         }

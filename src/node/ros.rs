@@ -9,7 +9,9 @@ use ros2_client::dds::{Publisher, Subscription, rustdds};
 use ros2_client::log::LogLevel as RosLevel;
 use ros2_client::qos::{Durability, History, Reliability as QosReliability, WhenFull};
 use ros2_client::rosout::RosoutRaw;
-use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, QosProfile};
+use ros2_client::{
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, QosProfile,
+};
 
 use super::args::{DiscoveryRange, LogLevel, RosArgs, RosEnv};
 use super::diagnostics::Stats;
@@ -35,7 +37,9 @@ impl Logger {
         if level < self.level {
             return;
         }
-        let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default();
         if self.stdout {
             let tag = match level {
                 LogLevel::Debug => "DEBUG",
@@ -44,7 +48,12 @@ impl Logger {
                 LogLevel::Error => "ERROR",
                 LogLevel::Fatal => "FATAL",
             };
-            println!("[{tag}] [{}.{:09}] [{}]: {msg}", now.as_secs(), now.subsec_nanos(), self.name);
+            println!(
+                "[{tag}] [{}.{:09}] [{}]: {msg}",
+                now.as_secs(),
+                now.subsec_nanos(),
+                self.name
+            );
         }
         if let Some(node) = node {
             let l = match level {
@@ -75,7 +84,9 @@ impl Logger {
 /// name mapped by [`token`].
 pub fn sensitivity_topic(d: &Description, p: &ParamId) -> String {
     let name = p.name(d);
-    let (owner, kind) = name.rsplit_once('/').expect("parameter names are owner/kind");
+    let (owner, kind) = name
+        .rsplit_once('/')
+        .expect("parameter names are owner/kind");
     format!("~/torque_sensitivity/{}/{kind}", token(owner))
 }
 
@@ -89,10 +100,14 @@ struct Shared {
 
 fn load(settings: &Settings) -> Result<Option<Description>, String> {
     if !settings.robot_description.is_empty() {
-        return Description::from_str(&settings.robot_description, "robot_description (parameter)").map(Some).map_err(|e| e.to_string());
+        return Description::from_str(&settings.robot_description, "robot_description (parameter)")
+            .map(Some)
+            .map_err(|e| e.to_string());
     }
     if !settings.urdf_path.is_empty() {
-        return Description::from_file(std::path::Path::new(&settings.urdf_path)).map(Some).map_err(|e| e.to_string());
+        return Description::from_file(std::path::Path::new(&settings.urdf_path))
+            .map(Some)
+            .map_err(|e| e.to_string());
     }
     Ok(None)
 }
@@ -109,7 +124,10 @@ fn build_processor(d: &Description, settings: &Settings) -> Result<Processor, St
     let mut topics: Vec<String> = ids.iter().map(|p| sensitivity_topic(d, p)).collect();
     topics.sort();
     if let Some(w) = topics.windows(2).find(|w| w[0] == w[1]) {
-        return Err(format!("two sensitivity parameters map to the topic {}", w[0]));
+        return Err(format!(
+            "two sensitivity parameters map to the topic {}",
+            w[0]
+        ));
     }
     let pipeline = Pipeline::new(d.clone(), settings.gravity, &ids).map_err(|e| e.to_string())?;
     Ok(Processor::new(pipeline, settings.acceleration_source))
@@ -121,7 +139,9 @@ fn validate(shared: &Mutex<Shared>, name: &str, value: &ParameterValue) -> Resul
         return Ok(());
     }
     if STARTUP_ONLY.contains(&name) {
-        return Err(format!("parameter '{name}' takes effect only at start-up (pass it with -p or --params-file)"));
+        return Err(format!(
+            "parameter '{name}' takes effect only at start-up (pass it with -p or --params-file)"
+        ));
     }
     let mut next = s.settings.clone();
     next.apply(name, value)?;
@@ -130,7 +150,9 @@ fn validate(shared: &Mutex<Shared>, name: &str, value: &ParameterValue) -> Resul
             if let Some(d) = load(&next)? {
                 crate::model::Model::with_gravity(&d, next.gravity).map_err(|e| e.to_string())?;
                 if name != "gravity" {
-                    sensitivity_ids(&d, &next).map_err(|e| format!("the new robot does not have every sensitivity parameter: {e}"))?;
+                    sensitivity_ids(&d, &next).map_err(|e| {
+                        format!("the new robot does not have every sensitivity parameter: {e}")
+                    })?;
                 }
             }
         }
@@ -138,8 +160,10 @@ fn validate(shared: &Mutex<Shared>, name: &str, value: &ParameterValue) -> Resul
             if let Some(d) = &s.description {
                 let ids = sensitivity_ids(d, &next)?;
                 // Geometric parameters that would open a loop are refused here, with the reason.
-                let model = crate::model::Model::with_gravity(d, next.gravity).map_err(|e| e.to_string())?;
-                crate::sensitivity::TorqueSensitivity::new(d, &model, &ids).map_err(|e| e.message)?;
+                let model = crate::model::Model::with_gravity(d, next.gravity)
+                    .map_err(|e| e.to_string())?;
+                crate::sensitivity::TorqueSensitivity::new(d, &model, &ids)
+                    .map_err(|e| e.message)?;
             }
         }
         _ => {}
@@ -148,10 +172,20 @@ fn validate(shared: &Mutex<Shared>, name: &str, value: &ParameterValue) -> Resul
 }
 
 fn qos(reliable: bool, depth: usize, latched: bool) -> QosProfile {
-    let r = if reliable { QosReliability::Reliable { when_full: WhenFull::Wait(Duration::from_millis(100)) } } else { QosReliability::BestEffort };
+    let r = if reliable {
+        QosReliability::Reliable {
+            when_full: WhenFull::Wait(Duration::from_millis(100)),
+        }
+    } else {
+        QosReliability::BestEffort
+    };
     QosProfile::subscription_default()
         .reliability(r)
-        .durability(if latched { Durability::TransientLocal } else { Durability::Volatile })
+        .durability(if latched {
+            Durability::TransientLocal
+        } else {
+            Durability::Volatile
+        })
         .history(History::KeepLast { depth })
 }
 
@@ -161,22 +195,47 @@ struct Outputs {
     sensitivity: Vec<(String, Publisher<JointState>)>,
 }
 
-fn publisher<M: serde::Serialize>(node: &mut Node, names: &Names, topic: &str, pkg: &str, ty: &str, q: &QosProfile) -> Result<(String, Publisher<M>), String> {
+fn publisher<M: serde::Serialize>(
+    node: &mut Node,
+    names: &Names,
+    topic: &str,
+    pkg: &str,
+    ty: &str,
+    q: &QosProfile,
+) -> Result<(String, Publisher<M>), String> {
     let full = names.resolve(topic)?;
     let name = Name::parse(&full).map_err(|e| format!("topic {full}: {e:?}"))?;
-    let t = node.create_topic(&name, MessageTypeName::new(pkg, ty), q).map_err(|e| format!("topic {full}: {e:?}"))?;
-    let p = node.create_publisher(&t, None).map_err(|e| format!("publisher {full}: {e:?}"))?;
+    let t = node
+        .create_topic(&name, MessageTypeName::new(pkg, ty), q)
+        .map_err(|e| format!("topic {full}: {e:?}"))?;
+    let p = node
+        .create_publisher(&t, None)
+        .map_err(|e| format!("publisher {full}: {e:?}"))?;
     Ok((full, p))
 }
 
 /// The sensitivity publishers for `proc`'s parameters, reusing those whose topic stays.
-fn sensitivity_publishers(node: &mut Node, names: &Names, d: &Description, proc: &Processor, mut old: Vec<(String, Publisher<JointState>)>, q: &QosProfile) -> Result<Vec<(String, Publisher<JointState>)>, String> {
+fn sensitivity_publishers(
+    node: &mut Node,
+    names: &Names,
+    d: &Description,
+    proc: &Processor,
+    mut old: Vec<(String, Publisher<JointState>)>,
+    q: &QosProfile,
+) -> Result<Vec<(String, Publisher<JointState>)>, String> {
     let mut out = Vec::new();
     for p in &proc.pipeline.sensitivity.params {
         let full = names.resolve(&sensitivity_topic(d, p))?;
         match old.iter().position(|(t, _)| *t == full) {
             Some(k) => out.push(old.swap_remove(k)),
-            None => out.push(publisher(node, names, &sensitivity_topic(d, p), "sensor_msgs", "JointState", q)?),
+            None => out.push(publisher(
+                node,
+                names,
+                &sensitivity_topic(d, p),
+                "sensor_msgs",
+                "JointState",
+                q,
+            )?),
         }
     }
     Ok(out)
@@ -196,16 +255,32 @@ fn participant(env: &RosEnv) -> Result<rustdds::DomainParticipant, String> {
     let b = rustdds::DomainParticipantBuilder::new(env.domain_id);
     let b = match env.range {
         DiscoveryRange::Subnet => b,
-        DiscoveryRange::Localhost | DiscoveryRange::Off => b.with_only_networks([std::net::IpAddr::V4(std::net::Ipv4Addr::LOCALHOST)]),
+        DiscoveryRange::Localhost | DiscoveryRange::Off => {
+            b.with_only_networks([std::net::IpAddr::V4(std::net::Ipv4Addr::LOCALHOST)])
+        }
     };
-    b.build().map_err(|e| format!("cannot create the DDS participant on domain {}: {e:?}", env.domain_id))
+    b.build().map_err(|e| {
+        format!(
+            "cannot create the DDS participant on domain {}: {e:?}",
+            env.domain_id
+        )
+    })
 }
 
 fn run(argv: Vec<String>) -> Result<(), String> {
     let args = RosArgs::parse(argv.get(1..).unwrap_or(&[]))?;
     let env = RosEnv::from_vars(|k| std::env::var(k).ok())?;
-    let names = Names::new(args.node_name.as_deref().unwrap_or("loopdyn"), args.namespace.as_deref().unwrap_or("/"), args.remaps.clone())?;
-    let mut log = Logger { level: args.log_level.unwrap_or(LogLevel::Info), stdout: args.stdout, name: names.node.clone(), throttle: Vec::new() };
+    let names = Names::new(
+        args.node_name.as_deref().unwrap_or("loopdyn"),
+        args.namespace.as_deref().unwrap_or("/"),
+        args.remaps.clone(),
+    )?;
+    let mut log = Logger {
+        level: args.log_level.unwrap_or(LogLevel::Info),
+        stdout: args.stdout,
+        name: names.node.clone(),
+        throttle: Vec::new(),
+    };
 
     // Parameters: defaults, then parameter files, then -p (rcl's precedence).
     let mut settings = Settings::default();
@@ -226,17 +301,32 @@ fn run(argv: Vec<String>) -> Result<(), String> {
         Some(d) => Some(build_processor(d, &settings)?),
         None => None,
     };
-    let default_params: Vec<String> = description.as_ref().map(|d| ParamId::masses(d).iter().map(|p| p.name(d)).collect()).unwrap_or_default();
+    let default_params: Vec<String> = description
+        .as_ref()
+        .map(|d| ParamId::masses(d).iter().map(|p| p.name(d)).collect())
+        .unwrap_or_default();
 
     if !env.static_peers.is_empty() {
-        log.log(None, LogLevel::Warn, &format!("ROS_STATIC_PEERS={} is set, but RustDDS cannot add static peers: ignored", env.static_peers.join(";")));
+        log.log(
+            None,
+            LogLevel::Warn,
+            &format!(
+                "ROS_STATIC_PEERS={} is set, but RustDDS cannot add static peers: ignored",
+                env.static_peers.join(";")
+            ),
+        );
     }
     if env.range == DiscoveryRange::Off {
         log.log(None, LogLevel::Warn, "ROS_AUTOMATIC_DISCOVERY_RANGE=OFF: RustDDS cannot turn discovery off; discovering on loopback only");
     }
-    let context = Context::from_domain_participant(participant(&env)?).map_err(|e| format!("{e:?}"))?;
+    let context =
+        Context::from_domain_participant(participant(&env)?).map_err(|e| format!("{e:?}"))?;
 
-    let shared = Arc::new(Mutex::new(Shared { description: description.clone(), settings: settings.clone(), started: false }));
+    let shared = Arc::new(Mutex::new(Shared {
+        description: description.clone(),
+        settings: settings.clone(),
+        started: false,
+    }));
     let (param_tx, param_rx) = smol::channel::unbounded::<(String, ParameterValue)>();
     let mut options = NodeOptions::new().enable_rosout(args.rosout);
     for (n, v) in settings.declared(&default_params) {
@@ -244,7 +334,9 @@ fn run(argv: Vec<String>) -> Result<(), String> {
     }
     let (shared_v, shared_a) = (Arc::clone(&shared), Arc::clone(&shared));
     options = options
-        .parameter_validator(Box::new(move |name, value| validate(&shared_v, name, value)))
+        .parameter_validator(Box::new(move |name, value| {
+            validate(&shared_v, name, value)
+        }))
         .parameter_set_action(Box::new(move |name, value| {
             // Declarations run this too; only later sets are changes.
             if shared_a.lock().is_ok_and(|s| s.started) {
@@ -252,8 +344,11 @@ fn run(argv: Vec<String>) -> Result<(), String> {
             }
             Ok(())
         }));
-    let node_name = NodeName::new(&names.namespace, &names.node).map_err(|e| format!("node name: {e:?}"))?;
-    let mut node = context.new_node(node_name, options).map_err(|e| format!("cannot create the node: {e:?}"))?;
+    let node_name =
+        NodeName::new(&names.namespace, &names.node).map_err(|e| format!("node name: {e:?}"))?;
+    let mut node = context
+        .new_node(node_name, options)
+        .map_err(|e| format!("cannot create the node: {e:?}"))?;
     if use_sim_time {
         node.set_parameter("use_sim_time", ParameterValue::Boolean(true))?;
     }
@@ -262,38 +357,89 @@ fn run(argv: Vec<String>) -> Result<(), String> {
     }
 
     let executor = smol::LocalExecutor::new();
-    executor.spawn(node.spinner().map_err(|e| format!("{e:?}"))?.spin()).detach();
+    executor
+        .spawn(node.spinner().map_err(|e| format!("{e:?}"))?.spin())
+        .detach();
 
     let out_qos = qos(true, settings.joint_states_depth.max(10), false);
-    let (_, torques) = publisher(&mut node, &names, "~/torques", "sensor_msgs", "JointState", &out_qos)?;
-    let (_, tree) = publisher(&mut node, &names, "~/tree_joint_states", "sensor_msgs", "JointState", &out_qos)?;
-    let mut outputs = Outputs { torques, tree, sensitivity: Vec::new() };
+    let (_, torques) = publisher(
+        &mut node,
+        &names,
+        "~/torques",
+        "sensor_msgs",
+        "JointState",
+        &out_qos,
+    )?;
+    let (_, tree) = publisher(
+        &mut node,
+        &names,
+        "~/tree_joint_states",
+        "sensor_msgs",
+        "JointState",
+        &out_qos,
+    )?;
+    let mut outputs = Outputs {
+        torques,
+        tree,
+        sensitivity: Vec::new(),
+    };
     if let (Some(p), Some(d)) = (&processor, &description) {
-        outputs.sensitivity = sensitivity_publishers(&mut node, &names, d, p, Vec::new(), &out_qos)?;
+        outputs.sensitivity =
+            sensitivity_publishers(&mut node, &names, d, p, Vec::new(), &out_qos)?;
     }
-    let (_, diagnostics) = publisher::<DiagnosticArray>(&mut node, &names, "/diagnostics", "diagnostic_msgs", "DiagnosticArray", &qos(true, 10, false))?;
+    let (_, diagnostics) = publisher::<DiagnosticArray>(
+        &mut node,
+        &names,
+        "/diagnostics",
+        "diagnostic_msgs",
+        "DiagnosticArray",
+        &qos(true, 10, false),
+    )?;
 
-    let js_qos = qos(settings.joint_states_reliability == Reliability::Reliable, settings.joint_states_depth, false);
+    let js_qos = qos(
+        settings.joint_states_reliability == Reliability::Reliable,
+        settings.joint_states_depth,
+        false,
+    );
     let js_name = names.resolve("joint_states")?;
     let js_topic = node
-        .create_topic(&Name::parse(&js_name).map_err(|e| format!("{js_name}: {e:?}"))?, MessageTypeName::new("sensor_msgs", "JointState"), &js_qos)
+        .create_topic(
+            &Name::parse(&js_name).map_err(|e| format!("{js_name}: {e:?}"))?,
+            MessageTypeName::new("sensor_msgs", "JointState"),
+            &js_qos,
+        )
         .map_err(|e| format!("{e:?}"))?;
-    let js_sub: Subscription<JointState> = node.create_subscription(&js_topic, None).map_err(|e| format!("{e:?}"))?;
+    let js_sub: Subscription<JointState> = node
+        .create_subscription(&js_topic, None)
+        .map_err(|e| format!("{e:?}"))?;
     let rd_name = names.resolve("robot_description")?;
     let mut rd_sub: Option<Subscription<StringMsg>> = None;
     let subscribe_rd = |node: &mut Node| -> Result<Subscription<StringMsg>, String> {
         let t = node
-            .create_topic(&Name::parse(&rd_name).map_err(|e| format!("{e:?}"))?, MessageTypeName::new("std_msgs", "String"), &qos(true, 1, true))
+            .create_topic(
+                &Name::parse(&rd_name).map_err(|e| format!("{e:?}"))?,
+                MessageTypeName::new("std_msgs", "String"),
+                &qos(true, 1, true),
+            )
             .map_err(|e| format!("{e:?}"))?;
-        node.create_subscription(&t, None).map_err(|e| format!("{e:?}"))
+        node.create_subscription(&t, None)
+            .map_err(|e| format!("{e:?}"))
     };
     if description.is_none() {
         rd_sub = Some(subscribe_rd(&mut node)?);
-        log.log(Some(&node), LogLevel::Info, &format!("no urdf_path or robot_description: waiting for the robot on {rd_name}"));
+        log.log(
+            Some(&node),
+            LogLevel::Info,
+            &format!("no urdf_path or robot_description: waiting for the robot on {rd_name}"),
+        );
     }
 
     let (sig_tx, sig_rx) = smol::channel::bounded::<i32>(4);
-    let mut signals = signal_hook::iterator::Signals::new([signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM]).map_err(|e| format!("signals: {e}"))?;
+    let mut signals = signal_hook::iterator::Signals::new([
+        signal_hook::consts::SIGINT,
+        signal_hook::consts::SIGTERM,
+    ])
+    .map_err(|e| format!("signals: {e}"))?;
     let sig_handle = signals.handle();
     std::thread::spawn(move || {
         for s in signals.forever() {

@@ -1,0 +1,280 @@
+"""The release node in a ROS 2 Jazzy graph, driven by rosbag2 bags through tests/replay.py
+(real rclpy), every recorded message checked against values computed here without loopdyn:
+Pinocchio's RNEA of the open tree, the paper's eq. 9 and appendix T[4]."""
+
+import math
+import signal
+import time
+
+import numpy as np
+import pytest
+
+import make_bags
+from reference import W, FiveLinkTree, closed, fold_tolerance, t4
+
+ACT = ["joint1", "joint2", "joint4"]
+TREE = ["joint1", "joint2", "joint3", "joint4", "joint5"]
+MASSES = [f"link{i}/mass" for i in range(1, 6)]
+
+
+def stamp_s(m):
+    return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+
+
+def by_stamp(msgs):
+    return {(m.header.stamp.sec, m.header.stamp.nanosec): m for _, m in msgs}
+
+
+def bag_inputs(bags, name):
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(bags / name) as r:
+        return [ts.deserialize_cdr(raw, c.msgtype) for c, _, raw in r.messages()]
+
+
+def last_diagnostics(rec):
+    msgs = rec["/diagnostics"]
+    values = {kv.key: kv.value for kv in msgs[-1][1].status[0].values}
+    return values
+
+
+def check_stream(bags, bag, rec, summary, accel):
+    """Every output message of a played bag against Pinocchio + eq. 9 (+ T[4])."""
+    inputs = bag_inputs(bags, bag)
+    ref = FiveLinkTree()
+    torques = by_stamp(rec["/loopdyn/torques"])
+    tree = by_stamp(rec["/loopdyn/tree_joint_states"])
+    sens = {p: by_stamp(rec[f"/loopdyn/torque_sensitivity/{p}"]) for p in MASSES}
+    # Zero loss: every input but the first (which primes the backward difference) has an answer.
+    assert len(torques) == len(inputs) - 1 == summary["topics"]["/loopdyn/torques"]
+    assert len(tree) == len(torques) and all(len(s) == len(torques) for s in sens.values())
+    prev = None
+    for msg in inputs:
+        idx = {n: k for k, n in enumerate(msg.name)}
+        qa = np.array([msg.position[idx[n]] for n in ACT])
+        dqa = np.array([msg.velocity[idx[n]] for n in ACT])
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        if prev is None:
+            assert key not in torques
+            prev = (stamp_s(msg), dqa)
+            continue
+        ddqa = accel(prev, stamp_s(msg), dqa)
+        prev = (stamp_s(msg), dqa)
+        out = torques[key]
+        assert out.header.frame_id == msg.header.frame_id
+        assert list(out.name) == ACT
+        np.testing.assert_array_equal(out.position, qa)
+        np.testing.assert_array_equal(out.velocity, dqa)
+        q, dq, ddq = closed(qa, dqa, ddqa)
+        tau = ref.tau(q, dq, ddq)
+        tol = fold_tolerance(qa[1], qa[2], 1e-9)
+        scale = max(1.0, np.abs(tau).max())
+        np.testing.assert_allclose(out.effort, W.T @ tau, rtol=0, atol=tol * scale, err_msg=f"tau_c at {key}")
+        assert abs(out.effort[2] - t4(np.r_[0, q], np.r_[0, dq], np.r_[0, ddq])) <= tol * scale
+        t = tree[key]
+        assert list(t.name) == TREE
+        np.testing.assert_allclose(np.unwrap(t.position), np.unwrap(q), atol=1e-9)
+        np.testing.assert_allclose(t.velocity, dq, atol=tol * 10)
+        np.testing.assert_allclose(t.effort, tau, atol=tol * scale * 10)
+        for p in MASSES:
+            want = W.T @ ref.d_tau_d_mass(p.split("/")[0], q, dq, ddq)
+            s = sens[p][key]
+            assert list(s.name) == ACT and len(s.position) == 0
+            np.testing.assert_allclose(s.effort, want, atol=tol * scale, err_msg=f"d tau_c / d {p} at {key}")
+        for m in (out, t, *[sens[p][key] for p in MASSES]):
+            assert all(math.isfinite(x) for x in [*m.position, *m.velocity, *m.effort])
+
+
+def backward(prev, t, dqa):
+    return (dqa - prev[1]) / (t - prev[0])
+
+
+@pytest.mark.parametrize("bag", ["traj17_all", "traj17_actuated", "smooth"])
+def test_bag_streams(bags, start_node, replay, bag):
+    node = start_node()
+    summary, rec = replay(bags / bag)
+    check_stream(bags, bag, rec, summary, backward)
+    d = last_diagnostics(rec)
+    assert d["messages_rejected"] == "0", d
+    assert float(d["worst_loop_closure_residual"]) < 1e-12
+    assert node.stop() == 0
+
+
+def test_bad_messages_are_counted_and_never_published(bags, start_node, replay):
+    start_node()
+    summary, rec = replay(bags / "bad")
+    d = last_diagnostics(rec)
+    want = make_bags.expected_rejects()
+    for reason, count in want.items():
+        assert d[f"rejected_{reason}"] == str(count), (reason, d)
+    assert int(d["messages_rejected"]) == sum(want.values())
+    good = 400
+    assert len(rec["/loopdyn/torques"]) == good - 1
+    for topic, msgs in rec.items():
+        for _, m in msgs:
+            if hasattr(m, "effort"):
+                assert np.isfinite(m.effort).all() and np.isfinite(m.position).all() and np.isfinite(m.velocity).all(), topic
+
+
+def test_graph_parameters_and_runtime_sensitivity_change(bags, start_node, replay, domain):
+    import os
+
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rcl_interfaces.srv import GetParameters, SetParameters, ListParameters
+
+    start_node()
+    rclpy.init()
+    try:
+        probe = rclpy.create_node("loopdyn_probe")
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            rclpy.spin_once(probe, timeout_sec=0.1)
+            topics = dict(probe.get_topic_names_and_types())
+            if ("loopdyn", "/") in probe.get_node_names_and_namespaces() and "/loopdyn/torque_sensitivity/link5/mass" in topics:
+                break
+        assert ("loopdyn", "/") in probe.get_node_names_and_namespaces()
+        assert topics["/loopdyn/torques"] == ["sensor_msgs/msg/JointState"]
+        assert topics["/loopdyn/tree_joint_states"] == ["sensor_msgs/msg/JointState"]
+        assert topics["/diagnostics"] == ["diagnostic_msgs/msg/DiagnosticArray"]
+        for p in MASSES:
+            assert topics[f"/loopdyn/torque_sensitivity/{p}"] == ["sensor_msgs/msg/JointState"]
+
+        def call(srv_type, name, req):
+            cli = probe.create_client(srv_type, f"/loopdyn/{name}")
+            assert cli.wait_for_service(timeout_sec=10), name
+            fut = cli.call_async(req)
+            rclpy.spin_until_future_complete(probe, fut, timeout_sec=10)
+            return fut.result()
+
+        names = call(ListParameters, "list_parameters", ListParameters.Request()).result.names
+        for n in ["urdf_path", "robot_description", "gravity", "sensitivity_parameters", "acceleration_source",
+                  "joint_states_reliability", "joint_states_depth", "publish_tree_joint_states", "use_sim_time"]:
+            assert n in names, n
+        got = call(GetParameters, "get_parameters", GetParameters.Request(names=["gravity", "sensitivity_parameters"])).values
+        assert list(got[0].double_array_value) == [0.0, 0.0, -9.81]
+        assert list(got[1].string_array_value) == MASSES
+
+        def set_(param):
+            return call(SetParameters, "set_parameters", SetParameters.Request(parameters=[param.to_parameter_msg()])).results[0]
+
+        bad = set_(Parameter("acceleration_source", Parameter.Type.STRING, "forward"))
+        assert not bad.successful and "not one of" in bad.reason
+        bad = set_(Parameter("joint_states_depth", Parameter.Type.INTEGER, 5))
+        assert not bad.successful and "start-up" in bad.reason
+        bad = set_(Parameter("sensitivity_parameters", Parameter.Type.STRING_ARRAY, ["link9/mass"]))
+        assert not bad.successful and "link9" in bad.reason
+        bad = set_(Parameter("sensitivity_parameters", Parameter.Type.STRING_ARRAY, ["joint3/origin_y"]))
+        assert not bad.successful and "opens a loop" in bad.reason
+        ok = set_(Parameter("sensitivity_parameters", Parameter.Type.STRING_ARRAY, ["link3/com_x", "link2/mass"]))
+        assert ok.successful, ok.reason
+        probe.destroy_node()
+    finally:
+        rclpy.shutdown()
+    summary, rec = replay(bags / "traj17_actuated")
+    assert "/loopdyn/torque_sensitivity/link3/com_x" in rec and "/loopdyn/torque_sensitivity/link2/mass" in rec
+    assert "/loopdyn/torque_sensitivity/link1/mass" not in rec
+    # ∂τ_c/∂(link3 com_x): finite difference of Pinocchio's tree torques, through eq. 9.
+    import pinocchio as pin
+
+    ref = FiveLinkTree()
+    m2 = ref.model.copy()
+    jid = m2.getJointId("joint3")
+    h = 1e-6
+    plus, minus = m2.copy(), m2.copy()
+    for mm, d in ((plus, h), (minus, -h)):
+        inert = mm.inertias[jid]
+        mm.inertias[jid] = pin.Inertia(inert.mass, inert.lever + np.array([d, 0, 0]), inert.inertia)
+    for _, m in rec["/loopdyn/torque_sensitivity/link3/com_x"][::50]:
+        t = stamp_s(m) - make_bags.T0
+        qa, dqa = np.array([t, math.pi / 2 + 2 * t, t]), np.array([1.0, 2.0, 1.0])
+        q, dq, ddq = closed(qa, dqa, np.zeros(3))
+        fd = W.T @ (ref.tau(q, dq, ddq, plus) - ref.tau(q, dq, ddq, minus)) / (2 * h)
+        np.testing.assert_allclose(m.effort, fd, atol=1e-6 * max(1, np.abs(fd).max()) * max(1, fold_tolerance(qa[1], qa[2], 1)))
+
+
+def test_robot_description_topic(bags, start_node, replay, domain):
+    import os
+
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    import rclpy
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    node = start_node("-p", "urdf_path:=")
+    rclpy.init()
+    try:
+        pub_node = rclpy.create_node("fake_robot_state_publisher")
+        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        pub = pub_node.create_publisher(String, "robot_description", qos)
+        from reference import FIVE_LINK
+
+        pub.publish(String(data=FIVE_LINK.read_text()))
+        deadline = time.monotonic() + 20
+        while "loaded from" not in node.output() and time.monotonic() < deadline:
+            rclpy.spin_once(pub_node, timeout_sec=0.1)
+        assert "loaded from /robot_description" in node.output(), node.output()
+        summary, rec = replay(bags / "traj17_actuated")
+        check_stream(bags, "traj17_actuated", rec, summary, backward)
+        pub_node.destroy_node()
+    finally:
+        rclpy.shutdown()
+
+
+def test_remap_and_namespace(bags, start_node, replay):
+    start_node("-r", "__ns:=/robot", "-r", "joint_states:=/arm/joint_states", "-p", "sensitivity_parameters:=[link2/mass]")
+    summary, rec = replay(bags / "smooth", "--node", "/robot/loopdyn", "--topic", "/arm/joint_states")
+    assert set(rec) == {"/robot/loopdyn/torques", "/robot/loopdyn/tree_joint_states", "/robot/loopdyn/torque_sensitivity/link2/mass", "/diagnostics"}
+    assert len(rec["/robot/loopdyn/torques"]) == 1999
+
+
+def test_sigterm_leaves_the_graph_within_a_second(start_node, domain):
+    import os
+
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    import rclpy
+
+    node = start_node()
+    rclpy.init()
+    try:
+        probe = rclpy.create_node("graph_probe")
+        deadline = time.monotonic() + 20
+        while ("loopdyn", "/") not in probe.get_node_names_and_namespaces() and time.monotonic() < deadline:
+            rclpy.spin_once(probe, timeout_sec=0.1)
+        assert ("loopdyn", "/") in probe.get_node_names_and_namespaces()
+        t0 = time.monotonic()
+        assert node.stop(signal.SIGTERM) == 0
+        assert time.monotonic() - t0 < 1.0
+        while ("loopdyn", "/") in probe.get_node_names_and_namespaces() and time.monotonic() - t0 < 3:
+            rclpy.spin_once(probe, timeout_sec=0.05)
+        assert ("loopdyn", "/") not in probe.get_node_names_and_namespaces(), "still listed"
+        probe.destroy_node()
+    finally:
+        rclpy.shutdown()
+
+
+def test_message_definitions_match_jazzy():
+    """msg_config/*.msg, which src/node/messages.rs mirrors, against the installed Jazzy types."""
+    import pathlib
+
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Header, String
+
+    idl = {"float64": "double", "byte": "octet", "string": "string", "int32": "int32", "uint32": "uint32"}
+    for cls in (JointState, Header, Time, String, KeyValue, DiagnosticStatus, DiagnosticArray):
+        path = pathlib.Path(__file__).resolve().parent.parent / "msg_config" / f"{cls.__name__}.msg"
+        fields = []
+        for line in path.read_text().splitlines():
+            line = line.split("#")[0].strip()
+            if not line or "=" in line:
+                continue
+            ty, name = line.split()
+            base = ty[:-2] if ty.endswith("[]") else ty
+            base = idl.get(base, base)
+            fields.append((name, f"sequence<{base}>" if ty.endswith("[]") else base))
+        assert fields == list(cls.get_fields_and_field_types().items()), cls.__name__
