@@ -278,3 +278,24 @@ def test_message_definitions_match_jazzy():
             base = idl.get(base, base)
             fields.append((name, f"sequence<{base}>" if ty.endswith("[]") else base))
         assert fields == list(cls.get_fields_and_field_types().items()), cls.__name__
+
+
+def test_params_file_and_central_acceleration(bags, start_node, replay):
+    """The shipped parameter file, overridden by -p (rcl's precedence): one sample of lag, q̈
+    by the three-point central difference of the velocities."""
+    start_node("--params-file", "msg_config/loopdyn.yaml", "-p", "acceleration_source:=central", "-p", "publish_tree_joint_states:=false")
+    summary, rec = replay(bags / "smooth")
+    assert "/loopdyn/tree_joint_states" not in rec
+    inputs = bag_inputs(bags, "smooth")
+    torques = by_stamp(rec["/loopdyn/torques"])
+    assert len(torques) == len(inputs) - 2
+    ref = FiveLinkTree()
+    for k in range(1, len(inputs) - 1, 37):
+        m0, m1, m2 = inputs[k - 1], inputs[k], inputs[k + 1]
+        v = lambda m: np.array([m.velocity[list(m.name).index(n)] for n in ACT])
+        h1, h2 = stamp_s(m1) - stamp_s(m0), stamp_s(m2) - stamp_s(m1)
+        ddqa = (h1 * h1 * v(m2) - h2 * h2 * v(m0) + (h2 * h2 - h1 * h1) * v(m1)) / (h1 * h2 * (h1 + h2))
+        qa = np.array([m1.position[list(m1.name).index(n)] for n in ACT])
+        q, dq, ddq = closed(qa, v(m1), ddqa)
+        out = torques[(m1.header.stamp.sec, m1.header.stamp.nanosec)]
+        np.testing.assert_allclose(out.effort, W.T @ ref.tau(q, dq, ddq), atol=1e-9 * 50)

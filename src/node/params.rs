@@ -283,6 +283,19 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_parameter_file_applies() {
+        let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("msg_config/loopdyn.yaml");
+        let p = read_params_file(&f, "/loopdyn").unwrap();
+        assert_eq!(p.len(), 9);
+        let mut s = Settings::default();
+        for (n, v) in &p {
+            s.apply(n, v).unwrap();
+        }
+        assert_eq!(s.sensitivity_parameters.as_ref().unwrap().len(), 5);
+        assert_eq!(s.urdf_path, "urdf/five_link.urdf");
+    }
+
+    #[test]
     fn checks() {
         let mut s = Settings::default();
         assert!(

@@ -1,0 +1,18 @@
+# Default parameters of loopdyn_node, in the ROS 2 parameter-file format:
+#   loopdyn_node --ros-args --params-file msg_config/loopdyn.yaml
+/**:
+  ros__parameters:
+    # The robot: a URDF file (relative paths from the working directory), or its text. With both empty the
+    # node subscribes to the robot_description topic (std_msgs/String, transient local).
+    urdf_path: urdf/five_link.urdf
+    robot_description: ""
+    gravity: [0.0, 0.0, -9.81]
+    # Torque-sensitivity topics ~/torque_sensitivity/<owner>/<kind>; link/joint names as in the URDF.
+    sensitivity_parameters: [link1/mass, link2/mass, link3/mass, link4/mass, link5/mass]
+    # backward (no lag) | central (one sample of lag, second order) | zero
+    acceleration_source: backward
+    # best_effort matches reliable and best-effort publishers; reliable only reliable ones.
+    joint_states_reliability: best_effort
+    joint_states_depth: 100
+    publish_tree_joint_states: true
+    use_sim_time: false
