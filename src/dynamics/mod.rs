@@ -2,11 +2,15 @@
 //! Joint vectors (`q`, `tau`, ...) have one entry per tree joint: link `i` ↔ index `i - 1`.
 
 pub mod crba;
+pub mod derivatives;
+pub mod forward;
 pub mod regressor;
 pub mod rnea;
 mod workspace;
 
 pub use crba::crba;
+pub use derivatives::{DerivativeWorkspace, rnea_derivatives};
+pub use forward::{ForwardError, ForwardWorkspace, closed_mass_matrix, forward_dynamics};
 pub use regressor::regressor;
 pub use rnea::{bias_and_gravity, rnea};
 pub use workspace::{Workspace, forward_kinematics};

@@ -1,0 +1,193 @@
+//! Adaptive Dormand–Prince 5(4) integration (the embedded pair of `ode45`), for forward
+//! dynamics and trajectory sensitivities.
+
+use std::fmt;
+
+#[derive(Clone, Copy, Debug)]
+pub struct Tolerances {
+    pub rtol: f64,
+    pub atol: f64,
+    /// Smallest step allowed before giving up.
+    pub h_min: f64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Tolerances {
+            rtol: 1e-9,
+            atol: 1e-12,
+            h_min: 1e-12,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum OdeError<E> {
+    /// The right-hand side failed (e.g. a singular mass matrix) at time `t`.
+    Rhs {
+        t: f64,
+        error: E,
+    },
+    StepTooSmall {
+        t: f64,
+        h: f64,
+    },
+}
+
+impl<E: fmt::Display> fmt::Display for OdeError<E> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            OdeError::Rhs { t, error } => write!(f, "at t = {t:.6}: {error}"),
+            OdeError::StepTooSmall { t, h } => write!(
+                f,
+                "at t = {t:.6}: the step size fell to {h:.3e} (stiff or non-smooth input)"
+            ),
+        }
+    }
+}
+
+const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
+const A: [[f64; 6]; 7] = [
+    [0.0; 6],
+    [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
+];
+/// The fifth-order weights are A's last row (first same as last); these are the error weights.
+const E: [f64; 7] = [
+    71.0 / 57600.0,
+    0.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
+
+/// Integrates y' = f(t, y) from `t0` to `t1` in place, starting with step `h` (updated to the
+/// last accepted step, to continue with).
+pub fn dopri5<Err>(
+    f: &mut dyn FnMut(f64, &[f64], &mut [f64]) -> Result<(), Err>,
+    t0: f64,
+    t1: f64,
+    y: &mut [f64],
+    h: &mut f64,
+    tol: &Tolerances,
+) -> Result<(), OdeError<Err>> {
+    let n = y.len();
+    let mut k = vec![vec![0.0; n]; 7];
+    let mut tmp = vec![0.0; n];
+    let mut t = t0;
+    let dir = if t1 >= t0 { 1.0 } else { -1.0 };
+    if (t1 - t0).abs() == 0.0 {
+        return Ok(());
+    }
+    *h = h.abs().min((t1 - t0).abs()).max(tol.h_min);
+    f(t, y, &mut k[0]).map_err(|error| OdeError::Rhs { t, error })?;
+    while (t1 - t) * dir > 0.0 {
+        let hs = h.min((t1 - t).abs()) * dir;
+        for s in 1..7 {
+            for i in 0..n {
+                let mut acc = y[i];
+                for j in 0..s {
+                    acc += hs * A[s][j] * k[j][i];
+                }
+                tmp[i] = acc;
+            }
+            let rest = &mut k[s..];
+            f(t + C[s] * hs, &tmp, &mut rest[0]).map_err(|error| OdeError::Rhs {
+                t: t + C[s] * hs,
+                error,
+            })?;
+        }
+        // tmp now holds the fifth-order solution (stage 7 is evaluated there).
+        let mut err = 0.0f64;
+        for i in 0..n {
+            let mut e = 0.0;
+            for s in 0..7 {
+                e += E[s] * k[s][i];
+            }
+            let sc = tol.atol + tol.rtol * y[i].abs().max(tmp[i].abs());
+            err = err.max((hs * e / sc).abs());
+        }
+        if err <= 1.0 {
+            t += hs;
+            y.copy_from_slice(&tmp);
+            k.swap(0, 6);
+            let grow = if err == 0.0 {
+                5.0
+            } else {
+                (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+            };
+            *h = hs.abs() * grow;
+        } else {
+            let shrink = if err.is_finite() {
+                (0.9 * err.powf(-0.2)).clamp(0.1, 0.9)
+            } else {
+                0.1
+            };
+            *h = hs.abs() * shrink;
+            if *h < tol.h_min {
+                return Err(OdeError::StepTooSmall { t, h: *h });
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn harmonic_oscillator_to_tolerance() {
+        let mut f = |_t: f64, y: &[f64], d: &mut [f64]| -> Result<(), ()> {
+            d[0] = y[1];
+            d[1] = -y[0];
+            Ok(())
+        };
+        let mut y = [1.0, 0.0];
+        let mut h = 0.1;
+        dopri5(
+            &mut f,
+            0.0,
+            10.0,
+            &mut y,
+            &mut h,
+            &Tolerances {
+                rtol: 1e-12,
+                atol: 1e-14,
+                h_min: 1e-14,
+            },
+        )
+        .unwrap();
+        assert!(
+            (y[0] - 10f64.cos()).abs() < 1e-10 && (y[1] + 10f64.sin()).abs() < 1e-10,
+            "{y:?}"
+        );
+    }
+}

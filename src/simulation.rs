@@ -1,0 +1,44 @@
+//! Integrating the closed chain's forward dynamics under given actuated torques.
+
+use crate::dynamics::{ForwardError, ForwardWorkspace, forward_dynamics};
+use crate::ode::{OdeError, Tolerances, dopri5};
+use crate::pipeline::Pipeline;
+
+/// States `[q_a..., q̇_a...]` at each of `times` (the first is the initial time), starting from
+/// `qa0`, `qda0`, under torques `torque(t, τ_c)`.
+pub fn simulate(
+    pipeline: &mut Pipeline,
+    torque: &mut dyn FnMut(f64, &mut [f64]),
+    qa0: &[f64],
+    qda0: &[f64],
+    times: &[f64],
+    tol: &Tolerances,
+) -> Result<Vec<Vec<f64>>, OdeError<ForwardError>> {
+    let na = qa0.len();
+    let mut fws = ForwardWorkspace::new(&pipeline.model);
+    let mut y: Vec<f64> = qa0.iter().chain(qda0).copied().collect();
+    let mut tau = vec![0.0; na];
+    let mut out = vec![y.clone()];
+    let mut h = 1e-3;
+    pipeline.cws.reset();
+    for w in times.windows(2) {
+        let mut f = |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), ForwardError> {
+            torque(t, &mut tau);
+            dy[..na].copy_from_slice(&y[na..]);
+            let (q, v) = y.split_at(na);
+            forward_dynamics(
+                &pipeline.model,
+                &mut pipeline.ws,
+                &mut pipeline.cws,
+                &mut fws,
+                q,
+                v,
+                &tau,
+                &mut dy[na..],
+            )
+        };
+        dopri5(&mut f, w[0], w[1], &mut y, &mut h, tol)?;
+        out.push(y.clone());
+    }
+    Ok(out)
+}
