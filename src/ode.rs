@@ -88,10 +88,13 @@ const E: [f64; 7] = [
     -1.0 / 40.0,
 ];
 
+/// The right-hand side y' = f(t, y), written into its third argument.
+pub type Rhs<'a, E> = dyn FnMut(f64, &[f64], &mut [f64]) -> Result<(), E> + 'a;
+
 /// Integrates y' = f(t, y) from `t0` to `t1` in place, starting with step `h` (updated to the
 /// last accepted step, to continue with).
 pub fn dopri5<Err>(
-    f: &mut dyn FnMut(f64, &[f64], &mut [f64]) -> Result<(), Err>,
+    f: &mut Rhs<'_, Err>,
     t0: f64,
     t1: f64,
     y: &mut [f64],

@@ -2,7 +2,7 @@
 //! and the bag tool all call [`Pipeline::step`], so they compute the same numbers.
 
 use crate::closure::{ClosureError, ClosureWorkspace, Guess, project, solve};
-use crate::dynamics::{Workspace, rnea};
+use crate::dynamics::{ForwardError, ForwardWorkspace, Workspace, closed_mass_matrix, rnea};
 use crate::model::{Description, JointType, Model, ModelError, ParamId};
 use crate::sensitivity::TorqueSensitivity;
 
@@ -60,6 +60,51 @@ impl Pipeline {
         project(&self.cws.w, &self.tau_tree, &mut self.tau_c);
         self.sensitivity
             .compute(&self.model, &mut self.ws, &self.cws, qa, qda, qdda)
+    }
+
+    /// Closed-chain forward dynamics: q̈_a from q_a, q̇_a and the actuated torques τ_c, by
+    /// D_c q̈_a = τ_c − h_c (D_c = WᵀDW; h_c = τ_c at q̈_a = 0, whose closure supplies Ẇq̇_a).
+    pub fn forward_dynamics(
+        &mut self,
+        fws: &mut ForwardWorkspace,
+        qa: &[f64],
+        qda: &[f64],
+        tau_c: &[f64],
+        qdda: &mut [f64],
+    ) -> Result<(), ForwardError> {
+        solve(
+            &self.model,
+            &mut self.cws,
+            &mut self.ws,
+            qa,
+            qda,
+            &fws.zeros,
+            Guess::Stream,
+        )
+        .map_err(ForwardError::Closure)?;
+        rnea(
+            &self.model,
+            &mut self.ws,
+            &self.cws.q,
+            &self.cws.qd,
+            &self.cws.qdd,
+            &self.model.gravity,
+            &mut fws.tau_tree,
+        );
+        project(&self.cws.w, &fws.tau_tree, &mut fws.h_c);
+        closed_mass_matrix(&self.model, &mut self.ws, &self.cws, fws)?;
+        let rhs = nalgebra::DVector::from_iterator(
+            tau_c.len(),
+            tau_c.iter().zip(&fws.h_c).map(|(t, h)| t - h),
+        );
+        let x = fws
+            .dc
+            .clone()
+            .cholesky()
+            .ok_or(ForwardError::Singular { ratio: 0.0 })?
+            .solve(&rhs);
+        qdda.copy_from_slice(x.as_slice());
+        Ok(())
     }
 
     /// How far a given position of tree joint `i` is from the solved one (angles modulo 2π).

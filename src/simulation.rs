@@ -1,6 +1,6 @@
 //! Integrating the closed chain's forward dynamics under given actuated torques.
 
-use crate::dynamics::{ForwardError, ForwardWorkspace, forward_dynamics};
+use crate::dynamics::{ForwardError, ForwardWorkspace};
 use crate::ode::{OdeError, Tolerances, dopri5};
 use crate::pipeline::Pipeline;
 
@@ -26,16 +26,7 @@ pub fn simulate(
             torque(t, &mut tau);
             dy[..na].copy_from_slice(&y[na..]);
             let (q, v) = y.split_at(na);
-            forward_dynamics(
-                &pipeline.model,
-                &mut pipeline.ws,
-                &mut pipeline.cws,
-                &mut fws,
-                q,
-                v,
-                &tau,
-                &mut dy[na..],
-            )
+            pipeline.forward_dynamics(&mut fws, q, v, &tau, &mut dy[na..])
         };
         dopri5(&mut f, w[0], w[1], &mut y, &mut h, tol)?;
         out.push(y.clone());

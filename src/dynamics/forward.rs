@@ -1,4 +1,4 @@
-//! Forward dynamics of the closed chain in actuated coordinates:
+//! The closed chain's mass matrix, and what forward dynamics in actuated coordinates needs:
 //! D_c q̈_a = τ_c − h_c, with D_c = Wᵀ D W and h_c = Wᵀ (D Ẇq̇_a + C + G), the closed chain's
 //! torques at q̈_a = 0 (the closure supplies Ẇq̇_a as the passive accelerations then).
 
@@ -6,8 +6,8 @@ use std::fmt;
 
 use nalgebra::DMatrix;
 
-use super::{Workspace, crba, rnea};
-use crate::closure::{ClosureError, ClosureWorkspace, Guess, project, solve};
+use super::{Workspace, crba};
+use crate::closure::{ClosureError, ClosureWorkspace};
 use crate::model::Model;
 
 /// D_c is treated as singular below this ratio of its smallest to largest eigenvalue.
@@ -36,17 +36,17 @@ impl fmt::Display for ForwardError {
 
 impl std::error::Error for ForwardError {}
 
-/// Scratch for [`forward_dynamics`] and [`closed_mass_matrix`].
+/// Scratch for [`crate::pipeline::Pipeline::forward_dynamics`] and [`closed_mass_matrix`].
 #[derive(Clone, Debug)]
 pub struct ForwardWorkspace {
     d: DMatrix<f64>,
     dw: DMatrix<f64>,
     /// D_c of the last call.
     pub dc: DMatrix<f64>,
-    tau_tree: Vec<f64>,
-    /// h_c of the last [`forward_dynamics`].
+    pub(crate) tau_tree: Vec<f64>,
+    /// h_c of the last forward dynamics.
     pub h_c: Vec<f64>,
-    zeros: Vec<f64>,
+    pub(crate) zeros: Vec<f64>,
 }
 
 impl ForwardWorkspace {
@@ -77,47 +77,10 @@ pub fn closed_mass_matrix(
     let (lo, hi) = ev.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
         (lo.min(e), hi.max(e.abs()))
     });
-    if !(hi > 0.0) || lo < SINGULAR_RATIO * hi {
+    if hi.is_nan() || hi <= 0.0 || lo < SINGULAR_RATIO * hi {
         return Err(ForwardError::Singular {
             ratio: if hi > 0.0 { lo / hi } else { 0.0 },
         });
     }
-    Ok(())
-}
-
-/// q̈_a from q_a, q̇_a and the actuated torques τ_c.
-pub fn forward_dynamics(
-    model: &Model,
-    ws: &mut Workspace,
-    cws: &mut ClosureWorkspace,
-    fws: &mut ForwardWorkspace,
-    qa: &[f64],
-    qda: &[f64],
-    tau_c: &[f64],
-    qdda: &mut [f64],
-) -> Result<(), ForwardError> {
-    solve(model, cws, ws, qa, qda, &fws.zeros, Guess::Stream).map_err(ForwardError::Closure)?;
-    rnea(
-        model,
-        ws,
-        &cws.q,
-        &cws.qd,
-        &cws.qdd,
-        &model.gravity,
-        &mut fws.tau_tree,
-    );
-    project(&cws.w, &fws.tau_tree, &mut fws.h_c);
-    closed_mass_matrix(model, ws, cws, fws)?;
-    let rhs = nalgebra::DVector::from_iterator(
-        tau_c.len(),
-        tau_c.iter().zip(&fws.h_c).map(|(t, h)| t - h),
-    );
-    let x = fws
-        .dc
-        .clone()
-        .cholesky()
-        .ok_or(ForwardError::Singular { ratio: 0.0 })?
-        .solve(&rhs);
-    qdda.copy_from_slice(x.as_slice());
     Ok(())
 }

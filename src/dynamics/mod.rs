@@ -10,7 +10,7 @@ mod workspace;
 
 pub use crba::crba;
 pub use derivatives::{DerivativeWorkspace, rnea_derivatives};
-pub use forward::{ForwardError, ForwardWorkspace, closed_mass_matrix, forward_dynamics};
+pub use forward::{ForwardError, ForwardWorkspace, closed_mass_matrix};
 pub use regressor::regressor;
 pub use rnea::{bias_and_gravity, rnea};
 pub use workspace::{Workspace, forward_kinematics};

@@ -124,6 +124,9 @@ impl From<ClosureError> for TrajectoryError {
     }
 }
 
+/// The nominal motion: `nominal(t, q_a, q̇_a, q̈_a)` fills the state at `t`.
+pub type Nominal<'a> = dyn FnMut(f64, &mut [f64], &mut [f64], &mut [f64]) + 'a;
+
 /// σ and σ̇ for every parameter of `pipeline.sensitivity`, integrated along a nominal motion.
 pub struct TrajectorySensitivity {
     derivatives: ClosedChainDerivatives,
@@ -210,7 +213,7 @@ impl TrajectorySensitivity {
     pub fn advance(
         &mut self,
         pipeline: &mut Pipeline,
-        nominal: &mut dyn FnMut(f64, &mut [f64], &mut [f64], &mut [f64]),
+        nominal: &mut Nominal<'_>,
         t0: f64,
         t1: f64,
     ) -> Result<(), TrajectoryError> {
