@@ -5,7 +5,7 @@ use crate::ode::{OdeError, Tolerances, dopri5};
 use crate::pipeline::Pipeline;
 
 /// States `[q_a..., q̇_a...]` at each of `times` (the first is the initial time), starting from
-/// `qa0`, `qda0`, under torques `torque(t, τ_c)`.
+/// `qa0`, `qda0`, under torques `torque(t, τ_c)`; on failure, the states reached so far and why.
 pub fn simulate(
     pipeline: &mut Pipeline,
     torque: &mut dyn FnMut(f64, &mut [f64]),
@@ -13,7 +13,7 @@ pub fn simulate(
     qda0: &[f64],
     times: &[f64],
     tol: &Tolerances,
-) -> Result<Vec<Vec<f64>>, OdeError<ForwardError>> {
+) -> (Vec<Vec<f64>>, Result<(), OdeError<ForwardError>>) {
     let na = qa0.len();
     let mut fws = ForwardWorkspace::new(&pipeline.model);
     let mut y: Vec<f64> = qa0.iter().chain(qda0).copied().collect();
@@ -28,8 +28,10 @@ pub fn simulate(
             let (q, v) = y.split_at(na);
             pipeline.forward_dynamics(&mut fws, q, v, &tau, &mut dy[na..])
         };
-        dopri5(&mut f, w[0], w[1], &mut y, &mut h, tol)?;
+        if let Err(e) = dopri5(&mut f, w[0], w[1], &mut y, &mut h, tol) {
+            return (out, Err(e));
+        }
         out.push(y.clone());
     }
-    Ok(out)
+    (out, Ok(()))
 }

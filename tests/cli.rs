@@ -180,3 +180,208 @@ fn gravity_option_reaches_the_dynamics() {
     common::assert_close("tau1", v[1], want, 1e-12);
     let _ = std::fs::remove_file(path);
 }
+
+fn write_temp(name: &str, text: &str) -> std::path::PathBuf {
+    let path = std::env::temp_dir().join(format!("loopdyn-{}-{name}", std::process::id()));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    (
+        header,
+        lines
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect(),
+    )
+}
+
+#[test]
+fn trajectory_sensitivity_column_equals_finite_differences_of_simulate() {
+    // A smooth trajectory with nonzero accelerations, 0.4 s at 2 kHz.
+    let traj = |t: f64| {
+        (
+            [
+                0.3 * t.sin(),
+                1.2 + 0.4 * (1.3 * t).sin(),
+                0.2 * (0.7 * t).cos(),
+            ],
+            [
+                0.3 * t.cos(),
+                0.52 * (1.3 * t).cos(),
+                -0.14 * (0.7 * t).sin(),
+            ],
+            [
+                -0.3 * t.sin(),
+                -0.676 * (1.3 * t).sin(),
+                -0.098 * (0.7 * t).cos(),
+            ],
+        )
+    };
+    let mut csv = String::from(
+        "t,q:joint1,q:joint2,q:joint4,dq:joint1,dq:joint2,dq:joint4,ddq:joint1,ddq:joint2,ddq:joint4\n",
+    );
+    for k in 0..=800 {
+        let t = k as f64 * 0.0005;
+        let (q, v, a) = traj(t);
+        csv += &format!(
+            "{t},{},{},{},{},{},{},{},{},{}\n",
+            q[0], q[1], q[2], v[0], v[1], v[2], a[0], a[1], a[2]
+        );
+    }
+    let states = write_temp("states.csv", &csv);
+    let urdf = common::urdf("five_link.urdf");
+    let out = cli(&[
+        "solve",
+        urdf.to_str().unwrap(),
+        "--states",
+        states.to_str().unwrap(),
+        "--params",
+        "link3/mass",
+        "--trajectory-sensitivity",
+    ]);
+    let (header, rows) = parse_csv(&out);
+    let col = |n: &str| {
+        header
+            .iter()
+            .position(|h| h == n)
+            .unwrap_or_else(|| panic!("no {n}"))
+    };
+    // The torques that drive the nominal motion, as simulate's input.
+    let mut tcsv = String::from("t,tau:joint1,tau:joint2,tau:joint4\n");
+    for r in &rows {
+        tcsv += &format!(
+            "{},{},{},{}\n",
+            r[col("t")],
+            r[col("tau:joint1")],
+            r[col("tau:joint2")],
+            r[col("tau:joint4")]
+        );
+    }
+    let torques = write_temp("torques.csv", &tcsv);
+    let (q0, v0, _) = traj(0.0);
+    let initial = format!(
+        "q:joint1={},q:joint2={},q:joint4={},dq:joint1={},dq:joint2={},dq:joint4={}",
+        q0[0], q0[1], q0[2], v0[0], v0[1], v0[2]
+    );
+    let sim = |m3: f64| -> Vec<Vec<f64>> {
+        let o = cli(&[
+            "simulate",
+            urdf.to_str().unwrap(),
+            "--torques",
+            torques.to_str().unwrap(),
+            "--initial",
+            &initial,
+            "--params-override",
+            &format!("link3/mass={m3}"),
+            "--rtol",
+            "1e-12",
+            "--atol",
+            "1e-13",
+        ]);
+        parse_csv(&o).1
+    };
+    let h = 1e-3;
+    let (p1, m1, p2, m2) = (
+        sim(1.0 + h),
+        sim(1.0 - h),
+        sim(1.0 + h / 2.0),
+        sim(1.0 - h / 2.0),
+    );
+    let nominal = sim(1.0);
+    for k in (0..rows.len()).step_by(100) {
+        for (a, j) in ["joint1", "joint2", "joint4"].iter().enumerate() {
+            let d1 = (p1[k][1 + a] - m1[k][1 + a]) / (2.0 * h);
+            let d2 = (p2[k][1 + a] - m2[k][1 + a]) / h;
+            let fd = (4.0 * d2 - d1) / 3.0;
+            let sigma = rows[k][col(&format!("sigma:link3/mass:{j}"))];
+            common::assert_close(
+                &format!("sigma {j} at row {k}"),
+                sigma,
+                fd,
+                1e-6 * fd.abs().max(1e-4),
+            );
+            // The simulation with the nominal mass retraces the trajectory.
+            common::assert_close(
+                "round trip",
+                nominal[k][1 + a],
+                traj(rows[k][col("t")]).0[a],
+                1e-7,
+            );
+        }
+    }
+}
+
+#[test]
+fn plot_writes_png_and_svg_of_the_requested_size() {
+    let csv = write_temp("plot.csv", "t,a,b\n0,0,1\n0.5,1,0.5\n1,0.5,2\n");
+    for (ext, w, h) in [("png", 640u32, 400u32), ("svg", 800, 500)] {
+        let out = std::env::temp_dir().join(format!("loopdyn-{}-plot.{ext}", std::process::id()));
+        cli(&[
+            "plot",
+            csv.to_str().unwrap(),
+            "--x",
+            "t",
+            "--y",
+            "a,b",
+            "-o",
+            out.to_str().unwrap(),
+            "--width",
+            &w.to_string(),
+            "--height",
+            &h.to_string(),
+            "--title",
+            "test",
+        ]);
+        let bytes = std::fs::read(&out).unwrap();
+        if ext == "png" {
+            assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+            assert_eq!(&bytes[12..16], b"IHDR");
+            let be = |o: usize| u32::from_be_bytes(bytes[o..o + 4].try_into().unwrap());
+            assert_eq!((be(16), be(20)), (w, h));
+        } else {
+            let text = String::from_utf8(bytes).unwrap();
+            let doc = roxmltree::Document::parse(&text).unwrap();
+            let root = doc.root_element();
+            assert_eq!(root.tag_name().name(), "svg");
+            assert_eq!(
+                (root.attribute("width"), root.attribute("height")),
+                (Some(w.to_string().as_str()), Some(h.to_string().as_str()))
+            );
+            let texts: Vec<&str> = doc
+                .descendants()
+                .filter(|n| n.has_tag_name("text"))
+                .filter_map(|n| n.text())
+                .map(str::trim)
+                .collect();
+            assert!(
+                texts.contains(&"a")
+                    && texts.contains(&"b")
+                    && texts.contains(&"t")
+                    && texts.contains(&"test"),
+                "legend, axis label and title: {texts:?}"
+            );
+        }
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_loopdyn"))
+        .args([
+            "plot",
+            csv.to_str().unwrap(),
+            "--y",
+            "nope",
+            "-o",
+            "/tmp/x.png",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        !out.status.success() && String::from_utf8_lossy(&out.stderr).contains("no column 'nope'")
+    );
+}

@@ -67,7 +67,9 @@ fn run(d: &Description, nominal: &Description, traj: Traj, times: &[f64]) -> Vec
     let (mut q0, mut v0, mut a0) = (vec![0.0; na], vec![0.0; na], vec![0.0; na]);
     traj(times[0], &mut q0, &mut v0, &mut a0);
     let mut tau = nominal_torque(nominal, traj);
-    simulate(&mut p, &mut tau, &q0, &v0, times, &TIGHT).unwrap()
+    let (states, r) = simulate(&mut p, &mut tau, &q0, &v0, times, &TIGHT);
+    r.unwrap();
+    states
 }
 
 #[test]

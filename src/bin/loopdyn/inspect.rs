@@ -1,0 +1,166 @@
+//! `loopdyn inspect`: the robot as loopdyn numbers it.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde_json::json;
+
+use crate::{Result, emit, load};
+use loopdyn::model::{JointType, Model, ParamId};
+
+fn role(m: &Model, i: usize) -> &'static str {
+    let c = &m.closure;
+    if c.actuated.contains(&i) {
+        "actuated"
+    } else if c.passive.contains(&i) {
+        "passive"
+    } else {
+        "coupled"
+    }
+}
+
+pub fn inspect(path: &Path, as_json: bool) -> Result<()> {
+    let (d, m, _) = load(path, None)?;
+    let n = m.n();
+    let father: Vec<i64> = (0..=n)
+        .map(|i| if i == 0 { -1 } else { m.father[i] as i64 })
+        .collect();
+    let numbered: Vec<String> = (0..=n)
+        .map(|i| {
+            if i == 0 {
+                d.links[m.topology.root].name.clone()
+            } else {
+                d.links[d.joints[m.topology.joint[i]].child].name.clone()
+            }
+        })
+        .collect();
+    let params: Vec<String> = ParamId::all(&d).iter().map(|p| p.name(&d)).collect();
+    let joints: Vec<_> = d
+        .joints
+        .iter()
+        .map(|j| {
+            let number = m.joint_index(&j.name);
+            json!({
+                "name": j.name,
+                "type": j.kind,
+                "role": number.map_or("fixed", |i| role(&m, i)),
+                "number": number,
+                "parent": d.links[j.parent].name,
+                "child": d.links[j.child].name,
+            })
+        })
+        .collect();
+    let links: Vec<_> = d
+        .links
+        .iter()
+        .enumerate()
+        .map(|(l, link)| json!({"name": link.name, "number": m.link_frame[l].0, "mass": link.inertial.as_ref().map(|i| i.mass)}))
+        .collect();
+    let loops: Vec<_> = d
+        .annotation
+        .loops
+        .iter()
+        .map(|l| json!({"name": l.name, "type": l.kind, "parent": l.parent.link, "child": l.child.link}))
+        .collect();
+    let couplings: Vec<_> = m
+        .closure
+        .coupled
+        .iter()
+        .map(|c| {
+            let indep: Vec<usize> = m.closure.independent().collect();
+            let terms: Vec<_> = c
+                .coef
+                .iter()
+                .zip(&indep)
+                .filter(|(k, _)| **k != 0.0)
+                .map(|(k, &j)| json!({"joint": m.joint_names[j], "coefficient": k}))
+                .collect();
+            json!({"joint": m.joint_names[c.joint], "offset": c.offset, "terms": terms})
+        })
+        .collect();
+    let mut o = String::new();
+    let names = |js: &[usize]| {
+        js.iter()
+            .map(|&j| m.joint_names[j].clone())
+            .collect::<Vec<_>>()
+    };
+    if as_json {
+        let out = json!({
+            "robot": d.name,
+            "father": father,
+            "numbered_links": numbered,
+            "tree_joints": m.joint_names[1..].to_vec(),
+            "actuated": names(&m.closure.actuated),
+            "passive": names(&m.closure.passive),
+            "links": links,
+            "joints": joints,
+            "loops": loops,
+            "couplings": couplings,
+            "parameters": params,
+        });
+        emit(&(serde_json::to_string_pretty(&out).expect("JSON of plain values") + "\n"));
+        return Ok(());
+    }
+    let _ = writeln!(
+        o,
+        "robot '{}': {} links, {} tree joints ({} actuated, {} passive, {} coupled)",
+        d.name,
+        d.links.len(),
+        n,
+        m.closure.actuated.len(),
+        m.closure.passive.len(),
+        m.closure.coupled.len()
+    );
+    let _ = writeln!(
+        o,
+        "\nFATHER array (the paper's Table 1; link 0 is the base):"
+    );
+    let w = numbered.iter().map(|s| s.len()).max().unwrap_or(4).max(6);
+    let _ = write!(o, "{:<8}", "link");
+    (0..=n).for_each(|i| {
+        let _ = write!(o, "{i:>4}");
+    });
+    let _ = write!(o, "\n{:<8}", "FATHER");
+    father.iter().for_each(|f| {
+        let _ = write!(o, "{f:>4}");
+    });
+    let _ = writeln!(o, "\n");
+    let _ = writeln!(o, "{:>3}  {:<w$}  {:<w$}  role", "#", "link", "joint");
+    for i in 0..=n {
+        let (j, r) = if i == 0 {
+            ("(base)".to_string(), "")
+        } else {
+            (m.joint_names[i].clone(), role(&m, i))
+        };
+        let _ = writeln!(o, "{i:>3}  {:<w$}  {:<w$}  {r}", numbered[i], j);
+    }
+    let fixed: Vec<&str> = d
+        .joints
+        .iter()
+        .filter(|j| j.kind == JointType::Fixed)
+        .map(|j| j.name.as_str())
+        .collect();
+    if !fixed.is_empty() {
+        let _ = writeln!(
+            o,
+            "fixed joints (folded into their parent link): {}",
+            fixed.join(", ")
+        );
+    }
+    for l in &d.annotation.loops {
+        let _ = writeln!(
+            o,
+            "loop joint '{}' ({:?}): {} ↔ {}",
+            l.name, l.kind, l.parent.link, l.child.link
+        );
+    }
+    for c in &couplings {
+        let _ = writeln!(o, "coupling: {c}");
+    }
+    let _ = writeln!(o, "\nparameters ({}):", params.len());
+    for p in &params {
+        let _ = writeln!(o, "  {p}");
+    }
+    emit(&o);
+    Ok(())
+}

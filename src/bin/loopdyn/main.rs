@@ -1,0 +1,178 @@
+//! `loopdyn`: inspect a robot, solve closed-chain inverse dynamics and sensitivities from CSV,
+//! simulate it, plot results, and print the tree's dynamic terms. One subcommand a file.
+
+mod inspect;
+mod plot;
+mod simulate;
+mod solve;
+mod terms;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use loopdyn::model::{DEFAULT_GRAVITY, Description, Model};
+
+#[derive(Parser)]
+#[command(
+    name = "loopdyn",
+    version,
+    about = "Inverse dynamics and sensitivities of robots with closed kinematic chains"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Links, joints (actuated / passive / coupled / fixed), the FATHER array, loops and parameter names.
+    Inspect {
+        urdf: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Closed-chain torques τ_c = Wᵀτ and torque sensitivities for every row of a CSV of states.
+    Solve {
+        urdf: PathBuf,
+        /// CSV with columns t, q:<joint>, dq:<joint>, ddq:<joint> for the actuated joints.
+        #[arg(long)]
+        states: PathBuf,
+        /// Parameters for eta columns, comma-separated (e.g. link2/mass,joint3/origin_x).
+        #[arg(long, value_delimiter = ',')]
+        params: Vec<String>,
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        gravity: Option<Vec<f64>>,
+        /// Also integrate the trajectory sensitivity σ = ∂q_a/∂p (eq. 13) along the rows.
+        #[arg(long)]
+        trajectory_sensitivity: bool,
+    },
+    /// Integrate the closed chain's forward dynamics under the torques of a CSV (t, tau:<joint>).
+    Simulate {
+        urdf: PathBuf,
+        #[arg(long)]
+        torques: PathBuf,
+        /// Initial state, e.g. q:joint1=0.1,dq:joint1=0 (unlisted: 0).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        initial: Vec<String>,
+        /// Parameter values to use instead of the URDF's, e.g. link2/mass=1.2.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        params_override: Vec<String>,
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        gravity: Option<Vec<f64>>,
+        #[arg(long, default_value_t = 1e-9)]
+        rtol: f64,
+        #[arg(long, default_value_t = 1e-12)]
+        atol: f64,
+    },
+    /// Plot CSV columns against one another, to PNG or SVG.
+    Plot {
+        csv: PathBuf,
+        #[arg(long, default_value = "t")]
+        x: String,
+        /// Columns to plot, comma-separated.
+        #[arg(long, value_delimiter = ',', required = true)]
+        y: Vec<String>,
+        #[arg(short, long)]
+        output: PathBuf,
+        #[arg(long, default_value_t = 1024)]
+        width: u32,
+        #[arg(long, default_value_t = 640)]
+        height: u32,
+        #[arg(long)]
+        title: Option<String>,
+    },
+    /// The open tree's terms at one state, as JSON: τ (RNEA), D (CRBA), C, G and the regressor.
+    Terms {
+        urdf: PathBuf,
+        /// Every tree joint's position, in `inspect`'s tree order, comma-separated.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        q: Vec<f64>,
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        dq: Vec<f64>,
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        ddq: Vec<f64>,
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        gravity: Option<Vec<f64>>,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Inspect { urdf, json } => inspect::inspect(&urdf, json),
+        Command::Solve {
+            urdf,
+            states,
+            params,
+            gravity,
+            trajectory_sensitivity,
+        } => solve::solve(&urdf, &states, &params, gravity, trajectory_sensitivity),
+        Command::Simulate {
+            urdf,
+            torques,
+            initial,
+            params_override,
+            gravity,
+            rtol,
+            atol,
+        } => simulate::simulate(
+            &urdf,
+            &torques,
+            &initial,
+            &params_override,
+            gravity,
+            rtol,
+            atol,
+        ),
+        Command::Plot {
+            csv,
+            x,
+            y,
+            output,
+            width,
+            height,
+            title,
+        } => plot::plot(&csv, &x, &y, &output, width, height, title.as_deref()),
+        Command::Terms {
+            urdf,
+            q,
+            dq,
+            ddq,
+            gravity,
+        } => terms::terms(&urdf, &q, &dq, &ddq, gravity),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+pub type Result<T> = std::result::Result<T, String>;
+
+/// Writes to stdout; a closed pipe (`loopdyn inspect | head`) is not an error.
+pub fn emit(text: &str) {
+    use std::io::Write;
+    let _ = std::io::stdout().lock().write_all(text.as_bytes());
+}
+
+pub fn load(path: &Path, gravity: Option<Vec<f64>>) -> Result<(Description, Model, [f64; 3])> {
+    let d = Description::from_file(path).map_err(|e| e.to_string())?;
+    let g = gravity_arg(gravity)?;
+    let m = Model::with_gravity(&d, g).map_err(|e| e.to_string())?;
+    Ok((d, m, g))
+}
+
+pub fn gravity_arg(gravity: Option<Vec<f64>>) -> Result<[f64; 3]> {
+    match gravity {
+        None => Ok(DEFAULT_GRAVITY),
+        Some(g) if g.len() == 3 && g.iter().all(|v| v.is_finite()) => Ok([g[0], g[1], g[2]]),
+        Some(g) => Err(format!(
+            "--gravity takes three finite numbers X,Y,Z (got {g:?})"
+        )),
+    }
+}

@@ -1,0 +1,132 @@
+//! `loopdyn simulate`: closed-chain forward dynamics under tabulated torques.
+
+use std::path::Path;
+
+use crate::{Result, emit, gravity_arg};
+use loopdyn::io::csv::{Table, fmt_f64};
+use loopdyn::model::{Description, ParamId};
+use loopdyn::ode::Tolerances;
+use loopdyn::pipeline::Pipeline;
+use loopdyn::simulation::simulate as integrate;
+
+pub fn simulate(
+    path: &Path,
+    torques: &Path,
+    initial: &[String],
+    overrides: &[String],
+    gravity: Option<Vec<f64>>,
+    rtol: f64,
+    atol: f64,
+) -> Result<()> {
+    let mut d = Description::from_file(path).map_err(|e| e.to_string())?;
+    for o in overrides {
+        let (name, value) = o
+            .split_once('=')
+            .ok_or_else(|| format!("--params-override '{o}': expected <param>=<value>"))?;
+        let id = ParamId::parse(&d, name)?;
+        let v: f64 = value
+            .trim()
+            .parse()
+            .ok()
+            .filter(|v: &f64| v.is_finite())
+            .ok_or_else(|| format!("--params-override '{o}': '{value}' is not a finite number"))?;
+        d = id.with_value(&d, v);
+    }
+    if !(rtol > 0.0 && atol > 0.0) {
+        return Err("--rtol and --atol must be positive".into());
+    }
+    let mut p = Pipeline::new(d, gravity_arg(gravity)?, &[]).map_err(|e| e.to_string())?;
+    let m = &p.model;
+    let act: Vec<String> = m
+        .closure
+        .actuated
+        .iter()
+        .map(|&i| m.joint_names[i].clone())
+        .collect();
+    let na = act.len();
+    let (mut q0, mut v0) = (vec![0.0; na], vec![0.0; na]);
+    for item in initial {
+        let (lhs, value) = item.split_once('=').ok_or_else(|| {
+            format!("--initial '{item}': expected q:<joint>=<value> or dq:<joint>=<value>")
+        })?;
+        let (kind, joint) = lhs
+            .split_once(':')
+            .ok_or_else(|| format!("--initial '{item}': expected q:<joint> or dq:<joint>"))?;
+        let k = act.iter().position(|j| j == joint).ok_or_else(|| {
+            format!(
+                "--initial '{item}': '{joint}' is not an actuated joint ({})",
+                act.join(", ")
+            )
+        })?;
+        let v: f64 = value
+            .trim()
+            .parse()
+            .ok()
+            .filter(|v: &f64| v.is_finite())
+            .ok_or_else(|| format!("--initial '{item}': '{value}' is not a finite number"))?;
+        match kind {
+            "q" => q0[k] = v,
+            "dq" => v0[k] = v,
+            _ => return Err(format!("--initial '{item}': '{kind}' is not q or dq")),
+        }
+    }
+    let src = torques.display().to_string();
+    let text = std::fs::read_to_string(torques).map_err(|e| format!("{src}: cannot read: {e}"))?;
+    let table = Table::parse(&text, &src).map_err(|e| e.to_string())?;
+    let t_col = table
+        .column("t")
+        .ok_or_else(|| format!("{src}:1: no column 't'"))?;
+    let cols: Vec<usize> = act
+        .iter()
+        .map(|j| {
+            table
+                .column(&format!("tau:{j}"))
+                .ok_or_else(|| format!("{src}:1: missing column 'tau:{j}'"))
+        })
+        .collect::<Result<_>>()?;
+    let times: Vec<f64> = table.rows.iter().map(|r| r[t_col]).collect();
+    if let Some(k) = times.windows(2).position(|w| w[1] <= w[0]) {
+        return Err(format!("{src}:{}: t does not increase", table.lines[k + 1]));
+    }
+    if times.len() < 2 {
+        return Err(format!("{src}: needs at least two rows"));
+    }
+    // Torques between rows: linear interpolation.
+    let rows = &table.rows;
+    let mut torque = |t: f64, tau: &mut [f64]| {
+        let k = times.partition_point(|&x| x <= t).clamp(1, times.len() - 1);
+        let s = ((t - times[k - 1]) / (times[k] - times[k - 1])).clamp(0.0, 1.0);
+        for (a, c) in cols.iter().enumerate() {
+            tau[a] = rows[k - 1][*c] * (1.0 - s) + rows[k][*c] * s;
+        }
+    };
+    let tol = Tolerances {
+        rtol,
+        atol,
+        h_min: 1e-12 * (times[times.len() - 1] - times[0]).abs().max(1.0),
+    };
+    let states = integrate(&mut p, &mut torque, &q0, &v0, &times, &tol);
+    let mut out = String::from("t");
+    for j in &act {
+        out += &format!(",q:{j}");
+    }
+    for j in &act {
+        out += &format!(",dq:{j}");
+    }
+    out.push('\n');
+    let (states, result) = states;
+    let failure = result.err().map(|e| e.to_string());
+    for (t, s) in times.iter().zip(&states) {
+        out += &fmt_f64(*t);
+        for v in s {
+            out += ",";
+            out += &fmt_f64(*v);
+        }
+        out.push('\n');
+    }
+    emit(&out);
+    match failure {
+        Some(f) => Err(format!("{src}: simulation stopped {f}")),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,64 @@
+//! `loopdyn terms`: the open tree's dynamic terms at one state, as JSON.
+
+use std::path::Path;
+
+use nalgebra::DMatrix;
+use serde_json::json;
+
+use crate::{Result, emit, load};
+use loopdyn::dynamics::{Workspace, bias_and_gravity, crba, regressor, rnea};
+use loopdyn::spatial::N_INERTIAL;
+
+pub fn terms(
+    path: &Path,
+    q: &[f64],
+    dq: &[f64],
+    ddq: &[f64],
+    gravity: Option<Vec<f64>>,
+) -> Result<()> {
+    let (d, m, _) = load(path, gravity)?;
+    let n = m.n();
+    for (name, v) in [("--q", q), ("--dq", dq), ("--ddq", ddq)] {
+        if v.len() != n {
+            return Err(format!(
+                "{name} has {} values; the tree has {n} joints ({})",
+                v.len(),
+                m.joint_names[1..].join(", ")
+            ));
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(format!("{name} has a non-finite value"));
+        }
+    }
+    let mut ws = Workspace::new(&m);
+    let mut tau = vec![0.0; n];
+    rnea(&m, &mut ws, q, dq, ddq, &m.gravity, &mut tau);
+    let mut dm = DMatrix::zeros(n, n);
+    crba(&m, &mut ws, q, &mut dm);
+    let (mut c, mut g) = (vec![0.0; n], vec![0.0; n]);
+    bias_and_gravity(&m, &mut ws, q, dq, &mut c, &mut g);
+    let mut y = DMatrix::zeros(n, N_INERTIAL * n);
+    regressor(&m, &mut ws, q, dq, ddq, &m.gravity, &mut y);
+    let rows = |a: &DMatrix<f64>| {
+        (0..a.nrows())
+            .map(|i| a.row(i).iter().copied().collect::<Vec<_>>())
+            .collect::<Vec<_>>()
+    };
+    let columns: Vec<String> = (1..=n)
+        .flat_map(|i| {
+            let link = d.links[d.joints[m.topology.joint[i]].child].name.clone();
+            [
+                "m", "hx", "hy", "hz", "ixx", "ixy", "ixz", "iyy", "iyz", "izz",
+            ]
+            .map(move |k| format!("{link}/{k}"))
+        })
+        .collect();
+    let out = json!({
+        "joints": m.joint_names[1..].to_vec(),
+        "tau": tau, "D": rows(&dm), "C": c, "G": g,
+        "regressor": rows(&y), "regressor_columns": columns,
+        "inertial_parameters": (1..=n).flat_map(|i| m.inertia[i].to_params()).collect::<Vec<f64>>(),
+    });
+    emit(&(serde_json::to_string(&out).expect("JSON of plain values") + "\n"));
+    Ok(())
+}
