@@ -15,4 +15,6 @@
     joint_states_reliability: best_effort
     joint_states_depth: 100
     publish_tree_joint_states: true
+    # Integrate σ = ∂q_a/∂p (eq. 13) along the stream: ~/trajectory_sensitivity/<owner>/<kind>.
+    trajectory_sensitivity: false
     use_sim_time: false

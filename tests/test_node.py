@@ -299,3 +299,41 @@ def test_params_file_and_central_acceleration(bags, start_node, replay):
         q, dq, ddq = closed(qa, v(m1), ddqa)
         out = torques[(m1.header.stamp.sec, m1.header.stamp.nanosec)]
         np.testing.assert_allclose(out.effort, W.T @ ref.tau(q, dq, ddq), atol=1e-9 * 50)
+
+
+def test_live_trajectory_sensitivity_agrees_with_offline(bags, start_node, replay, tmp_path):
+    """~/trajectory_sensitivity/<param> on a replayed bag against `loopdyn solve
+    --trajectory-sensitivity` on the same states (q̈ by the same backward difference)."""
+    import os
+    import subprocess
+
+    params = ["link2/mass", "link3/mass"]
+    start_node("-p", "trajectory_sensitivity:=true", "-p", f"sensitivity_parameters:=[{','.join(params)}]")
+    summary, rec = replay(bags / "smooth")
+    d = last_diagnostics(rec)
+    assert d["trajectory_sensitivity"] == "integrating", d
+    inputs = bag_inputs(bags, "smooth")
+    rows = ["t," + ",".join(f"{k}:{j}" for k in ("q", "dq", "ddq") for j in ACT)]
+    for m0, m1 in zip(inputs, inputs[1:]):
+        idx = {n: k for k, n in enumerate(m1.name)}
+        q = [m1.position[idx[j]] for j in ACT]
+        v = [m1.velocity[idx[j]] for j in ACT]
+        v0 = [m0.velocity[list(m0.name).index(j)] for j in ACT]
+        a = [(x - y) / (stamp_s(m1) - stamp_s(m0)) for x, y in zip(v, v0)]
+        rows.append(",".join(repr(float(x)) for x in [stamp_s(m1), *q, *v, *a]))
+    csv = tmp_path / "states.csv"
+    csv.write_text("\n".join(rows) + "\n")
+    out = subprocess.run([os.environ["LOOPDYN_BIN"], "solve", "urdf/five_link.urdf", "--states", str(csv), "--params", ",".join(params), "--trajectory-sensitivity"],
+                         capture_output=True, text=True, check=True).stdout.splitlines()
+    header = out[0].split(",")
+    offline = {round(float(r.split(",")[0]) * 1e6): dict(zip(header, map(float, r.split(",")))) for r in out[1:]}
+    for p in params:
+        live = rec[f"/loopdyn/trajectory_sensitivity/{p}"]
+        assert len(live) == len(inputs) - 1
+        scale = max(max(abs(x) for _, m in live for x in m.position), 1e-9)
+        for _, m in live:
+            o = offline[round(stamp_s(m) * 1e6)]
+            assert list(m.name) == ACT
+            for k, j in enumerate(ACT):
+                assert abs(m.position[k] - o[f"sigma:{p}:{j}"]) <= 1e-6 * scale, (p, j, stamp_s(m))
+                assert abs(m.velocity[k] - o[f"dsigma:{p}:{j}"]) <= 1e-5 * scale * 10, (p, j, stamp_s(m))

@@ -75,6 +75,7 @@ impl Stats {
         node: &str,
         robot: &str,
         state: &str,
+        extra: Vec<KeyValue>,
     ) -> DiagnosticArray {
         let (p50, p99) = self.percentiles();
         let mut values = vec![
@@ -104,6 +105,7 @@ impl Stats {
             key: "worst_loop_closure_residual".into(),
             value: format!("{:.3e}", self.worst_residual),
         });
+        values.extend(extra);
         let level = if state != "ok" {
             DiagnosticStatus::WARN
         } else {

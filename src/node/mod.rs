@@ -4,6 +4,7 @@
 pub mod args;
 pub mod diagnostics;
 pub mod estimator;
+pub mod live_trajectory;
 pub mod messages;
 pub mod names;
 pub mod params;

@@ -25,6 +25,7 @@ pub struct Settings {
     pub joint_states_reliability: Reliability,
     pub joint_states_depth: usize,
     pub publish_tree_joint_states: bool,
+    pub trajectory_sensitivity: bool,
 }
 
 /// Parameters that only take effect at start-up.
@@ -60,6 +61,7 @@ impl Default for Settings {
             joint_states_reliability: Reliability::BestEffort,
             joint_states_depth: 100,
             publish_tree_joint_states: true,
+            trajectory_sensitivity: false,
         }
     }
 }
@@ -114,6 +116,10 @@ impl Settings {
                 "publish_tree_joint_states",
                 ParameterValue::Boolean(self.publish_tree_joint_states),
             ),
+            (
+                "trajectory_sensitivity",
+                ParameterValue::Boolean(self.trajectory_sensitivity),
+            ),
         ]
     }
 
@@ -160,6 +166,7 @@ impl Settings {
                 ));
             }
             ("publish_tree_joint_states", P::Boolean(b)) => self.publish_tree_joint_states = *b,
+            ("trajectory_sensitivity", P::Boolean(b)) => self.trajectory_sensitivity = *b,
             ("use_sim_time", P::Boolean(_)) => {}
             (
                 "urdf_path"
@@ -170,7 +177,7 @@ impl Settings {
             ) => return Err(type_error(name, "a string", v)),
             ("sensitivity_parameters", v) => return Err(type_error(name, "a string array", v)),
             ("joint_states_depth", v) => return Err(type_error(name, "an integer", v)),
-            ("publish_tree_joint_states" | "use_sim_time", v) => {
+            ("publish_tree_joint_states" | "trajectory_sensitivity" | "use_sim_time", v) => {
                 return Err(type_error(name, "a boolean", v));
             }
             (other, _) => return Err(format!("'{other}' is not a parameter of loopdyn")),
@@ -286,7 +293,7 @@ mod tests {
     fn the_shipped_parameter_file_applies() {
         let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("msg_config/loopdyn.yaml");
         let p = read_params_file(&f, "/loopdyn").unwrap();
-        assert_eq!(p.len(), 9);
+        assert_eq!(p.len(), 10);
         let mut s = Settings::default();
         for (n, v) in &p {
             s.apply(n, v).unwrap();

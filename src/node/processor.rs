@@ -4,6 +4,7 @@
 use std::collections::HashMap;
 
 use super::estimator::{AccelerationSource, Estimator, Step};
+use super::live_trajectory::LiveTrajectory;
 use super::messages::{Header, JointState};
 use crate::model::{ModelError, ParamId};
 use crate::pipeline::Pipeline;
@@ -79,6 +80,11 @@ pub struct Processor {
     pub passive_deviation: f64,
     /// The reason of the last [`Reject::LoopNotClosed`].
     pub last_error: String,
+    /// Live trajectory sensitivity, when enabled.
+    pub trajectory: Option<LiveTrajectory>,
+    /// Whether the last published sample also has σ in `trajectory.messages`.
+    pub trajectory_ready: bool,
+    restarts_seen: u64,
 }
 
 impl Processor {
@@ -120,6 +126,9 @@ impl Processor {
             sensitivity: Vec::new(),
             passive_deviation: 0.0,
             last_error: String::new(),
+            trajectory: None,
+            trajectory_ready: false,
+            restarts_seen: 0,
             pipeline,
         };
         p.size_sensitivity();
@@ -141,6 +150,19 @@ impl Processor {
         self.pipeline.sensitivity =
             TorqueSensitivity::new(&self.pipeline.description, &self.pipeline.model, params)?;
         self.size_sensitivity();
+        if self.trajectory.is_some() {
+            self.set_trajectory_sensitivity(true)?;
+        }
+        Ok(())
+    }
+
+    /// Turns the live trajectory sensitivity on (from zero at the next sample) or off.
+    pub fn set_trajectory_sensitivity(&mut self, on: bool) -> Result<(), ModelError> {
+        self.trajectory = if on {
+            Some(LiveTrajectory::new(&self.pipeline, &self.torques.name)?)
+        } else {
+            None
+        };
         Ok(())
     }
 
@@ -153,9 +175,13 @@ impl Processor {
     pub fn restart(&mut self) {
         self.estimator.reset();
         self.pipeline.cws.reset();
+        if let Some(t) = self.trajectory.as_mut() {
+            t.restart();
+        }
     }
 
     pub fn process(&mut self, msg: &JointState) -> Result<Outcome, Reject> {
+        self.trajectory_ready = false;
         let n_names = msg.name.len();
         if msg.position.len() != n_names
             || !(msg.velocity.is_empty() || msg.velocity.len() == n_names)
@@ -255,6 +281,14 @@ impl Processor {
                 self.passive_deviation = self.passive_deviation.max(p.deviation(i + 1, given));
             }
         }
+        if let Some(t) = self.trajectory.as_mut() {
+            // σ restarts from zero with the stream.
+            if self.estimator.restarts != self.restarts_seen {
+                t.restart();
+            }
+            self.trajectory_ready = t.step(&self.headers[lag], &e.q, &e.qd, &e.qdd);
+        }
+        self.restarts_seen = self.estimator.restarts;
         Ok(Outcome::Published)
     }
 }

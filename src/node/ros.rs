@@ -80,15 +80,18 @@ impl Logger {
     }
 }
 
-/// The topic of a sensitivity parameter: `~/torque_sensitivity/<owner>/<kind>`, the owner's
-/// name mapped by [`token`].
-pub fn sensitivity_topic(d: &Description, p: &ParamId) -> String {
+/// The topic of a sensitivity parameter: `~/<prefix>/<owner>/<kind>` (prefix
+/// `torque_sensitivity` or `trajectory_sensitivity`), the owner's name mapped by [`token`].
+pub fn sensitivity_topic(prefix: &str, d: &Description, p: &ParamId) -> String {
     let name = p.name(d);
     let (owner, kind) = name
         .rsplit_once('/')
         .expect("parameter names are owner/kind");
-    format!("~/torque_sensitivity/{}/{kind}", token(owner))
+    format!("~/{prefix}/{}/{kind}", token(owner))
 }
+
+pub const TORQUE: &str = "torque_sensitivity";
+pub const TRAJECTORY: &str = "trajectory_sensitivity";
 
 /// What the parameter validator needs to know (shared with the spinner's thread).
 struct Shared {
@@ -121,7 +124,10 @@ fn sensitivity_ids(d: &Description, settings: &Settings) -> Result<Vec<ParamId>,
 
 fn build_processor(d: &Description, settings: &Settings) -> Result<Processor, String> {
     let ids = sensitivity_ids(d, settings)?;
-    let mut topics: Vec<String> = ids.iter().map(|p| sensitivity_topic(d, p)).collect();
+    let mut topics: Vec<String> = ids
+        .iter()
+        .map(|p| sensitivity_topic(TORQUE, d, p))
+        .collect();
     topics.sort();
     if let Some(w) = topics.windows(2).find(|w| w[0] == w[1]) {
         return Err(format!(
@@ -130,7 +136,10 @@ fn build_processor(d: &Description, settings: &Settings) -> Result<Processor, St
         ));
     }
     let pipeline = Pipeline::new(d.clone(), settings.gravity, &ids).map_err(|e| e.to_string())?;
-    Ok(Processor::new(pipeline, settings.acceleration_source))
+    let mut p = Processor::new(pipeline, settings.acceleration_source);
+    p.set_trajectory_sensitivity(settings.trajectory_sensitivity)
+        .map_err(|e| e.to_string())?;
+    Ok(p)
 }
 
 fn validate(shared: &Mutex<Shared>, name: &str, value: &ParameterValue) -> Result<(), String> {
@@ -193,6 +202,34 @@ struct Outputs {
     torques: Publisher<JointState>,
     tree: Publisher<JointState>,
     sensitivity: Vec<(String, Publisher<JointState>)>,
+    trajectory: Vec<(String, Publisher<JointState>)>,
+}
+
+impl Outputs {
+    /// The sensitivity publishers for `proc` (reusing those whose topic stays).
+    fn update(
+        &mut self,
+        node: &mut Node,
+        names: &Names,
+        d: &Description,
+        proc: &Processor,
+        q: &QosProfile,
+    ) -> Result<(), String> {
+        self.sensitivity = sensitivity_publishers(
+            node,
+            names,
+            d,
+            proc,
+            TORQUE,
+            std::mem::take(&mut self.sensitivity),
+            q,
+        )?;
+        let old = std::mem::take(&mut self.trajectory);
+        if proc.trajectory.is_some() {
+            self.trajectory = sensitivity_publishers(node, names, d, proc, TRAJECTORY, old, q)?;
+        }
+        Ok(())
+    }
 }
 
 fn publisher<M: serde::Serialize>(
@@ -214,24 +251,27 @@ fn publisher<M: serde::Serialize>(
     Ok((full, p))
 }
 
-/// The sensitivity publishers for `proc`'s parameters, reusing those whose topic stays.
+/// The publishers of `~/<prefix>/...` for `proc`'s parameters, reusing those whose topic stays.
+#[allow(clippy::type_complexity)]
 fn sensitivity_publishers(
     node: &mut Node,
     names: &Names,
     d: &Description,
     proc: &Processor,
+    prefix: &str,
     mut old: Vec<(String, Publisher<JointState>)>,
     q: &QosProfile,
 ) -> Result<Vec<(String, Publisher<JointState>)>, String> {
     let mut out = Vec::new();
     for p in &proc.pipeline.sensitivity.params {
-        let full = names.resolve(&sensitivity_topic(d, p))?;
+        let topic = sensitivity_topic(prefix, d, p);
+        let full = names.resolve(&topic)?;
         match old.iter().position(|(t, _)| *t == full) {
             Some(k) => out.push(old.swap_remove(k)),
             None => out.push(publisher(
                 node,
                 names,
-                &sensitivity_topic(d, p),
+                &topic,
                 "sensor_msgs",
                 "JointState",
                 q,
@@ -382,10 +422,10 @@ fn run(argv: Vec<String>) -> Result<(), String> {
         torques,
         tree,
         sensitivity: Vec::new(),
+        trajectory: Vec::new(),
     };
     if let (Some(p), Some(d)) = (&processor, &description) {
-        outputs.sensitivity =
-            sensitivity_publishers(&mut node, &names, d, p, Vec::new(), &out_qos)?;
+        outputs.update(&mut node, &names, d, p, &out_qos)?;
     }
     let (_, diagnostics) = publisher::<DiagnosticArray>(
         &mut node,
@@ -488,6 +528,15 @@ fn run(argv: Vec<String>) -> Result<(), String> {
                             for ((_, p), m) in outputs.sensitivity.iter().zip(&proc.sensitivity) {
                                 let _ = p.publish(m.clone());
                             }
+                            if let Some(t) = proc.trajectory.as_ref() {
+                                if proc.trajectory_ready {
+                                    for ((_, p), m) in outputs.trajectory.iter().zip(&t.messages) {
+                                        let _ = p.publish(m.clone());
+                                    }
+                                } else if let Some(why) = &t.suspended {
+                                    log.warn_throttled(Some(&node), "trajectory", &format!("trajectory sensitivity suspended, nothing published for it: {why}"));
+                                }
+                            }
                             if ok {
                                 stats.published += 1;
                             }
@@ -512,9 +561,8 @@ fn run(argv: Vec<String>) -> Result<(), String> {
                     let Ok((msg, _)) = m else { continue };
                     match Description::from_str(&msg.data, &format!("{rd_name} (topic)")).map_err(|e| e.to_string()).and_then(|d| build_processor(&d, &settings).map(|p| (d, p))) {
                         Ok((d, p)) => {
-                            match sensitivity_publishers(&mut node, &names, &d, &p, std::mem::take(&mut outputs.sensitivity), &out_qos) {
-                                Ok(s) => outputs.sensitivity = s,
-                                Err(e) => log.log(Some(&node), LogLevel::Error, &e),
+                            if let Err(e) = outputs.update(&mut node, &names, &d, &p, &out_qos) {
+                                log.log(Some(&node), LogLevel::Error, &e);
                             }
                             log.log(Some(&node), LogLevel::Info, &format!("robot '{}' loaded from {rd_name}", d.name));
                             robot = d.name.clone();
@@ -544,7 +592,13 @@ fn run(argv: Vec<String>) -> Result<(), String> {
                             "sensitivity_parameters" => {
                                 if let (Some(p), Some(d)) = (processor.as_mut(), &description) {
                                     p.set_parameters(&sensitivity_ids(d, &settings)?).map_err(|e| e.to_string())?;
-                                    outputs.sensitivity = sensitivity_publishers(&mut node, &names, d, p, std::mem::take(&mut outputs.sensitivity), &out_qos)?;
+                                    outputs.update(&mut node, &names, d, p, &out_qos)?;
+                                }
+                            }
+                            "trajectory_sensitivity" => {
+                                if let (Some(p), Some(d)) = (processor.as_mut(), &description) {
+                                    p.set_trajectory_sensitivity(settings.trajectory_sensitivity).map_err(|e| e.to_string())?;
+                                    outputs.update(&mut node, &names, d, p, &out_qos)?;
                                 }
                             }
                             "urdf_path" | "robot_description" | "gravity" => {
@@ -554,7 +608,7 @@ fn run(argv: Vec<String>) -> Result<(), String> {
                                 }
                                 processor = match &description { Some(d) => Some(build_processor(d, &settings)?), None => None };
                                 if let (Some(p), Some(d)) = (&processor, &description) {
-                                    outputs.sensitivity = sensitivity_publishers(&mut node, &names, d, p, std::mem::take(&mut outputs.sensitivity), &out_qos)?;
+                                    outputs.update(&mut node, &names, d, p, &out_qos)?;
                                 }
                                 robot = robot_name(&description);
                                 if let Ok(mut s) = shared.lock() { s.description = description.clone(); }
@@ -572,7 +626,14 @@ fn run(argv: Vec<String>) -> Result<(), String> {
                     let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
                     let stamp = if use_sim_time { Time::from_nanos(node.time_now().to_nanos()) } else { Time::from_nanos(now.as_nanos() as i64) };
                     let state = if processor.is_none() { "waiting for a robot model" } else if stats.rejected_total() > 0 { "rejected some input" } else { "ok" };
-                    let _ = diagnostics.publish(stats.message(stamp, &names.fully_qualified(), &robot, state));
+                    let trajectory = processor.as_ref().and_then(|p| p.trajectory.as_ref());
+                    let kv = |k: &str, v: String| super::messages::KeyValue { key: k.to_string(), value: v };
+                    let extra = vec![
+                        kv("trajectory_sensitivity", match trajectory { None => "off".into(), Some(t) if t.suspended.is_some() => "suspended".into(), Some(_) => "integrating".into() }),
+                        kv("trajectory_sensitivity_suspended_samples", trajectory.map_or(0, |t| t.suspended_samples).to_string()),
+                        kv("trajectory_sensitivity_reason", trajectory.and_then(|t| t.suspended.clone()).unwrap_or_default()),
+                    ];
+                    let _ = diagnostics.publish(stats.message(stamp, &names.fully_qualified(), &robot, state, extra));
                 }
                 s = sig_rx.recv().fuse() => {
                     log.log(Some(&node), LogLevel::Info, &format!("signal {}: leaving the graph", s.unwrap_or(0)));
