@@ -337,3 +337,43 @@ def test_live_trajectory_sensitivity_agrees_with_offline(bags, start_node, repla
             for k, j in enumerate(ACT):
                 assert abs(m.position[k] - o[f"sigma:{p}:{j}"]) <= 1e-6 * scale, (p, j, stamp_s(m))
                 assert abs(m.velocity[k] - o[f"dsigma:{p}:{j}"]) <= 1e-5 * scale * 10, (p, j, stamp_s(m))
+
+
+def test_bag_tool_gives_what_the_live_node_gave(bags, start_node, replay, tmp_path):
+    """`loopdyn bag` on a bag against the live node's recording of the same bag: the same
+    topics, types, headers and values (to 1e-12)."""
+    import os
+    import subprocess
+
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    params = tmp_path / "p.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    trajectory_sensitivity: true\n    sensitivity_parameters: [link2/mass, link3/com_x]\n")
+    start_node("--params-file", str(params))
+    _, live = replay(bags / "smooth")
+    out = tmp_path / "offline"
+    subprocess.run([os.environ["LOOPDYN_BIN"], "bag", str(bags / "smooth"), str(out), "--params-file", str(params)], check=True, capture_output=True)
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    offline = {}
+    with Reader(out) as r:
+        types = {c.topic: c.msgtype for c in r.connections}
+        for c, _, raw in r.messages():
+            offline.setdefault(c.topic, []).append(ts.deserialize_cdr(raw, c.msgtype))
+    assert set(offline) == set(live), (sorted(offline), sorted(live))
+    assert types["/loopdyn/torques"] == "sensor_msgs/msg/JointState" and types["/diagnostics"] == "diagnostic_msgs/msg/DiagnosticArray"
+    for topic in live:
+        if topic == "/diagnostics":
+            continue
+        lv = by_stamp(live[topic])
+        of = {(m.header.stamp.sec, m.header.stamp.nanosec): m for m in offline[topic]}
+        assert set(lv) == set(of), topic
+        for key, m in lv.items():
+            o = of[key]
+            assert list(o.name) == list(m.name) and o.header.frame_id == m.header.frame_id
+            for field in ("position", "velocity", "effort"):
+                a, b = np.asarray(getattr(m, field)), np.asarray(getattr(o, field))
+                assert a.shape == b.shape, (topic, field)
+                np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(a).max(initial=0)), err_msg=f"{topic} {field} at {key}")
+    final = {kv.key: kv.value for kv in offline["/diagnostics"][-1].status[0].values}
+    assert final["messages_published"] == "1999" and final["messages_rejected"] == "0"

@@ -1,7 +1,8 @@
 //! What the node counts, and its `/diagnostics` message.
 
+use super::messages::JointState;
 use super::messages::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
-use super::processor::Reject;
+use super::processor::{Outcome, PASSIVE_TOLERANCE, Processor, Reject};
 
 const WINDOW: usize = 4096;
 
@@ -42,6 +43,72 @@ impl Default for Stats {
 }
 
 impl Stats {
+    /// Runs one message through `proc` and counts what happened (the node and the bag tool).
+    pub fn process(&mut self, proc: &mut Processor, msg: &JointState) -> Result<Outcome, Reject> {
+        let started = std::time::Instant::now();
+        let restarts = proc.estimator.restarts;
+        self.received += 1;
+        let result = proc.process(msg);
+        match result {
+            Ok(Outcome::Primed) => self.primed += 1,
+            Ok(Outcome::Published) => {
+                self.published += 1;
+                self.worst_residual = self.worst_residual.max(proc.pipeline.cws.residual);
+                if proc.passive_deviation > PASSIVE_TOLERANCE {
+                    self.passive_mismatch += 1;
+                }
+            }
+            Err(r) => self.rejected[r.index()] += 1,
+        }
+        self.restarts += proc.estimator.restarts - restarts;
+        self.record_time(started.elapsed().as_nanos() as u64);
+        result
+    }
+
+    /// The `/diagnostics` message for the node's current state.
+    pub fn report(
+        &mut self,
+        stamp: Time,
+        node: &str,
+        robot: &str,
+        proc: Option<&Processor>,
+    ) -> DiagnosticArray {
+        let state = if proc.is_none() {
+            "waiting for a robot model"
+        } else if self.rejected_total() > 0 {
+            "rejected some input"
+        } else {
+            "ok"
+        };
+        let trajectory = proc.and_then(|p| p.trajectory.as_ref());
+        let kv = |k: &str, v: String| KeyValue {
+            key: k.to_string(),
+            value: v,
+        };
+        let extra = vec![
+            kv(
+                "trajectory_sensitivity",
+                match trajectory {
+                    None => "off",
+                    Some(t) if t.suspended.is_some() => "suspended",
+                    Some(_) => "integrating",
+                }
+                .into(),
+            ),
+            kv(
+                "trajectory_sensitivity_suspended_samples",
+                trajectory.map_or(0, |t| t.suspended_samples).to_string(),
+            ),
+            kv(
+                "trajectory_sensitivity_reason",
+                trajectory
+                    .and_then(|t| t.suspended.clone())
+                    .unwrap_or_default(),
+            ),
+        ];
+        self.message(stamp, node, robot, state, extra)
+    }
+
     pub fn record_time(&mut self, ns: u64) {
         if self.times_ns.len() < WINDOW {
             self.times_ns.push(ns);
@@ -69,7 +136,7 @@ impl Stats {
         (at(0.5), at(0.99))
     }
 
-    pub fn message(
+    fn message(
         &mut self,
         stamp: Time,
         node: &str,

@@ -10,3 +10,4 @@ pub mod names;
 pub mod params;
 pub mod processor;
 pub mod ros;
+pub mod setup;

@@ -16,12 +16,12 @@ use ros2_client::{
 use super::args::{DiscoveryRange, LogLevel, RosArgs, RosEnv};
 use super::diagnostics::Stats;
 use super::messages::{DiagnosticArray, JointState, StringMsg, Time};
-use super::names::{Names, token};
+use super::names::Names;
 use super::params::{Reliability, STARTUP_ONLY, Settings, read_params_file};
 use super::processor::{Outcome, PASSIVE_TOLERANCE, Processor, Reject};
+use super::setup::{TORQUE, TRAJECTORY, build_processor, load, sensitivity_ids, sensitivity_topic};
 use crate::model::parameters::INERTIAL_KINDS;
 use crate::model::{Description, ParamId};
-use crate::pipeline::Pipeline;
 
 /// Logs to stdout (rcl's console format) and to `/rosout`.
 struct Logger {
@@ -80,66 +80,12 @@ impl Logger {
     }
 }
 
-/// The topic of a sensitivity parameter: `~/<prefix>/<owner>/<kind>` (prefix
-/// `torque_sensitivity` or `trajectory_sensitivity`), the owner's name mapped by [`token`].
-pub fn sensitivity_topic(prefix: &str, d: &Description, p: &ParamId) -> String {
-    let name = p.name(d);
-    let (owner, kind) = name
-        .rsplit_once('/')
-        .expect("parameter names are owner/kind");
-    format!("~/{prefix}/{}/{kind}", token(owner))
-}
-
-pub const TORQUE: &str = "torque_sensitivity";
-pub const TRAJECTORY: &str = "trajectory_sensitivity";
-
 /// What the parameter validator needs to know (shared with the spinner's thread).
 struct Shared {
     description: Option<Description>,
     settings: Settings,
     /// False while the node declares its parameters (the validator sees those too).
     started: bool,
-}
-
-fn load(settings: &Settings) -> Result<Option<Description>, String> {
-    if !settings.robot_description.is_empty() {
-        return Description::from_str(&settings.robot_description, "robot_description (parameter)")
-            .map(Some)
-            .map_err(|e| e.to_string());
-    }
-    if !settings.urdf_path.is_empty() {
-        return Description::from_file(std::path::Path::new(&settings.urdf_path))
-            .map(Some)
-            .map_err(|e| e.to_string());
-    }
-    Ok(None)
-}
-
-fn sensitivity_ids(d: &Description, settings: &Settings) -> Result<Vec<ParamId>, String> {
-    match &settings.sensitivity_parameters {
-        None => Ok(ParamId::masses(d)),
-        Some(names) => ParamId::parse_list(d, names),
-    }
-}
-
-fn build_processor(d: &Description, settings: &Settings) -> Result<Processor, String> {
-    let ids = sensitivity_ids(d, settings)?;
-    let mut topics: Vec<String> = ids
-        .iter()
-        .map(|p| sensitivity_topic(TORQUE, d, p))
-        .collect();
-    topics.sort();
-    if let Some(w) = topics.windows(2).find(|w| w[0] == w[1]) {
-        return Err(format!(
-            "two sensitivity parameters map to the topic {}",
-            w[0]
-        ));
-    }
-    let pipeline = Pipeline::new(d.clone(), settings.gravity, &ids).map_err(|e| e.to_string())?;
-    let mut p = Processor::new(pipeline, settings.acceleration_source);
-    p.set_trajectory_sensitivity(settings.trajectory_sensitivity)
-        .map_err(|e| e.to_string())?;
-    Ok(p)
 }
 
 fn validate(shared: &Mutex<Shared>, name: &str, value: &ParameterValue) -> Result<(), String> {
@@ -510,18 +456,16 @@ fn run(argv: Vec<String>) -> Result<(), String> {
             futures::select! {
                 m = js_sub.async_take().fuse() => {
                     let Ok((msg, _)) = m else { continue };
-                    stats.received += 1;
                     let Some(proc) = processor.as_mut() else {
+                        stats.received += 1;
                         stats.rejected_no_model += 1;
                         log.warn_throttled(Some(&node), "no_model", "joint state ignored: no robot model loaded yet");
                         continue;
                     };
-                    let started = Instant::now();
-                    let restarts = proc.estimator.restarts;
-                    match proc.process(&msg) {
-                        Ok(Outcome::Primed) => stats.primed += 1,
+                    match stats.process(proc, &msg) {
+                        Ok(Outcome::Primed) => {}
                         Ok(Outcome::Published) => {
-                            let ok = outputs.torques.publish(proc.torques.clone()).is_ok();
+                            let _ = outputs.torques.publish(proc.torques.clone());
                             if settings.publish_tree_joint_states {
                                 let _ = outputs.tree.publish(proc.tree.clone());
                             }
@@ -537,25 +481,17 @@ fn run(argv: Vec<String>) -> Result<(), String> {
                                     log.warn_throttled(Some(&node), "trajectory", &format!("trajectory sensitivity suspended, nothing published for it: {why}"));
                                 }
                             }
-                            if ok {
-                                stats.published += 1;
-                            }
-                            stats.worst_residual = stats.worst_residual.max(proc.pipeline.cws.residual);
                             if proc.passive_deviation > PASSIVE_TOLERANCE {
-                                stats.passive_mismatch += 1;
                                 log.warn_throttled(Some(&node), "passive", &format!(
                                     "given passive joint positions are {:.3e} from the loop solution (tolerance {PASSIVE_TOLERANCE:e})", proc.passive_deviation));
                             }
                         }
                         Err(r) => {
-                            stats.rejected[r.index()] += 1;
                             let why = if r == Reject::LoopNotClosed { format!(": {}", proc.last_error) } else { String::new() };
                             log.warn_throttled(Some(&node), r.key(), &format!(
                                 "rejected a joint state (stamp {:.6}): {}{why} ({} so far)", msg.header.stamp.seconds(), r.key(), stats.rejected[r.index()]));
                         }
                     }
-                    stats.restarts += proc.estimator.restarts - restarts;
-                    stats.record_time(started.elapsed().as_nanos() as u64);
                 }
                 m = rd_next.fuse() => {
                     let Ok((msg, _)) = m else { continue };
@@ -625,15 +561,7 @@ fn run(argv: Vec<String>) -> Result<(), String> {
                 _ = timer.next().fuse() => {
                     let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
                     let stamp = if use_sim_time { Time::from_nanos(node.time_now().to_nanos()) } else { Time::from_nanos(now.as_nanos() as i64) };
-                    let state = if processor.is_none() { "waiting for a robot model" } else if stats.rejected_total() > 0 { "rejected some input" } else { "ok" };
-                    let trajectory = processor.as_ref().and_then(|p| p.trajectory.as_ref());
-                    let kv = |k: &str, v: String| super::messages::KeyValue { key: k.to_string(), value: v };
-                    let extra = vec![
-                        kv("trajectory_sensitivity", match trajectory { None => "off".into(), Some(t) if t.suspended.is_some() => "suspended".into(), Some(_) => "integrating".into() }),
-                        kv("trajectory_sensitivity_suspended_samples", trajectory.map_or(0, |t| t.suspended_samples).to_string()),
-                        kv("trajectory_sensitivity_reason", trajectory.and_then(|t| t.suspended.clone()).unwrap_or_default()),
-                    ];
-                    let _ = diagnostics.publish(stats.message(stamp, &names.fully_qualified(), &robot, state, extra));
+                    let _ = diagnostics.publish(stats.report(stamp, &names.fully_qualified(), &robot, processor.as_ref()));
                 }
                 s = sig_rx.recv().fuse() => {
                     log.log(Some(&node), LogLevel::Info, &format!("signal {}: leaving the graph", s.unwrap_or(0)));

@@ -1,6 +1,7 @@
 //! `loopdyn`: inspect a robot, solve closed-chain inverse dynamics and sensitivities from CSV,
 //! simulate it, plot results, and print the tree's dynamic terms. One subcommand a file.
 
+mod bag;
 mod inspect;
 mod plot;
 mod simulate;
@@ -65,6 +66,19 @@ enum Command {
         rtol: f64,
         #[arg(long, default_value_t = 1e-12)]
         atol: f64,
+    },
+    /// Run what the node runs on every /joint_states of a rosbag2 (MCAP) bag; write its topics to a new bag.
+    Bag {
+        input: PathBuf,
+        output: PathBuf,
+        /// Node parameters, in the ROS 2 parameter-file format (as for the node).
+        #[arg(long)]
+        params_file: Option<PathBuf>,
+        /// Node name and namespace, for the output topic names.
+        #[arg(long, default_value = "loopdyn")]
+        node: String,
+        #[arg(long, default_value = "/")]
+        namespace: String,
     },
     /// Plot CSV columns against one another, to PNG or SVG.
     Plot {
@@ -135,6 +149,13 @@ fn main() -> ExitCode {
             height,
             title,
         } => plot::plot(&csv, &x, &y, &output, width, height, title.as_deref()),
+        Command::Bag {
+            input,
+            output,
+            params_file,
+            node,
+            namespace,
+        } => bag::bag(&input, &output, params_file.as_deref(), &node, &namespace),
         Command::Terms {
             urdf,
             q,

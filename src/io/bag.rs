@@ -1,0 +1,311 @@
+//! rosbag2 bags in MCAP storage (the Jazzy default), without ROS: CDR messages in MCAP channels
+//! with `ros2msg` schemas, and the `metadata.yaml` that `ros2 bag info` and `rosbags` read.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use byteorder::LittleEndian;
+use serde::{Serialize, de::DeserializeOwned};
+
+/// CDR little-endian encapsulation header (the only one ROS 2 writes).
+const CDR_LE: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
+
+/// Decodes a serialized ROS 2 message (encapsulation header, then CDR).
+pub fn from_cdr<T: DeserializeOwned>(data: &[u8]) -> Result<T, String> {
+    match data.get(..2) {
+        Some([0x00, 0x01]) => cdr_encoding::from_bytes::<T, LittleEndian>(&data[4..])
+            .map(|(v, _)| v)
+            .map_err(|e| format!("bad CDR: {e}")),
+        Some([0x00, 0x00]) => cdr_encoding::from_bytes::<T, byteorder::BigEndian>(&data[4..])
+            .map(|(v, _)| v)
+            .map_err(|e| format!("bad CDR: {e}")),
+        _ => Err("not a CDR-encapsulated message".into()),
+    }
+}
+
+pub fn to_cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>, String> {
+    let mut out = CDR_LE.to_vec();
+    out.extend(cdr_encoding::to_vec::<T, LittleEndian>(msg).map_err(|e| format!("CDR: {e}"))?);
+    Ok(out)
+}
+
+/// The `.mcap` files of a bag: a directory (its `metadata.yaml`, else every `*.mcap`), or one file.
+fn mcap_files(bag: &Path) -> Result<Vec<PathBuf>, String> {
+    if bag.is_file() {
+        return Ok(vec![bag.to_path_buf()]);
+    }
+    let meta = bag.join("metadata.yaml");
+    if let Ok(text) = std::fs::read_to_string(&meta) {
+        let v: serde_yaml::Value =
+            serde_yaml::from_str(&text).map_err(|e| format!("{}: {e}", meta.display()))?;
+        let info = &v["rosbag2_bagfile_information"];
+        if let Some(id) = info["storage_identifier"].as_str().filter(|s| *s != "mcap") {
+            return Err(format!(
+                "{}: storage '{id}' is not supported (only mcap)",
+                bag.display()
+            ));
+        }
+        if let Some(files) = info["relative_file_paths"].as_sequence() {
+            return Ok(files
+                .iter()
+                .filter_map(|f| f.as_str())
+                .map(|f| bag.join(f))
+                .collect());
+        }
+    }
+    let mut files: Vec<PathBuf> = std::fs::read_dir(bag)
+        .map_err(|e| format!("{}: {e}", bag.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(format!(
+            "{}: no .mcap file (only MCAP bags are supported)",
+            bag.display()
+        ));
+    }
+    Ok(files)
+}
+
+/// Every message on `topic`, decoded as `T`, with its log time (ns), in file order.
+pub fn read_topic<T: DeserializeOwned>(bag: &Path, topic: &str) -> Result<Vec<(u64, T)>, String> {
+    let mut out = Vec::new();
+    for file in mcap_files(bag)? {
+        let bytes = std::fs::read(&file).map_err(|e| format!("{}: {e}", file.display()))?;
+        let stream =
+            mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: {e}", file.display()))?;
+        for (k, m) in stream.enumerate() {
+            let m = m.map_err(|e| format!("{}: {e}", file.display()))?;
+            if m.channel.topic != topic {
+                continue;
+            }
+            if m.channel.message_encoding != "cdr" {
+                return Err(format!(
+                    "{}: {topic} is encoded as '{}', not cdr",
+                    file.display(),
+                    m.channel.message_encoding
+                ));
+            }
+            out.push((
+                m.log_time,
+                from_cdr(&m.data)
+                    .map_err(|e| format!("{}: message {k} on {topic}: {e}", file.display()))?,
+            ));
+        }
+    }
+    Ok(out)
+}
+
+/// Message definitions (rosbag2's `ros2msg` schema text: the type, then each dependency).
+pub fn schema(msgtype: &str) -> Result<String, String> {
+    let def = |t: &str| -> &'static str {
+        match t {
+            "sensor_msgs/msg/JointState" => include_str!("../../msg_config/JointState.msg"),
+            "std_msgs/msg/Header" => include_str!("../../msg_config/Header.msg"),
+            "builtin_interfaces/msg/Time" => include_str!("../../msg_config/Time.msg"),
+            "std_msgs/msg/String" => include_str!("../../msg_config/String.msg"),
+            "diagnostic_msgs/msg/DiagnosticArray" => {
+                include_str!("../../msg_config/DiagnosticArray.msg")
+            }
+            "diagnostic_msgs/msg/DiagnosticStatus" => {
+                include_str!("../../msg_config/DiagnosticStatus.msg")
+            }
+            "diagnostic_msgs/msg/KeyValue" => include_str!("../../msg_config/KeyValue.msg"),
+            _ => "",
+        }
+    };
+    let deps: &[&str] = match msgtype {
+        "sensor_msgs/msg/JointState" => &["std_msgs/msg/Header", "builtin_interfaces/msg/Time"],
+        "diagnostic_msgs/msg/DiagnosticArray" => &[
+            "std_msgs/msg/Header",
+            "builtin_interfaces/msg/Time",
+            "diagnostic_msgs/msg/DiagnosticStatus",
+            "diagnostic_msgs/msg/KeyValue",
+        ],
+        "std_msgs/msg/String" => &[],
+        other => return Err(format!("no message definition for {other}")),
+    };
+    let mut s = def(msgtype).to_string();
+    for d in deps {
+        s += &format!(
+            "\n{}\nMSG: {}\n{}",
+            "=".repeat(80),
+            d.replace("/msg/", "/"),
+            def(d)
+        );
+    }
+    Ok(s)
+}
+
+struct Topic {
+    channel: u16,
+    msgtype: String,
+    count: u64,
+}
+
+/// Writes a rosbag2 bag directory: `<name>_0.mcap` and `metadata.yaml`.
+pub struct BagWriter {
+    dir: PathBuf,
+    file: String,
+    writer: mcap::Writer<BufWriter<File>>,
+    topics: BTreeMap<String, Topic>,
+    first: Option<u64>,
+    last: u64,
+    count: u64,
+    sequence: u32,
+}
+
+impl BagWriter {
+    /// Creates the bag directory `dir`, which must not exist (as `ros2 bag record` does).
+    pub fn create(dir: &Path) -> Result<BagWriter, String> {
+        if dir.exists() {
+            return Err(format!("{}: already exists", dir.display()));
+        }
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let name = dir
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or("bag")
+            .to_string();
+        let file = format!("{name}_0.mcap");
+        let f = File::create(dir.join(&file))
+            .map_err(|e| format!("{}: {e}", dir.join(&file).display()))?;
+        let writer = mcap::WriteOptions::new()
+            .profile("ros2")
+            .library("loopdyn")
+            .create(BufWriter::new(f))
+            .map_err(|e| e.to_string())?;
+        Ok(BagWriter {
+            dir: dir.to_path_buf(),
+            file,
+            writer,
+            topics: BTreeMap::new(),
+            first: None,
+            last: 0,
+            count: 0,
+            sequence: 0,
+        })
+    }
+
+    pub fn write<T: Serialize>(
+        &mut self,
+        topic: &str,
+        msgtype: &str,
+        log_time: u64,
+        msg: &T,
+    ) -> Result<(), String> {
+        let channel = match self.topics.get(topic) {
+            Some(t) => t.channel,
+            None => {
+                let schema = self
+                    .writer
+                    .add_schema(msgtype, "ros2msg", schema(msgtype)?.as_bytes())
+                    .map_err(|e| e.to_string())?;
+                let mut meta = BTreeMap::new();
+                meta.insert("offered_qos_profiles".to_string(), String::new());
+                let channel = self
+                    .writer
+                    .add_channel(schema, topic, "cdr", &meta)
+                    .map_err(|e| e.to_string())?;
+                self.topics.insert(
+                    topic.to_string(),
+                    Topic {
+                        channel,
+                        msgtype: msgtype.to_string(),
+                        count: 0,
+                    },
+                );
+                channel
+            }
+        };
+        let data = to_cdr(msg)?;
+        self.sequence += 1;
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: self.sequence,
+            log_time,
+            publish_time: log_time,
+        };
+        self.writer
+            .write_to_known_channel(&header, &data)
+            .map_err(|e| e.to_string())?;
+        if let Some(t) = self.topics.get_mut(topic) {
+            t.count += 1;
+        }
+        self.first = Some(self.first.map_or(log_time, |f| f.min(log_time)));
+        self.last = self.last.max(log_time);
+        self.count += 1;
+        Ok(())
+    }
+
+    /// Closes the MCAP file and writes `metadata.yaml` (rosbag2 version 9).
+    pub fn finish(mut self) -> Result<(), String> {
+        self.writer.finish().map_err(|e| e.to_string())?;
+        let start = self.first.unwrap_or(0);
+        let duration = self.last.saturating_sub(start);
+        let topics: Vec<serde_yaml::Value> = self
+            .topics
+            .iter()
+            .map(|(name, t)| {
+                serde_yaml::to_value(serde_json::json!({
+                    "topic_metadata": {"name": name, "type": t.msgtype, "serialization_format": "cdr", "offered_qos_profiles": [], "type_description_hash": ""},
+                    "message_count": t.count,
+                }))
+                .expect("plain values")
+            })
+            .collect();
+        let meta = serde_json::json!({"rosbag2_bagfile_information": {
+            "version": 9,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": self.count,
+            "topics_with_message_count": topics,
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [self.file],
+            "files": [{"path": self.file, "starting_time": {"nanoseconds_since_epoch": start}, "duration": {"nanoseconds": duration}, "message_count": self.count}],
+            "custom_data": {},
+            "ros_distro": "jazzy",
+        }});
+        let text = serde_yaml::to_string(&meta).map_err(|e| e.to_string())?;
+        std::fs::write(self.dir.join("metadata.yaml"), text)
+            .map_err(|e| format!("{}: {e}", self.dir.display()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::node::messages::{Header, JointState, Time};
+
+    #[test]
+    fn cdr_round_trip_and_bag_round_trip() {
+        let m = JointState {
+            header: Header {
+                stamp: Time { sec: 5, nanosec: 7 },
+                frame_id: "arm".into(),
+            },
+            name: vec!["a".into(), "bc".into()],
+            position: vec![1.0, -2.5],
+            velocity: vec![],
+            effort: vec![0.5, 3.0],
+        };
+        let bytes = to_cdr(&m).unwrap();
+        assert_eq!(from_cdr::<JointState>(&bytes).unwrap(), m);
+        let dir = std::env::temp_dir().join(format!("loopdyn-bag-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut w = BagWriter::create(&dir).unwrap();
+        w.write("/js", "sensor_msgs/msg/JointState", 10, &m)
+            .unwrap();
+        w.write("/js", "sensor_msgs/msg/JointState", 20, &m)
+            .unwrap();
+        w.finish().unwrap();
+        let back: Vec<(u64, JointState)> = read_topic(&dir, "/js").unwrap();
+        assert_eq!(back, vec![(10, m.clone()), (20, m)]);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
