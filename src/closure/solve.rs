@@ -58,7 +58,10 @@ pub struct ClosureWorkspace<S: Scalar = f64> {
     axis_w: Vec<Motion<S>>,
     vel_w: Vec<Motion<S>>,
     acc_w: Vec<Motion<S>>,
-    prev: Option<(Vec<f64>, DMatrix<f64>)>,
+    /// The previous sample of the stream: its q, its ∂q_p/∂q_a, and whether there is one.
+    prev_q: Vec<f64>,
+    prev_x: DMatrix<f64>,
+    has_prev: bool,
     qa_step: Vec<S>,
 }
 
@@ -88,14 +91,16 @@ impl<S: Scalar> ClosureWorkspace<S> {
             axis_w: vec![Motion::zero(); n + 1],
             vel_w: vec![Motion::zero(); n + 1],
             acc_w: vec![Motion::zero(); n + 1],
-            prev: None,
+            prev_q: vec![0.0; n],
+            prev_x: DMatrix::zeros(np, na),
+            has_prev: false,
             qa_step: vec![S::zero(); na],
         }
     }
 
     /// Forgets the stream: the next [`Guess::Stream`] starts again from the reference.
     pub fn reset(&mut self) {
-        self.prev = None;
+        self.has_prev = false;
     }
 
     /// ∂q_p/∂q_a (n_p × n_a) at the last solution.
@@ -166,12 +171,14 @@ pub fn solve<S: Scalar>(
                     r => r?,
                 }
             }
-            Guess::Stream => match cws.prev.take() {
-                Some((q_prev, x_prev)) => {
-                    continuation(model, cws, ws, independent, &q_prev, Some(&x_prev), qa)?
-                }
-                None => continuation(model, cws, ws, independent, &c.reference_q, None, qa)?,
-            },
+            Guess::Stream if cws.has_prev => {
+                // Moved out and back (no allocation) so that `cws` can be borrowed mutably.
+                let (q_prev, x_prev) = (std::mem::take(&mut cws.prev_q), std::mem::replace(&mut cws.prev_x, DMatrix::zeros(0, 0)));
+                let r = continuation(model, cws, ws, independent, &q_prev, Some(&x_prev), qa);
+                (cws.prev_q, cws.prev_x) = (q_prev, x_prev);
+                r?
+            }
+            Guess::Stream => continuation(model, cws, ws, independent, &c.reference_q, None, qa)?,
         }
     }
 
@@ -210,10 +217,13 @@ pub fn solve<S: Scalar>(
             cws.qdd[cp.joint - 1] += a;
         }
     }
-    cws.prev = Some((
-        cws.q.iter().map(|v| v.re()).collect(),
-        cws.x_pa.map(|v| v.re()),
-    ));
+    for (p, v) in cws.prev_q.iter_mut().zip(&cws.q) {
+        *p = v.re();
+    }
+    for (p, v) in cws.prev_x.iter_mut().zip(cws.x_pa.iter()) {
+        *p = v.re();
+    }
+    cws.has_prev = true;
     Ok(())
 }
 
@@ -241,7 +251,11 @@ fn continuation<S: Scalar>(
         *v = S::from_f64(*x);
     }
     match x_start {
-        Some(x) => cws.x_pa.copy_from(&x.map(S::from_f64)),
+        Some(x) => {
+            for (d, v) in cws.x_pa.iter_mut().zip(x.iter()) {
+                *d = S::from_f64(*v);
+            }
+        }
         None => {
             jacobian(model, cws, ws, independent);
             velocity_map(model, cws, independent)?;

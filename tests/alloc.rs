@@ -1,0 +1,87 @@
+//! The hot path — one JointState in, every output message's values out — allocates nothing
+//! after start-up: a counting global allocator, per thread, proves it.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use loopdyn::model::ParamId;
+use loopdyn::node::estimator::AccelerationSource;
+use loopdyn::node::messages::{Header, JointState, Time};
+use loopdyn::node::processor::{Outcome, Processor};
+use loopdyn::pipeline::Pipeline;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+fn stream(names: &[&str], n: usize, f: impl Fn(usize, f64) -> f64) -> Vec<JointState> {
+    (0..n)
+        .map(|k| {
+            let t = k as f64 * 1e-3;
+            JointState {
+                header: Header { stamp: Time::from_nanos(1_000_000_000 + k as i64 * 1_000_000), frame_id: "base".into() },
+                name: names.iter().map(|s| s.to_string()).collect(),
+                position: (0..names.len()).map(|j| f(j, t)).collect(),
+                velocity: (0..names.len()).map(|j| (f(j, t + 1e-6) - f(j, t - 1e-6)) / 2e-6).collect(),
+                effort: vec![],
+            }
+        })
+        .collect()
+}
+
+fn check(file: &str, params: &[&str], names: &[&str], source: AccelerationSource) {
+    let d = common::description(file);
+    let ids = ParamId::parse_list(&d, &params.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+    let mut p = Processor::new(Pipeline::new(d, [0.0, 0.0, -9.81], &ids).unwrap(), source);
+    let msgs = stream(names, 1200, |j, t| 0.3 + 0.2 * j as f64 + 0.3 * ((1.0 + j as f64) * t).sin());
+    for m in &msgs[..200] {
+        p.process(m).unwrap();
+    }
+    let before = allocations();
+    let mut published = 0;
+    for m in &msgs[200..] {
+        if p.process(m).unwrap() == Outcome::Published {
+            published += 1;
+        }
+    }
+    let during = allocations() - before;
+    assert_eq!(published, 1000);
+    assert_eq!(during, 0, "{file}: {during} allocations in 1000 samples");
+}
+
+#[test]
+fn processing_a_joint_state_allocates_nothing() {
+    // The counter sees this thread's allocations.
+    let a = allocations();
+    let v = std::hint::black_box(vec![1u8; 16]);
+    assert!(allocations() > a);
+    drop(v);
+    check("five_link.urdf", &["link1/mass", "link2/mass", "link3/iyy", "joint3/origin_x"], &["joint1", "joint2", "joint4"], AccelerationSource::Backward);
+    check("five_link_explicit.urdf", &["link3/mass"], &["joint4", "joint2", "joint1", "extra"], AccelerationSource::Central);
+    check("palletizer.urdf", &["flange/mass", "upper_arm/com_x", "wrist_pitch/origin_x"], &["j1_base", "j2_lower_arm", "j3_crank", "j4_flange"], AccelerationSource::Backward);
+}
