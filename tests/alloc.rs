@@ -44,10 +44,15 @@ fn stream(names: &[&str], n: usize, f: impl Fn(usize, f64) -> f64) -> Vec<JointS
         .map(|k| {
             let t = k as f64 * 1e-3;
             JointState {
-                header: Header { stamp: Time::from_nanos(1_000_000_000 + k as i64 * 1_000_000), frame_id: "base".into() },
+                header: Header {
+                    stamp: Time::from_nanos(1_000_000_000 + k as i64 * 1_000_000),
+                    frame_id: "base".into(),
+                },
                 name: names.iter().map(|s| s.to_string()).collect(),
                 position: (0..names.len()).map(|j| f(j, t)).collect(),
-                velocity: (0..names.len()).map(|j| (f(j, t + 1e-6) - f(j, t - 1e-6)) / 2e-6).collect(),
+                velocity: (0..names.len())
+                    .map(|j| (f(j, t + 1e-6) - f(j, t - 1e-6)) / 2e-6)
+                    .collect(),
                 effort: vec![],
             }
         })
@@ -56,9 +61,15 @@ fn stream(names: &[&str], n: usize, f: impl Fn(usize, f64) -> f64) -> Vec<JointS
 
 fn check(file: &str, params: &[&str], names: &[&str], source: AccelerationSource) {
     let d = common::description(file);
-    let ids = ParamId::parse_list(&d, &params.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+    let ids = ParamId::parse_list(
+        &d,
+        &params.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+    )
+    .unwrap();
     let mut p = Processor::new(Pipeline::new(d, [0.0, 0.0, -9.81], &ids).unwrap(), source);
-    let msgs = stream(names, 1200, |j, t| 0.3 + 0.2 * j as f64 + 0.3 * ((1.0 + j as f64) * t).sin());
+    let msgs = stream(names, 1200, |j, t| {
+        0.3 + 0.2 * j as f64 + 0.3 * ((1.0 + j as f64) * t).sin()
+    });
     for m in &msgs[..200] {
         p.process(m).unwrap();
     }
@@ -81,7 +92,22 @@ fn processing_a_joint_state_allocates_nothing() {
     let v = std::hint::black_box(vec![1u8; 16]);
     assert!(allocations() > a);
     drop(v);
-    check("five_link.urdf", &["link1/mass", "link2/mass", "link3/iyy", "joint3/origin_x"], &["joint1", "joint2", "joint4"], AccelerationSource::Backward);
-    check("five_link_explicit.urdf", &["link3/mass"], &["joint4", "joint2", "joint1", "extra"], AccelerationSource::Central);
-    check("palletizer.urdf", &["flange/mass", "upper_arm/com_x", "wrist_pitch/origin_x"], &["j1_base", "j2_lower_arm", "j3_crank", "j4_flange"], AccelerationSource::Backward);
+    check(
+        "five_link.urdf",
+        &["link1/mass", "link2/mass", "link3/iyy", "joint3/origin_x"],
+        &["joint1", "joint2", "joint4"],
+        AccelerationSource::Backward,
+    );
+    check(
+        "five_link_explicit.urdf",
+        &["link3/mass"],
+        &["joint4", "joint2", "joint1", "extra"],
+        AccelerationSource::Central,
+    );
+    check(
+        "palletizer.urdf",
+        &["flange/mass", "upper_arm/com_x", "wrist_pitch/origin_x"],
+        &["j1_base", "j2_lower_arm", "j3_crank", "j4_flange"],
+        AccelerationSource::Backward,
+    );
 }

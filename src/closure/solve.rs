@@ -173,7 +173,10 @@ pub fn solve<S: Scalar>(
             }
             Guess::Stream if cws.has_prev => {
                 // Moved out and back (no allocation) so that `cws` can be borrowed mutably.
-                let (q_prev, x_prev) = (std::mem::take(&mut cws.prev_q), std::mem::replace(&mut cws.prev_x, DMatrix::zeros(0, 0)));
+                let (q_prev, x_prev) = (
+                    std::mem::take(&mut cws.prev_q),
+                    std::mem::replace(&mut cws.prev_x, DMatrix::zeros(0, 0)),
+                );
                 let r = continuation(model, cws, ws, independent, &q_prev, Some(&x_prev), qa);
                 (cws.prev_q, cws.prev_x) = (q_prev, x_prev);
                 r?

@@ -1,0 +1,70 @@
+//! loopdyn's side of `benches/compare_pinocchio.sh`: the same algorithms, timed the same way as
+//! `benches/pinocchio_timing.cpp` (15 batches of 2000 calls on one fixed state, median batch).
+//! usage: cargo bench --bench compare -- NAME URDF [NAME URDF ...]
+//! Output lines: "<model> <algorithm> <ns per call>".
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use nalgebra::DMatrix;
+
+use loopdyn::dynamics::{DerivativeWorkspace, Workspace, crba, regressor, rnea, rnea_derivatives};
+use loopdyn::model::{DEFAULT_GRAVITY, Description, Model};
+use loopdyn::scalar::Dual;
+
+fn time_ns(mut f: impl FnMut()) -> f64 {
+    let mut t: Vec<f64> = (0..15)
+        .map(|_| {
+            let s = Instant::now();
+            for _ in 0..2000 {
+                f();
+            }
+            s.elapsed().as_nanos() as f64 / 2000.0
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a != "--bench")
+        .collect();
+    for pair in args.chunks(2) {
+        let [name, path] = pair else { break };
+        let d =
+            Description::from_file(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
+        let m = Model::new(&d).unwrap_or_else(|e| panic!("{e}"));
+        let n = m.n();
+        let s = |k: f64| {
+            (0..n)
+                .map(|i| (0.37 * (i as f64 + 1.0) * k).sin())
+                .collect::<Vec<f64>>()
+        };
+        let (q, v, a) = (s(1.0), s(2.0), s(3.0));
+        let mut ws = Workspace::new(&m);
+        let mut tau = vec![0.0; n];
+        println!(
+            "{name} rnea {:.1}",
+            time_ns(|| rnea(&m, &mut ws, black_box(&q), &v, &a, &m.gravity, &mut tau))
+        );
+        let mut dm = DMatrix::zeros(n, n);
+        println!(
+            "{name} crba {:.1}",
+            time_ns(|| crba(&m, &mut ws, black_box(&q), &mut dm))
+        );
+        let mut y = DMatrix::zeros(n, 10 * n);
+        println!(
+            "{name} regressor {:.1}",
+            time_ns(|| regressor(&m, &mut ws, black_box(&q), &v, &a, &m.gravity, &mut y))
+        );
+        let md: Model<Dual> = Model::build(&d, DEFAULT_GRAVITY, None).unwrap();
+        let mut dws = DerivativeWorkspace::new(&md);
+        let (mut dq, mut dv) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+        println!(
+            "{name} rnea_derivatives {:.1}",
+            time_ns(|| rnea_derivatives(&md, &mut dws, black_box(&q), &v, &a, &mut dq, &mut dv))
+        );
+    }
+}
