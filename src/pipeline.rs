@@ -1,8 +1,8 @@
 //! One sample through the whole library: closure → tree RNEA → τ_c = Wᵀτ → η. The CLI, the node
 //! and the bag tool all call [`Pipeline::step`], so they compute the same numbers.
 
-use crate::closure::{ClosureError, ClosureWorkspace, Guess, project, solve};
-use crate::dynamics::{ForwardError, ForwardWorkspace, Workspace, closed_mass_matrix, rnea};
+use crate::closure::{ClosureError, ClosureWorkspace, Guess, closed_chain_torques};
+use crate::dynamics::{ForwardError, ForwardWorkspace, Workspace, closed_mass_matrix};
 use crate::model::{Description, JointType, Model, ModelError, ParamId};
 use crate::sensitivity::TorqueSensitivity;
 
@@ -39,25 +39,15 @@ impl Pipeline {
 
     /// Solves one sample of a stream (warm-started from the previous one).
     pub fn step(&mut self, qa: &[f64], qda: &[f64], qdda: &[f64]) -> Result<(), ClosureError> {
-        solve(
+        closed_chain_torques(
             &self.model,
             &mut self.cws,
             &mut self.ws,
-            qa,
-            qda,
-            qdda,
+            (qa, qda, qdda),
             Guess::Stream,
-        )?;
-        rnea(
-            &self.model,
-            &mut self.ws,
-            &self.cws.q,
-            &self.cws.qd,
-            &self.cws.qdd,
-            &self.model.gravity,
             &mut self.tau_tree,
-        );
-        project(&self.cws.w, &self.tau_tree, &mut self.tau_c);
+            &mut self.tau_c,
+        )?;
         self.sensitivity
             .compute(&self.model, &mut self.ws, &self.cws, qa, qda, qdda)
     }
@@ -72,26 +62,16 @@ impl Pipeline {
         tau_c: &[f64],
         qdda: &mut [f64],
     ) -> Result<(), ForwardError> {
-        solve(
+        closed_chain_torques(
             &self.model,
             &mut self.cws,
             &mut self.ws,
-            qa,
-            qda,
-            &fws.zeros,
+            (qa, qda, &fws.zeros),
             Guess::Stream,
+            &mut fws.tau_tree,
+            &mut fws.h_c,
         )
         .map_err(ForwardError::Closure)?;
-        rnea(
-            &self.model,
-            &mut self.ws,
-            &self.cws.q,
-            &self.cws.qd,
-            &self.cws.qdd,
-            &self.model.gravity,
-            &mut fws.tau_tree,
-        );
-        project(&self.cws.w, &fws.tau_tree, &mut fws.h_c);
         closed_mass_matrix(&self.model, &mut self.ws, &self.cws, fws)?;
         let rhs = nalgebra::DVector::from_iterator(
             tau_c.len(),

@@ -523,6 +523,31 @@ fn bias_acceleration<S: Scalar>(
     }
 }
 
+/// The closed chain's inverse dynamics at actuated (q_a, q̇_a, q̈_a): the closure, the tree's
+/// torques by RNEA on the solved joints, and τ_c = Wᵀ τ_tree (eqs. 4–7).
+pub fn closed_chain_torques<S: Scalar>(
+    model: &Model<S>,
+    cws: &mut ClosureWorkspace<S>,
+    ws: &mut Workspace<S>,
+    (qa, qda, qdda): (&[S], &[S], &[S]),
+    guess: Guess,
+    tau_tree: &mut [S],
+    tau_c: &mut [S],
+) -> Result<(), ClosureError> {
+    solve(model, cws, ws, qa, qda, qdda, guess)?;
+    crate::dynamics::rnea(
+        model,
+        ws,
+        &cws.q,
+        &cws.qd,
+        &cws.qdd,
+        &model.gravity,
+        tau_tree,
+    );
+    project(&cws.w, tau_tree, tau_c);
+    Ok(())
+}
+
 /// τ_c = Wᵀ τ_tree (eq. 7).
 pub fn project<S: Scalar>(w: &DMatrix<S>, tau_tree: &[S], tau_c: &mut [S]) {
     for (k, out) in tau_c.iter_mut().enumerate() {

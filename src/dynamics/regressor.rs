@@ -4,10 +4,10 @@
 
 use nalgebra::DMatrix;
 
-use super::workspace::{Workspace, forward_kinematics, joint_motion};
+use super::workspace::{Workspace, forward_motion, joint_motion};
 use crate::model::Model;
 use crate::scalar::Scalar;
-use crate::spatial::{Force, Inertia, Motion, N_INERTIAL, V3};
+use crate::spatial::{Force, Inertia, N_INERTIAL, V3};
 
 /// Fills `y` (n × 10n; columns `10(i−1)..10i` belong to link `i`).
 pub fn regressor<S: Scalar>(
@@ -19,24 +19,9 @@ pub fn regressor<S: Scalar>(
     g: &V3<S>,
     y: &mut DMatrix<S>,
 ) {
-    forward_kinematics(model, ws, q);
+    forward_motion(model, ws, q, qd, qdd, g);
     let n = model.n();
     y.fill(S::zero());
-    ws.v[0] = Motion::zero();
-    ws.a[0] = Motion {
-        w: V3::zeros(),
-        v: -g,
-    };
-    for i in 1..=n {
-        let f = model.father[i];
-        let x = ws.x_up[i];
-        let vj = joint_motion(model, i, qd[i - 1]);
-        ws.v[i] = x.motion_to_child(&ws.v[f]).add(&vj);
-        ws.a[i] = x
-            .motion_to_child(&ws.a[f])
-            .add(&joint_motion(model, i, qdd[i - 1]))
-            .add(&ws.v[i].cross_motion(&vj));
-    }
     for i in 1..=n {
         // The force of link i is linear in its ten parameters: evaluate it on each unit inertia,
         // then carry each column to every joint that supports link i.

@@ -2,10 +2,10 @@
 //! for velocities and accelerations, one pass in for forces. Gravity enters as an upward
 //! acceleration of the base.
 
-use super::workspace::{Workspace, forward_kinematics, joint_motion};
+use super::workspace::{Workspace, forward_motion, joint_motion};
 use crate::model::Model;
 use crate::scalar::Scalar;
-use crate::spatial::{Motion, V3};
+use crate::spatial::V3;
 
 /// τ = D(q) q̈ + C(q, q̇) + G(q) of the tree for gravity `g` (base coordinates).
 pub fn rnea<S: Scalar>(
@@ -17,22 +17,9 @@ pub fn rnea<S: Scalar>(
     g: &V3<S>,
     tau: &mut [S],
 ) {
-    forward_kinematics(model, ws, q);
+    forward_motion(model, ws, q, qd, qdd, g);
     let n = model.n();
-    ws.v[0] = Motion::zero();
-    ws.a[0] = Motion {
-        w: V3::zeros(),
-        v: -g,
-    };
     for i in 1..=n {
-        let f = model.father[i];
-        let x = &ws.x_up[i];
-        let vj = joint_motion(model, i, qd[i - 1]);
-        ws.v[i] = x.motion_to_child(&ws.v[f]).add(&vj);
-        ws.a[i] = x
-            .motion_to_child(&ws.a[f])
-            .add(&joint_motion(model, i, qdd[i - 1]))
-            .add(&ws.v[i].cross_motion(&vj));
         let inertia = &model.inertia[i];
         ws.f[i] = inertia
             .mul_motion(&ws.a[i])

@@ -53,3 +53,31 @@ pub fn forward_kinematics<S: Scalar>(model: &Model<S>, ws: &mut Workspace<S>, q:
         ws.x_world[i] = ws.x_world[model.father[i]].compose(&ws.x_up[i]);
     }
 }
+
+/// The outward pass shared by RNEA and the regressor: poses, then every link's spatial velocity
+/// and acceleration (gravity as an upward acceleration of the base), in its own frame.
+pub fn forward_motion<S: Scalar>(
+    model: &Model<S>,
+    ws: &mut Workspace<S>,
+    q: &[S],
+    qd: &[S],
+    qdd: &[S],
+    g: &V3<S>,
+) {
+    forward_kinematics(model, ws, q);
+    ws.v[0] = Motion::zero();
+    ws.a[0] = Motion {
+        w: V3::zeros(),
+        v: -g,
+    };
+    for i in 1..=model.n() {
+        let f = model.father[i];
+        let x = &ws.x_up[i];
+        let vj = joint_motion(model, i, qd[i - 1]);
+        ws.v[i] = x.motion_to_child(&ws.v[f]).add(&vj);
+        ws.a[i] = x
+            .motion_to_child(&ws.a[f])
+            .add(&joint_motion(model, i, qdd[i - 1]))
+            .add(&ws.v[i].cross_motion(&vj));
+    }
+}

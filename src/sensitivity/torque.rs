@@ -10,8 +10,8 @@
 
 use nalgebra::DMatrix;
 
-use crate::closure::{ClosureError, ClosureWorkspace, Guess, project, solve};
-use crate::dynamics::{Workspace, regressor, rnea};
+use crate::closure::{ClosureError, ClosureWorkspace, Guess, closed_chain_torques, solve};
+use crate::dynamics::{Workspace, regressor};
 use crate::model::{Description, Model, ModelError, ParamId};
 use crate::scalar::{Dual, Scalar};
 use crate::spatial::N_INERTIAL;
@@ -170,25 +170,15 @@ impl TorqueSensitivity {
                             *x = Dual::from_f64(*v);
                         }
                     }
-                    solve(
+                    closed_chain_torques(
                         &f.model,
                         &mut f.cws,
                         &mut f.ws,
-                        &f.qa,
-                        &f.qda,
-                        &f.qdda,
+                        (&f.qa, &f.qda, &f.qdda),
                         Guess::Exact(&cws.q),
-                    )?;
-                    rnea(
-                        &f.model,
-                        &mut f.ws,
-                        &f.cws.q,
-                        &f.cws.qd,
-                        &f.cws.qdd,
-                        &f.model.gravity,
                         &mut f.tau,
-                    );
-                    project(&f.cws.w, &f.tau, &mut f.tau_c);
+                        &mut f.tau_c,
+                    )?;
                     for i in 0..n {
                         self.eta_tree[(i, k)] = f.tau[i].eps;
                     }

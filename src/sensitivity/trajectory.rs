@@ -11,8 +11,8 @@ use std::fmt;
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::closure::{ClosureError, ClosureWorkspace, Guess, project, solve};
-use crate::dynamics::{ForwardError, ForwardWorkspace, Workspace, closed_mass_matrix, rnea};
+use crate::closure::{ClosureError, ClosureWorkspace, Guess, closed_chain_torques};
+use crate::dynamics::{ForwardError, ForwardWorkspace, Workspace, closed_mass_matrix};
 use crate::model::{Description, Model, ModelError};
 use crate::ode::{OdeError, Tolerances, dopri5};
 use crate::pipeline::Pipeline;
@@ -70,25 +70,15 @@ impl ClosedChainDerivatives {
                     self.qda[i] = Dual::new(qda[i], seed(by_velocity));
                     self.qdda[i] = Dual::from_f64(qdda[i]);
                 }
-                solve(
+                closed_chain_torques(
                     &self.model,
                     &mut self.cws,
                     &mut self.ws,
-                    &self.qa,
-                    &self.qda,
-                    &self.qdda,
+                    (&self.qa, &self.qda, &self.qdda),
                     Guess::Exact(q),
-                )?;
-                rnea(
-                    &self.model,
-                    &mut self.ws,
-                    &self.cws.q,
-                    &self.cws.qd,
-                    &self.cws.qdd,
-                    &self.model.gravity,
                     &mut self.tau,
-                );
-                project(&self.cws.w, &self.tau, &mut self.tau_c);
+                    &mut self.tau_c,
+                )?;
                 let out = if by_velocity {
                     &mut self.dtau_dqda
                 } else {
