@@ -10,10 +10,11 @@
 
 use nalgebra::DMatrix;
 
-use crate::closure::{ClosureError, ClosureWorkspace, Guess, closed_chain_torques, solve};
+use super::dual_chain::DualChain;
+use crate::closure::{ClosureError, ClosureWorkspace};
 use crate::dynamics::{Workspace, regressor};
 use crate::model::{Description, Model, ModelError, ParamId};
-use crate::scalar::{Dual, Scalar};
+use crate::scalar::Dual;
 use crate::spatial::N_INERTIAL;
 
 enum Method {
@@ -22,18 +23,7 @@ enum Method {
         body: usize,
         dpi: [f64; N_INERTIAL],
     },
-    Forward(Box<ForwardMode>),
-}
-
-struct ForwardMode {
-    model: Model<Dual>,
-    ws: Workspace<Dual>,
-    cws: ClosureWorkspace<Dual>,
-    qa: Vec<Dual>,
-    qda: Vec<Dual>,
-    qdda: Vec<Dual>,
-    tau: Vec<Dual>,
-    tau_c: Vec<Dual>,
+    Forward(Box<DualChain>),
 }
 
 /// Everything needed to evaluate η for a fixed list of parameters, sized once.
@@ -58,43 +48,26 @@ impl TorqueSensitivity {
         let (n, na) = (model.n(), model.closure.n_actuated());
         let mut methods = Vec::new();
         for &p in params {
-            let seeded: Model<Dual> = Model::build(d, g, Some(p))?;
             methods.push(match p {
                 ParamId::Inertial { link, .. } => {
+                    // ∂π/∂p is constant: read it off the seeded inertias once.
+                    let seeded: Model<Dual> = Model::build(d, g, Some(p))?;
                     let body = model.link_frame[link].0;
                     let dpi = seeded.inertia[body].to_params().map(|v| v.eps);
                     Method::Regressor { body, dpi }
                 }
                 ParamId::Origin { .. } => {
-                    let mut seeded = seeded;
-                    let q_ref = model.closure.reference_q.clone();
-                    seeded.closure.reference_q = q_ref.clone();
-                    let mut f = ForwardMode {
-                        ws: Workspace::new(&seeded),
-                        cws: ClosureWorkspace::new(&seeded),
-                        model: seeded,
-                        qa: model
-                            .closure
-                            .actuated
-                            .iter()
-                            .map(|&j| Dual::from_f64(q_ref[j - 1]))
-                            .collect(),
-                        qda: vec![Dual::default(); na],
-                        qdda: vec![Dual::default(); na],
-                        tau: vec![Dual::default(); n],
-                        tau_c: vec![Dual::default(); na],
-                    };
+                    let mut f = DualChain::new(d, model, Some(p))?;
+                    let q_ref = &model.closure.reference_q;
+                    let qa: Vec<f64> = model
+                        .closure
+                        .actuated
+                        .iter()
+                        .map(|&j| q_ref[j - 1])
+                        .collect();
+                    f.set_inputs(&qa, &vec![0.0; na], &vec![0.0; na]);
                     // A parameter that would open a loop has no torque sensitivity: say so now.
-                    solve(
-                        &f.model,
-                        &mut f.cws,
-                        &mut f.ws,
-                        &f.qa,
-                        &f.qda,
-                        &f.qdda,
-                        Guess::Exact(&q_ref),
-                    )
-                    .map_err(|e| {
+                    f.torques(q_ref).map_err(|e| {
                         ModelError::new(
                             d.source.clone(),
                             0,
@@ -165,20 +138,8 @@ impl TorqueSensitivity {
                     }
                 }
                 Method::Forward(f) => {
-                    for (dst, src) in [(&mut f.qa, qa), (&mut f.qda, qda), (&mut f.qdda, qdda)] {
-                        for (x, v) in dst.iter_mut().zip(src) {
-                            *x = Dual::from_f64(*v);
-                        }
-                    }
-                    closed_chain_torques(
-                        &f.model,
-                        &mut f.cws,
-                        &mut f.ws,
-                        (&f.qa, &f.qda, &f.qdda),
-                        Guess::Exact(&cws.q),
-                        &mut f.tau,
-                        &mut f.tau_c,
-                    )?;
+                    f.set_inputs(qa, qda, qdda);
+                    f.torques(&cws.q)?;
                     for i in 0..n {
                         self.eta_tree[(i, k)] = f.tau[i].eps;
                     }

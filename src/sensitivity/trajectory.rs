@@ -11,23 +11,17 @@ use std::fmt;
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::closure::{ClosureError, ClosureWorkspace, Guess, closed_chain_torques};
-use crate::dynamics::{ForwardError, ForwardWorkspace, Workspace, closed_mass_matrix};
+use super::dual_chain::DualChain;
+use crate::closure::ClosureError;
+use crate::dynamics::{ForwardError, ForwardWorkspace, closed_mass_matrix};
 use crate::model::{Description, Model, ModelError};
 use crate::ode::{OdeError, Tolerances, dopri5};
 use crate::pipeline::Pipeline;
-use crate::scalar::{Dual, Scalar};
+use crate::scalar::Dual;
 
 /// ∂τ_c/∂q_a and ∂τ_c/∂q̇_a of the closed chain.
 pub struct ClosedChainDerivatives {
-    model: Model<Dual>,
-    ws: Workspace<Dual>,
-    cws: ClosureWorkspace<Dual>,
-    qa: Vec<Dual>,
-    qda: Vec<Dual>,
-    qdda: Vec<Dual>,
-    tau: Vec<Dual>,
-    tau_c: Vec<Dual>,
+    chain: DualChain,
     /// n_a × n_a; column k is ∂τ_c/∂q_a[k].
     pub dtau_dqa: DMatrix<f64>,
     pub dtau_dqda: DMatrix<f64>,
@@ -35,19 +29,9 @@ pub struct ClosedChainDerivatives {
 
 impl ClosedChainDerivatives {
     pub fn new(d: &Description, model: &Model) -> Result<Self, ModelError> {
-        let g = [model.gravity.x, model.gravity.y, model.gravity.z];
-        let mut dual: Model<Dual> = Model::build(d, g, None)?;
-        dual.closure.reference_q = model.closure.reference_q.clone();
-        let (n, na) = (model.n(), model.closure.n_actuated());
+        let na = model.closure.n_actuated();
         Ok(ClosedChainDerivatives {
-            ws: Workspace::new(&dual),
-            cws: ClosureWorkspace::new(&dual),
-            model: dual,
-            qa: vec![Dual::default(); na],
-            qda: vec![Dual::default(); na],
-            qdda: vec![Dual::default(); na],
-            tau: vec![Dual::default(); n],
-            tau_c: vec![Dual::default(); na],
+            chain: DualChain::new(d, model, None)?,
             dtau_dqa: DMatrix::zeros(na, na),
             dtau_dqda: DMatrix::zeros(na, na),
         })
@@ -64,28 +48,21 @@ impl ClosedChainDerivatives {
         let na = qa.len();
         for k in 0..na {
             for by_velocity in [false, true] {
+                let c = &mut self.chain;
                 for i in 0..na {
                     let seed = |on: bool| if on && i == k { 1.0 } else { 0.0 };
-                    self.qa[i] = Dual::new(qa[i], seed(!by_velocity));
-                    self.qda[i] = Dual::new(qda[i], seed(by_velocity));
-                    self.qdda[i] = Dual::from_f64(qdda[i]);
+                    c.qa[i] = Dual::new(qa[i], seed(!by_velocity));
+                    c.qda[i] = Dual::new(qda[i], seed(by_velocity));
+                    c.qdda[i] = Dual::new(qdda[i], 0.0);
                 }
-                closed_chain_torques(
-                    &self.model,
-                    &mut self.cws,
-                    &mut self.ws,
-                    (&self.qa, &self.qda, &self.qdda),
-                    Guess::Exact(q),
-                    &mut self.tau,
-                    &mut self.tau_c,
-                )?;
+                c.torques(q)?;
                 let out = if by_velocity {
                     &mut self.dtau_dqda
                 } else {
                     &mut self.dtau_dqa
                 };
                 for i in 0..na {
-                    out[(i, k)] = self.tau_c[i].eps;
+                    out[(i, k)] = self.chain.tau_c[i].eps;
                 }
             }
         }
