@@ -4,11 +4,12 @@
 use nalgebra::DMatrix;
 
 use super::{ClosureError, Coupled};
+use crate::dynamics::workspace::world_axis;
 use crate::dynamics::{Workspace, forward_kinematics};
 use crate::linalg::Lstsq;
-use crate::model::{JointType, Model};
+use crate::model::Model;
 use crate::scalar::Scalar;
-use crate::spatial::{Motion, Transform, V3};
+use crate::spatial::Motion;
 
 const MAX_ITER: usize = 50;
 /// Residual (m, rad) below which the loops count as closed at once (rounding level)...
@@ -358,21 +359,6 @@ fn closed_tangent<S: Scalar>(cws: &ClosureWorkspace<S>) -> Result<(), ClosureErr
         Err(ClosureError::OpensLoop { rate })
     } else {
         Ok(())
-    }
-}
-
-/// Base-coordinate motion of joint i's unit velocity.
-fn world_axis<S: Scalar>(model: &Model<S>, x: &Transform<S>, i: usize) -> Motion<S> {
-    let a = x.rot * model.axis[i];
-    match model.kind[i] {
-        JointType::Prismatic => Motion {
-            w: V3::zeros(),
-            v: a,
-        },
-        _ => Motion {
-            w: a,
-            v: x.pos.cross(&a),
-        },
     }
 }
 

@@ -6,7 +6,7 @@ pub mod derivatives;
 pub mod forward;
 pub mod regressor;
 pub mod rnea;
-mod workspace;
+pub(crate) mod workspace;
 
 pub use crba::crba;
 pub use derivatives::{DerivativeWorkspace, rnea_derivatives};

@@ -1,13 +1,59 @@
 //! The joint-torque regressor Y(q, q̇, q̈): τ = Y π, with π the inertial parameters of every link
 //! (ten per link, [`crate::spatial::Inertia::to_params`] order, link frame, about its origin).
 //! The tree dynamics are linear in π, which makes inertial sensitivities exact.
+//!
+//! Link i's force f_i = I_i a_i + v_i ×* I_i v_i is linear in its π_i: ten force columns, in
+//! closed form below. Joint j's torque from them is S_jᵀ X*_{j←i} f_i = (X_{i←j} S_j)ᵀ f_i, so
+//! joint j's axis is carried into link i's frame once, instead of carrying ten forces up.
 
 use nalgebra::DMatrix;
 
-use super::workspace::{Workspace, forward_motion, joint_motion};
+use super::workspace::{Workspace, forward_motion, joint_motion, world_axis};
 use crate::model::Model;
 use crate::scalar::Scalar;
-use crate::spatial::{Force, Inertia, N_INERTIAL, V3};
+use crate::spatial::{Force, Motion, N_INERTIAL, V3};
+
+/// The ten columns ∂f/∂π of a body's force f = I a + v ×* (I v), for its motion (v, a).
+fn body_forces<S: Scalar>(v: &Motion<S>, a: &Motion<S>) -> [Force<S>; N_INERTIAL] {
+    let (w, vl, al, aw) = (v.w, v.v, a.v, a.w);
+    let z = V3::zeros();
+    let e = |k: usize| {
+        let mut u = V3::zeros();
+        u[k] = S::one();
+        u
+    };
+    let mut out = [Force { n: z, f: z }; N_INERTIAL];
+    // m: (0, a + ω × v)
+    out[0] = Force {
+        n: z,
+        f: al + w.cross(&vl),
+    };
+    // h = e_k: n = e_k × a + ω × (e_k × v) − v × (e_k × ω), f = −e_k × α − ω × (e_k × ω)
+    for k in 0..3 {
+        let ek = e(k);
+        out[1 + k] = Force {
+            n: ek.cross(&al) + w.cross(&ek.cross(&vl)) - vl.cross(&ek.cross(&w)),
+            f: -ek.cross(&aw) - w.cross(&ek.cross(&w)),
+        };
+    }
+    // Rotational inertia, symmetric basis E (xx, xy, xz, yy, yz, zz): n = E α + ω × (E ω).
+    let pairs = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+    for (idx, &(r, s)) in pairs.iter().enumerate() {
+        let apply = |x: &V3<S>| {
+            let mut y = V3::zeros();
+            y[r] += x[s];
+            if r != s {
+                y[s] += x[r];
+            }
+            y
+        };
+        out[4 + idx] = Force {
+            n: apply(&aw) + w.cross(&apply(&w)),
+            f: z,
+        };
+    }
+    out
+}
 
 /// Fills `y` (n × 10n; columns `10(i−1)..10i` belong to link `i`).
 pub fn regressor<S: Scalar>(
@@ -22,26 +68,27 @@ pub fn regressor<S: Scalar>(
     forward_motion(model, ws, q, qd, qdd, g);
     let n = model.n();
     y.fill(S::zero());
+    for j in 1..=n {
+        ws.s_world[j] = world_axis(model, &ws.x_world[j], j);
+    }
     for i in 1..=n {
-        // The force of link i is linear in its ten parameters: evaluate it on each unit inertia,
-        // then carry each column to every joint that supports link i.
-        for k in 0..N_INERTIAL {
-            let mut unit = [S::zero(); N_INERTIAL];
-            unit[k] = S::one();
-            let inertia = Inertia::from_params(&unit);
-            let mut force: Force<S> = inertia
-                .mul_motion(&ws.a[i])
-                .add(&ws.v[i].cross_force(&inertia.mul_motion(&ws.v[i])));
-            let col = N_INERTIAL * (i - 1) + k;
-            let mut j = i;
-            loop {
-                y[(j - 1, col)] = force.dot(&joint_motion(model, j, S::one()));
-                if model.father[j] == 0 {
-                    break;
-                }
-                force = ws.x_up[j].force_to_parent(&force);
-                j = model.father[j];
+        let cols = body_forces(&ws.v[i], &ws.a[i]);
+        let c0 = N_INERTIAL * (i - 1);
+        let mut j = i;
+        loop {
+            // Joint j's axis in link i's frame (its own, exactly, for j = i).
+            let s = if j == i {
+                joint_motion(model, i, S::one())
+            } else {
+                ws.x_world[i].motion_to_child(&ws.s_world[j])
+            };
+            for (k, f) in cols.iter().enumerate() {
+                y[(j - 1, c0 + k)] = f.dot(&s);
             }
+            if model.father[j] == 0 {
+                break;
+            }
+            j = model.father[j];
         }
     }
 }

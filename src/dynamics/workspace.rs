@@ -15,6 +15,8 @@ pub struct Workspace<S: Scalar = f64> {
     pub f: Vec<Force<S>>,
     /// Composite inertias (CRBA).
     pub ic: Vec<Inertia<S>>,
+    /// Joint `i`'s unit motion in base coordinates (regressor).
+    pub s_world: Vec<Motion<S>>,
 }
 
 impl<S: Scalar> Workspace<S> {
@@ -27,6 +29,7 @@ impl<S: Scalar> Workspace<S> {
             a: vec![Motion::zero(); k],
             f: vec![Force::zero(); k],
             ic: vec![Inertia::zero(); k],
+            s_world: vec![Motion::zero(); k],
         }
     }
 }
@@ -79,5 +82,20 @@ pub fn forward_motion<S: Scalar>(
             .motion_to_child(&ws.a[f])
             .add(&joint_motion(model, i, qdd[i - 1]))
             .add(&ws.v[i].cross_motion(&vj));
+    }
+}
+
+/// Base-coordinate motion of joint `i`'s unit velocity, its link at pose `x` (base frame).
+pub(crate) fn world_axis<S: Scalar>(model: &Model<S>, x: &Transform<S>, i: usize) -> Motion<S> {
+    let a = x.rot * model.axis[i];
+    match model.kind[i] {
+        JointType::Prismatic => Motion {
+            w: V3::zeros(),
+            v: a,
+        },
+        _ => Motion {
+            w: a,
+            v: x.pos.cross(&a),
+        },
     }
 }
