@@ -126,7 +126,8 @@ fn validate(shared: &Mutex<Shared>, name: &str, value: &ParameterValue) -> Resul
     Ok(())
 }
 
-fn qos(reliable: bool, depth: usize, latched: bool) -> QosProfile {
+/// A QoS profile: reliable or best effort, keep-last `depth`, transient local when `latched`.
+pub fn qos(reliable: bool, depth: usize, latched: bool) -> QosProfile {
     let r = if reliable {
         QosReliability::Reliable {
             when_full: WhenFull::Wait(Duration::from_millis(100)),
@@ -237,7 +238,8 @@ pub fn main(argv: Vec<String>) -> ExitCode {
     }
 }
 
-fn participant(env: &RosEnv) -> Result<rustdds::DomainParticipant, String> {
+/// The DDS participant for the environment: domain id, and loopback only for LOCALHOST/OFF.
+pub fn participant(env: &RosEnv) -> Result<rustdds::DomainParticipant, String> {
     let b = rustdds::DomainParticipantBuilder::new(env.domain_id);
     let b = match env.range {
         DiscoveryRange::Subnet => b,
