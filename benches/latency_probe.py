@@ -76,8 +76,9 @@ def main():
     start = time.monotonic()
     for i in range(a.count):
         due = start + i / a.rate
-        while time.monotonic() < due:
-            pass
+        # Sleep (not spin) so that the receiving thread gets the GIL promptly.
+        while (wait := due - time.monotonic()) > 0:
+            time.sleep(wait)
         m = state(k + i)
         sent.append((m.header.stamp.sec, m.header.stamp.nanosec))
         pub.publish(m)
@@ -90,8 +91,11 @@ def main():
     print(json.dumps({"topic": a.topic, "rate": a.rate, "sent": len(sent), "received": len(got), "lost": len(sent) - len(got),
                       "p50_us": q(0.5), "p99_us": q(0.99), "max_us": got[-1] / 1e3 if got else float("nan"),
                       "cpu_us_per_msg": (cpu1 - cpu0) / len(sent) * 1e6, "rss_kib_start": rss0, "rss_kib_end": rss1}))
-    ex.shutdown()
-    rclpy.shutdown()
+    # The executor thread is still spinning: leave without tearing it down under it.
+    import os, sys
+
+    sys.stdout.flush()
+    os._exit(0)
 
 
 if __name__ == "__main__":
