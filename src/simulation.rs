@@ -5,7 +5,8 @@ use crate::ode::{OdeError, Tolerances, dopri5};
 use crate::pipeline::Pipeline;
 
 /// States `[q_a..., q̇_a...]` at each of `times` (the first is the initial time), starting from
-/// `qa0`, `qda0`, under torques `torque(t, τ_c)`; on failure, the states reached so far and why.
+/// `qa0`, `qda0`, under torques `torque(t, τ_c)`; on failure, the states reached so far and why
+/// (when and, near a singular D_c, how singular).
 pub fn simulate(
     pipeline: &mut Pipeline,
     torque: &mut dyn FnMut(f64, &mut [f64]),
@@ -13,7 +14,7 @@ pub fn simulate(
     qda0: &[f64],
     times: &[f64],
     tol: &Tolerances,
-) -> (Vec<Vec<f64>>, Result<(), OdeError<ForwardError>>) {
+) -> (Vec<Vec<f64>>, Result<(), String>) {
     let na = qa0.len();
     let mut fws = ForwardWorkspace::new(&pipeline.model);
     let mut y: Vec<f64> = qa0.iter().chain(qda0).copied().collect();
@@ -28,8 +29,34 @@ pub fn simulate(
             let (q, v) = y.split_at(na);
             pipeline.forward_dynamics(&mut fws, q, v, &tau, &mut dy[na..])
         };
-        if let Err(e) = dopri5(&mut f, w[0], w[1], &mut y, &mut h, tol) {
-            return (out, Err(e));
+        match dopri5(&mut f, w[0], w[1], &mut y, &mut h, tol) {
+            Ok(()) => {}
+            Err(OdeError::StepTooSmall { t, h }) => {
+                // Say why the step collapsed: how close D_c is to singular where it stopped.
+                let (q, v) = y.split_at(na);
+                let mut qdd = vec![0.0; na];
+                torque(t, &mut tau);
+                let why = match pipeline.forward_dynamics(&mut fws, q, v, &tau, &mut qdd) {
+                    Err(e) => e.to_string(),
+                    Ok(()) => {
+                        let ev = fws.dc.clone().symmetric_eigenvalues();
+                        let (lo, hi) = ev.iter().fold((f64::INFINITY, 0.0f64), |(l, u), &e| {
+                            (l.min(e), u.max(e.abs()))
+                        });
+                        format!(
+                            "the closed chain's mass matrix D_c has eigenvalue ratio {:.2e} there",
+                            lo / hi
+                        )
+                    }
+                };
+                return (
+                    out,
+                    Err(format!(
+                        "at t = {t:.6}: the step size fell to {h:.1e}: {why}"
+                    )),
+                );
+            }
+            Err(e) => return (out, Err(e.to_string())),
         }
         out.push(y.clone());
     }

@@ -115,7 +115,7 @@ pub fn simulate(
     }
     out.push('\n');
     let (states, result) = states;
-    let failure = result.err().map(|e| e.to_string());
+    let failure = result.err();
     for (t, s) in times.iter().zip(&states) {
         out += &fmt_f64(*t);
         for v in s {
