@@ -385,3 +385,66 @@ fn plot_writes_png_and_svg_of_the_requested_size() {
         !out.status.success() && String::from_utf8_lossy(&out.stderr).contains("no column 'nope'")
     );
 }
+
+#[test]
+fn simulate_stops_at_trajectory_17s_singular_instant() {
+    // Trajectory 17's torques (from solve), then forward dynamics from its initial state: every
+    // mass reaches the joint-1 axis at t = π/2, where D_c is singular.
+    let mut csv = String::from(
+        "t,q:joint1,q:joint2,q:joint4,dq:joint1,dq:joint2,dq:joint4,ddq:joint1,ddq:joint2,ddq:joint4\n",
+    );
+    for k in 0..=2000 {
+        let t = k as f64 * 1e-3;
+        csv += &format!("{t},{t},{},{t},1,2,1,0,0,0\n", PI / 2.0 + 2.0 * t);
+    }
+    let states = write_temp("t17.csv", &csv);
+    let urdf = common::urdf("five_link_explicit.urdf");
+    let (header, rows) = parse_csv(&cli(&[
+        "solve",
+        urdf.to_str().unwrap(),
+        "--states",
+        states.to_str().unwrap(),
+    ]));
+    let col = |n: &str| header.iter().position(|h| h == n).unwrap();
+    let mut tcsv = String::from("t,tau:joint1,tau:joint2,tau:joint4\n");
+    for r in &rows {
+        tcsv += &format!(
+            "{},{},{},{}\n",
+            r[col("t")],
+            r[col("tau:joint1")],
+            r[col("tau:joint2")],
+            r[col("tau:joint4")]
+        );
+    }
+    let torques = write_temp("t17_tau.csv", &tcsv);
+    let out = Command::new(env!("CARGO_BIN_EXE_loopdyn"))
+        .args([
+            "simulate",
+            urdf.to_str().unwrap(),
+            "--torques",
+            torques.to_str().unwrap(),
+            "--initial",
+            &format!("q:joint2={},dq:joint1=1,dq:joint2=2,dq:joint4=1", PI / 2.0),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("singular"), "{err}");
+    let t: f64 = err
+        .split("at t = ")
+        .nth(1)
+        .unwrap()
+        .split(':')
+        .next()
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    assert!((t - PI / 2.0).abs() < 1e-2, "{err}");
+    // Until close to there it retraced the trajectory (the drift grows as D_c degenerates).
+    let (_, sim) = parse_csv(&String::from_utf8_lossy(&out.stdout));
+    assert!(sim.len() > 1500);
+    for r in sim.iter().step_by(100).filter(|r| r[0] < 1.4) {
+        common::assert_close("q1 = t", r[1], r[0], 1e-6);
+    }
+}
