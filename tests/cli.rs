@@ -187,6 +187,48 @@ fn write_temp(name: &str, text: &str) -> std::path::PathBuf {
     path
 }
 
+/// A states CSV of the five-link robot's actuated joints at `times`, from `traj(t) = (q, q̇, q̈)`.
+fn states_csv(
+    times: impl Iterator<Item = f64>,
+    traj: impl Fn(f64) -> ([f64; 3], [f64; 3], [f64; 3]),
+) -> String {
+    let mut csv = String::from(
+        "t,q:joint1,q:joint2,q:joint4,dq:joint1,dq:joint2,dq:joint4,ddq:joint1,ddq:joint2,ddq:joint4\n",
+    );
+    for t in times {
+        let (q, v, a) = traj(t);
+        csv += &format!(
+            "{t},{},{},{},{},{},{},{},{},{}\n",
+            q[0], q[1], q[2], v[0], v[1], v[2], a[0], a[1], a[2]
+        );
+    }
+    csv
+}
+
+/// `simulate`'s input from `solve`'s output: its t and tau columns.
+fn torques_csv(header: &[String], rows: &[Vec<f64>]) -> String {
+    let col = |n: &str| {
+        header
+            .iter()
+            .position(|h| h == n)
+            .unwrap_or_else(|| panic!("no {n}"))
+    };
+    let cols = [
+        col("t"),
+        col("tau:joint1"),
+        col("tau:joint2"),
+        col("tau:joint4"),
+    ];
+    let mut csv = String::from("t,tau:joint1,tau:joint2,tau:joint4\n");
+    for r in rows {
+        csv += &format!(
+            "{},{},{},{}\n",
+            r[cols[0]], r[cols[1]], r[cols[2]], r[cols[3]]
+        );
+    }
+    csv
+}
+
 fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
     let mut lines = text.lines();
     let header = lines
@@ -225,18 +267,10 @@ fn trajectory_sensitivity_column_equals_finite_differences_of_simulate() {
             ],
         )
     };
-    let mut csv = String::from(
-        "t,q:joint1,q:joint2,q:joint4,dq:joint1,dq:joint2,dq:joint4,ddq:joint1,ddq:joint2,ddq:joint4\n",
+    let states = write_temp(
+        "states.csv",
+        &states_csv((0..=800).map(|k| k as f64 * 0.0005), traj),
     );
-    for k in 0..=800 {
-        let t = k as f64 * 0.0005;
-        let (q, v, a) = traj(t);
-        csv += &format!(
-            "{t},{},{},{},{},{},{},{},{},{}\n",
-            q[0], q[1], q[2], v[0], v[1], v[2], a[0], a[1], a[2]
-        );
-    }
-    let states = write_temp("states.csv", &csv);
     let urdf = common::urdf("five_link.urdf");
     let out = cli(&[
         "solve",
@@ -255,17 +289,7 @@ fn trajectory_sensitivity_column_equals_finite_differences_of_simulate() {
             .unwrap_or_else(|| panic!("no {n}"))
     };
     // The torques that drive the nominal motion, as simulate's input.
-    let mut tcsv = String::from("t,tau:joint1,tau:joint2,tau:joint4\n");
-    for r in &rows {
-        tcsv += &format!(
-            "{},{},{},{}\n",
-            r[col("t")],
-            r[col("tau:joint1")],
-            r[col("tau:joint2")],
-            r[col("tau:joint4")]
-        );
-    }
-    let torques = write_temp("torques.csv", &tcsv);
+    let torques = write_temp("torques.csv", &torques_csv(&header, &rows));
     let (q0, v0, _) = traj(0.0);
     let initial = format!(
         "q:joint1={},q:joint2={},q:joint4={},dq:joint1={},dq:joint2={},dq:joint4={}",
@@ -390,14 +414,11 @@ fn plot_writes_png_and_svg_of_the_requested_size() {
 fn simulate_stops_at_trajectory_17s_singular_instant() {
     // Trajectory 17's torques (from solve), then forward dynamics from its initial state: every
     // mass reaches the joint-1 axis at t = π/2, where D_c is singular.
-    let mut csv = String::from(
-        "t,q:joint1,q:joint2,q:joint4,dq:joint1,dq:joint2,dq:joint4,ddq:joint1,ddq:joint2,ddq:joint4\n",
+    let traj17 = |t: f64| ([t, PI / 2.0 + 2.0 * t, t], [1.0, 2.0, 1.0], [0.0; 3]);
+    let states = write_temp(
+        "t17.csv",
+        &states_csv((0..=2000).map(|k| k as f64 * 1e-3), traj17),
     );
-    for k in 0..=2000 {
-        let t = k as f64 * 1e-3;
-        csv += &format!("{t},{t},{},{t},1,2,1,0,0,0\n", PI / 2.0 + 2.0 * t);
-    }
-    let states = write_temp("t17.csv", &csv);
     let urdf = common::urdf("five_link_explicit.urdf");
     let (header, rows) = parse_csv(&cli(&[
         "solve",
@@ -405,18 +426,7 @@ fn simulate_stops_at_trajectory_17s_singular_instant() {
         "--states",
         states.to_str().unwrap(),
     ]));
-    let col = |n: &str| header.iter().position(|h| h == n).unwrap();
-    let mut tcsv = String::from("t,tau:joint1,tau:joint2,tau:joint4\n");
-    for r in &rows {
-        tcsv += &format!(
-            "{},{},{},{}\n",
-            r[col("t")],
-            r[col("tau:joint1")],
-            r[col("tau:joint2")],
-            r[col("tau:joint4")]
-        );
-    }
-    let torques = write_temp("t17_tau.csv", &tcsv);
+    let torques = write_temp("t17_tau.csv", &torques_csv(&header, &rows));
     let out = Command::new(env!("CARGO_BIN_EXE_loopdyn"))
         .args([
             "simulate",

@@ -178,6 +178,15 @@ impl<S: Scalar> Model<S> {
         }
     }
 
+    /// Names of the actuated joints, in URDF order (the order of τ_c everywhere).
+    pub fn actuated_names(&self) -> Vec<String> {
+        self.closure
+            .actuated
+            .iter()
+            .map(|&i| self.joint_names[i].clone())
+            .collect()
+    }
+
     /// Tree index of the joint named `name`.
     pub fn joint_index(&self, name: &str) -> Option<usize> {
         self.joint_names

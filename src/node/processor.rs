@@ -92,12 +92,7 @@ impl Processor {
         let m = &pipeline.model;
         let n = m.n();
         let na = m.closure.n_actuated();
-        let actuated: Vec<String> = m
-            .closure
-            .actuated
-            .iter()
-            .map(|&i| m.joint_names[i].clone())
-            .collect();
+        let actuated: Vec<String> = m.actuated_names();
         let slot = (1..=n).map(|i| (m.joint_names[i].clone(), i)).collect();
         let torques = JointState {
             name: actuated.clone(),

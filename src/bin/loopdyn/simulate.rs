@@ -37,12 +37,7 @@ pub fn simulate(
     }
     let mut p = Pipeline::new(d, gravity_arg(gravity)?, &[]).map_err(|e| e.to_string())?;
     let m = &p.model;
-    let act: Vec<String> = m
-        .closure
-        .actuated
-        .iter()
-        .map(|&i| m.joint_names[i].clone())
-        .collect();
+    let act: Vec<String> = m.actuated_names();
     let na = act.len();
     let (mut q0, mut v0) = (vec![0.0; na], vec![0.0; na]);
     for item in initial {

@@ -87,12 +87,7 @@ pub fn solve(
             .collect()
     };
     let (qc, dqc, ddqc) = (need("q")?, need("dq")?, need("ddq")?);
-    let act: Vec<String> = m
-        .closure
-        .actuated
-        .iter()
-        .map(|&i| m.joint_names[i].clone())
-        .collect();
+    let act: Vec<String> = m.actuated_names();
     let solved: Vec<usize> = (1..=m.n())
         .filter(|i| !m.closure.actuated.contains(i))
         .collect();
