@@ -159,8 +159,10 @@ pub fn solve<S: Scalar>(
                 for (k, &j) in c.actuated.iter().enumerate() {
                     cws.q[j - 1] = qa[k];
                 }
+                // From a converged value, one Newton step makes the tangent exact:
+                // x' = −J⁺ ∂r/∂p up to the (rounding-level) residual.
                 let polish = if matches!(guess, Guess::Exact(_)) {
-                    2
+                    1
                 } else {
                     0
                 };
