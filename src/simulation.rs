@@ -38,16 +38,10 @@ pub fn simulate(
                 torque(t, &mut tau);
                 let why = match pipeline.forward_dynamics(&mut fws, q, v, &tau, &mut qdd) {
                     Err(e) => e.to_string(),
-                    Ok(()) => {
-                        let ev = fws.dc.clone().symmetric_eigenvalues();
-                        let (lo, hi) = ev.iter().fold((f64::INFINITY, 0.0f64), |(l, u), &e| {
-                            (l.min(e), u.max(e.abs()))
-                        });
-                        format!(
-                            "the closed chain's mass matrix D_c has eigenvalue ratio {:.2e} there",
-                            lo / hi
-                        )
-                    }
+                    Ok(()) => format!(
+                        "the closed chain's mass matrix D_c has eigenvalue ratio {:.2e} there",
+                        fws.ratio
+                    ),
                 };
                 return (
                     out,

@@ -440,16 +440,7 @@ fn simulate_stops_at_trajectory_17s_singular_instant() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("singular"), "{err}");
-    let t: f64 = err
-        .split("at t = ")
-        .nth(1)
-        .unwrap()
-        .split(':')
-        .next()
-        .unwrap()
-        .trim()
-        .parse()
-        .unwrap();
+    let t = common::reported_time(&err);
     assert!((t - PI / 2.0).abs() < 1e-2, "{err}");
     // Until close to there it retraced the trajectory (the drift grows as D_c degenerates).
     let (_, sim) = parse_csv(&String::from_utf8_lossy(&out.stdout));

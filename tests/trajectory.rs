@@ -188,16 +188,7 @@ fn trajectory_17_singularity_is_reported() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("singular"), "{err}");
-    let t: f64 = err
-        .split("t = ")
-        .nth(1)
-        .unwrap()
-        .split(':')
-        .next()
-        .unwrap()
-        .trim()
-        .parse()
-        .unwrap();
+    let t = reported_time(&err);
     assert!(
         (t - std::f64::consts::FRAC_PI_2).abs() < 0.01,
         "reported at t = {t}: {err}"

@@ -42,6 +42,8 @@ pub struct ClosureModel<S: Scalar> {
     pub actuated: Vec<usize>,
     /// Tree indices of the passive joints that geometric loops fix, in tree order.
     pub passive: Vec<usize>,
+    /// The independent coordinates, actuated then passive: what [`Coupled::coef`] indexes.
+    pub independent: Vec<usize>,
     pub coupled: Vec<Coupled>,
     pub loops: Vec<LoopModel<S>>,
     /// Configuration where the loops were found closed at load (from `<loop:reference>`, else
@@ -99,11 +101,6 @@ impl std::error::Error for ClosureError {}
 impl<S: Scalar> ClosureModel<S> {
     pub fn n_actuated(&self) -> usize {
         self.actuated.len()
-    }
-
-    /// The independent coordinates: actuated, then passive.
-    pub fn independent(&self) -> impl Iterator<Item = usize> + '_ {
-        self.actuated.iter().chain(self.passive.iter()).copied()
     }
 
     pub fn build(
@@ -340,6 +337,7 @@ impl<S: Scalar> ClosureModel<S> {
             reference_q[moving(name, *line, "reference joint")? - 1] = *v;
         }
         Ok(ClosureModel {
+            independent: indep,
             actuated,
             passive,
             coupled,

@@ -135,13 +135,7 @@ pub fn solve<S: Scalar>(
 ) -> Result<(), ClosureError> {
     let c = &model.closure;
     let na = c.actuated.len();
-    let mut independent = [0usize; 64];
-    let nind = c.actuated.len() + c.passive.len();
-    assert!(nind <= independent.len(), "more than 64 independent joints");
-    for (k, j) in c.independent().enumerate() {
-        independent[k] = j;
-    }
-    let independent = &independent[..nind];
+    let independent = &c.independent[..];
 
     if c.loops.is_empty() {
         for (k, &j) in c.actuated.iter().enumerate() {
@@ -188,7 +182,7 @@ pub fn solve<S: Scalar>(
         }
     }
 
-    velocity_map(model, cws, independent)?;
+    velocity_map(model, cws)?;
     for i in 0..model.n() {
         let mut v = S::zero();
         let mut a = S::zero();
@@ -264,7 +258,7 @@ fn continuation<S: Scalar>(
         }
         None => {
             jacobian(model, cws, ws, independent);
-            velocity_map(model, cws, independent)?;
+            velocity_map(model, cws)?;
         }
     }
     for s in 1..=steps {
@@ -273,7 +267,7 @@ fn continuation<S: Scalar>(
             cws.qa_step[k] = S::from_f64(start[j - 1]) + (qa[k] - S::from_f64(start[j - 1])) * t;
         }
         if s > 1 {
-            velocity_map(model, cws, independent)?;
+            velocity_map(model, cws)?;
         }
         for (k, &j) in c.passive.iter().enumerate() {
             let mut dv = S::zero();
@@ -432,7 +426,6 @@ fn jacobian<S: Scalar>(
 fn velocity_map<S: Scalar>(
     model: &Model<S>,
     cws: &mut ClosureWorkspace<S>,
-    independent: &[usize],
 ) -> Result<(), ClosureError> {
     let c = &model.closure;
     let na = c.actuated.len();
@@ -470,7 +463,6 @@ fn velocity_map<S: Scalar>(
             cws.w[(cp.joint - 1, l)] = v;
         }
     }
-    let _ = independent;
     Ok(())
 }
 

@@ -41,8 +41,9 @@ impl std::error::Error for ForwardError {}
 pub struct ForwardWorkspace {
     d: DMatrix<f64>,
     dw: DMatrix<f64>,
-    /// D_c of the last call.
+    /// D_c of the last call, and the ratio of its smallest to largest eigenvalue.
     pub dc: DMatrix<f64>,
+    pub ratio: f64,
     pub(crate) tau_tree: Vec<f64>,
     /// h_c of the last forward dynamics.
     pub h_c: Vec<f64>,
@@ -56,6 +57,7 @@ impl ForwardWorkspace {
             d: DMatrix::zeros(n, n),
             dw: DMatrix::zeros(n, na),
             dc: DMatrix::zeros(na, na),
+            ratio: 0.0,
             tau_tree: vec![0.0; n],
             h_c: vec![0.0; na],
             zeros: vec![0.0; na],
@@ -77,10 +79,9 @@ pub fn closed_mass_matrix(
     let (lo, hi) = ev.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
         (lo.min(e), hi.max(e.abs()))
     });
+    fws.ratio = if hi > 0.0 { lo / hi } else { 0.0 };
     if hi.is_nan() || hi <= 0.0 || lo < SINGULAR_RATIO * hi {
-        return Err(ForwardError::Singular {
-            ratio: if hi > 0.0 { lo / hi } else { 0.0 },
-        });
+        return Err(ForwardError::Singular { ratio: fws.ratio });
     }
     Ok(())
 }

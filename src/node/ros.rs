@@ -20,7 +20,6 @@ use super::names::Names;
 use super::params::{Reliability, STARTUP_ONLY, Settings, read_params_file};
 use super::processor::{Outcome, PASSIVE_TOLERANCE, Processor, Reject};
 use super::setup::{TORQUE, TRAJECTORY, build_processor, load, sensitivity_ids, sensitivity_topic};
-use crate::model::parameters::INERTIAL_KINDS;
 use crate::model::{Description, ParamId};
 
 /// Logs to stdout (rcl's console format) and to `/rosout`.
@@ -583,6 +582,5 @@ fn run(argv: Vec<String>) -> Result<(), String> {
     drop(node);
     drop(executor);
     drop(context);
-    let _ = INERTIAL_KINDS;
     Ok(())
 }

@@ -223,16 +223,10 @@ impl TrajectorySensitivity {
                         &mut self.fws,
                     ) {
                         Err(e) => e.to_string(),
-                        Ok(()) => {
-                            let ev = self.fws.dc.clone().symmetric_eigenvalues();
-                            let (lo, hi) = ev.iter().fold((f64::INFINITY, 0.0f64), |(l, u), &e| {
-                                (l.min(e), u.max(e.abs()))
-                            });
-                            format!(
-                                "the closed chain is close to a singular configuration (D_c eigenvalue ratio {:.2e})",
-                                lo / hi
-                            )
-                        }
+                        Ok(()) => format!(
+                            "the closed chain is close to a singular configuration (D_c eigenvalue ratio {:.2e})",
+                            self.fws.ratio
+                        ),
                     },
                 };
                 Err(TrajectoryError::Integration(format!(

@@ -65,6 +65,21 @@ pub fn derivative(f: &mut dyn FnMut(f64) -> Vec<f64>, x: f64, h: f64) -> Vec<f64
         .collect()
 }
 
+/// The time in an error message of the form "... at t = 1.570789: why".
+pub fn reported_time(err: &str) -> f64 {
+    let after = err
+        .split("t = ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no 't = ' in {err:?}"));
+    after
+        .split(':')
+        .next()
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap_or_else(|e| panic!("{e} in {err:?}"))
+}
+
 pub fn assert_close(what: &str, got: f64, want: f64, tol: f64) {
     assert!(
         (got - want).abs() <= tol,

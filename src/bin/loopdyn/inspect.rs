@@ -67,11 +67,11 @@ pub fn inspect(path: &Path, as_json: bool) -> Result<()> {
         .coupled
         .iter()
         .map(|c| {
-            let indep: Vec<usize> = m.closure.independent().collect();
+            let indep = &m.closure.independent;
             let terms: Vec<_> = c
                 .coef
                 .iter()
-                .zip(&indep)
+                .zip(indep)
                 .filter(|(k, _)| **k != 0.0)
                 .map(|(k, &j)| json!({"joint": m.joint_names[j], "coefficient": k}))
                 .collect();
