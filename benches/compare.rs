@@ -8,9 +8,8 @@ use std::time::Instant;
 
 use nalgebra::DMatrix;
 
-use loopdyn::dynamics::{DerivativeWorkspace, Workspace, crba, regressor, rnea, rnea_derivatives};
-use loopdyn::model::{DEFAULT_GRAVITY, Description, Model};
-use loopdyn::scalar::Dual;
+use loopdyn::dynamics::{RneaDerivatives, Workspace, crba, regressor, rnea, rnea_derivatives};
+use loopdyn::model::{Description, Model};
 
 fn time_ns(mut f: impl FnMut()) -> f64 {
     let mut t: Vec<f64> = (0..15)
@@ -59,12 +58,10 @@ fn main() {
             "{name} regressor {:.1}",
             time_ns(|| regressor(&m, &mut ws, black_box(&q), &v, &a, &m.gravity, &mut y))
         );
-        let md: Model<Dual> = Model::build(&d, DEFAULT_GRAVITY, None).unwrap();
-        let mut dws = DerivativeWorkspace::new(&md);
-        let (mut dq, mut dv) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+        let mut der = RneaDerivatives::new(n);
         println!(
             "{name} rnea_derivatives {:.1}",
-            time_ns(|| rnea_derivatives(&md, &mut dws, black_box(&q), &v, &a, &mut dq, &mut dv))
+            time_ns(|| rnea_derivatives(&m, &mut ws, black_box(&q), &v, &a, &m.gravity, &mut der))
         );
     }
 }

@@ -8,13 +8,12 @@ use std::path::{Path, PathBuf};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::DMatrix;
 
-use loopdyn::dynamics::{DerivativeWorkspace, Workspace, crba, regressor, rnea, rnea_derivatives};
+use loopdyn::dynamics::{RneaDerivatives, Workspace, crba, regressor, rnea, rnea_derivatives};
 use loopdyn::model::{Description, Model, ParamId};
 use loopdyn::node::estimator::AccelerationSource;
 use loopdyn::node::messages::{Header, JointState, Time};
 use loopdyn::node::processor::Processor;
 use loopdyn::pipeline::Pipeline;
-use loopdyn::scalar::Dual;
 use loopdyn::sensitivity::TrajectorySensitivity;
 
 fn robots_dir() -> Option<PathBuf> {
@@ -77,11 +76,9 @@ fn tree(c: &mut Criterion) {
         c.bench_function(&format!("{name}/regressor"), |b| {
             b.iter(|| regressor(&m, &mut ws, black_box(&q), &v, &a, &m.gravity, &mut y))
         });
-        let md: Model<Dual> = Model::build(&d, loopdyn::model::DEFAULT_GRAVITY, None).unwrap();
-        let mut dws = DerivativeWorkspace::new(&md);
-        let (mut dq, mut dv) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+        let mut der = RneaDerivatives::new(n);
         c.bench_function(&format!("{name}/rnea_derivatives"), |b| {
-            b.iter(|| rnea_derivatives(&md, &mut dws, black_box(&q), &v, &a, &mut dq, &mut dv))
+            b.iter(|| rnea_derivatives(&m, &mut ws, black_box(&q), &v, &a, &m.gravity, &mut der))
         });
         // τ and η for every inertial parameter of every link (the regressor path).
         let inertial: Vec<ParamId> = ParamId::all(&d)

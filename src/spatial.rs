@@ -49,6 +49,12 @@ impl<S: Scalar> Motion<S> {
             v: self.v + o.v,
         }
     }
+    pub fn sub(&self, o: &Self) -> Self {
+        Motion {
+            w: self.w - o.w,
+            v: self.v - o.v,
+        }
+    }
     /// Motion cross product `self ×m o` (the derivative of `o` carried by velocity `self`).
     pub fn cross_motion(&self, o: &Motion<S>) -> Motion<S> {
         Motion {
@@ -80,6 +86,12 @@ impl<S: Scalar> Force<S> {
         Force {
             n: self.n + o.n,
             f: self.f + o.f,
+        }
+    }
+    pub fn sub(&self, o: &Self) -> Self {
+        Force {
+            n: self.n - o.n,
+            f: self.f - o.f,
         }
     }
     /// The power pairing ⟨m, f⟩ (a joint torque is ⟨S, f⟩).

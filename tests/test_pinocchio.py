@@ -1,6 +1,6 @@
 """The open tree's dynamics against Pinocchio (the `pin` wheel) on real robots from
-example-robot-data and on loopdyn's own URDFs: RNEA torques, the mass matrix D(q) (CRBA) and the
-joint-torque regressor, all to 1e-9. Joints are matched by name (Pinocchio orders them its own
+example-robot-data and on loopdyn's own URDFs: RNEA torques, the mass matrix D(q) (CRBA), the
+joint-torque regressor and the RNEA derivatives ∂τ/∂q, ∂τ/∂q̇, all to 1e-9. Joints are matched by name (Pinocchio orders them its own
 way) and regressor columns are reordered from Pinocchio's [m, mc, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]."""
 
 import json
@@ -80,6 +80,9 @@ def test_tree_dynamics_match_pinocchio(name):
         y = pin.computeJointTorqueRegressor(model, data, q, dq, ddq)
         cols = [10 * (j - 1) + PIN_TO_LOOPDYN[k] for j in pin_index for k in range(10)]
         close(t["regressor"], y[np.ix_(perm, cols)], f"{name}: regressor")
+        dtau_dq, dtau_dv, _ = pin.computeRNEADerivatives(model, data, q, dq, ddq)
+        close(t["dtau_dq"], dtau_dq[np.ix_(perm, perm)], f"{name}: dtau/dq")
+        close(t["dtau_ddq"], dtau_dv[np.ix_(perm, perm)], f"{name}: dtau/ddq")
         # and our own identity, regressor · π = τ
         close(np.asarray(t["regressor"]) @ np.asarray(t["inertial_parameters"]), t["tau"], f"{name}: Y pi")
         close(np.asarray(t["C"]) + np.asarray(t["G"]) + np.asarray(t["D"]) @ ddq[perm], t["tau"], f"{name}: D qdd + C + G")

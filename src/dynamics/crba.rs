@@ -1,33 +1,35 @@
-//! Composite-rigid-body algorithm: the joint-space inertia matrix D(q) of eq. 2.
+//! Composite-rigid-body algorithm: the joint-space inertia matrix D(q) of eq. 2, in base
+//! coordinates (as Pinocchio does): composites are then plain sums of ten numbers, and each
+//! entry D_ij = s_j · I^C_i s_i is one 6-D dot product with no transform along the way.
 
 use nalgebra::DMatrix;
 
-use super::workspace::{Workspace, forward_kinematics, joint_motion};
+use super::workspace::{Workspace, world_axis};
 use crate::model::Model;
 use crate::scalar::Scalar;
 
-/// Fills `d` (n × n, symmetric, both triangles) with D(q).
+/// Fills `d` (n × n, symmetric, both triangles) with D(q). Entries of links that are not
+/// ancestor-related are zero and never written: pass a matrix created zero for this model.
 pub fn crba<S: Scalar>(model: &Model<S>, ws: &mut Workspace<S>, q: &[S], d: &mut DMatrix<S>) {
-    forward_kinematics(model, ws, q);
     let n = model.n();
-    ws.ic[..=n].copy_from_slice(&model.inertia[..=n]);
-    for i in (1..=n).rev() {
-        let f = model.father[i];
-        if f > 0 {
-            let moved = ws.ic[i].to_parent(&ws.x_up[i]);
-            ws.ic[f] = ws.ic[f].add(&moved);
-        }
-    }
     for i in 1..=n {
-        let mut force = ws.ic[i].mul_motion(&joint_motion(model, i, S::one()));
-        d[(i - 1, i - 1)] = force.dot(&joint_motion(model, i, S::one()));
+        let x = ws.x_world[model.father[i]].compose(&model.joint_transform(i, q[i - 1]));
+        ws.s_world[i] = world_axis(model, &x, i);
+        ws.ic[i] = model.inertia[i].to_parent(&x);
+        ws.x_world[i] = x;
+    }
+    for i in (1..=n).rev() {
+        let force = ws.ic[i].mul_motion(&ws.s_world[i]);
         let mut j = i;
-        while model.father[j] > 0 {
-            force = ws.x_up[j].force_to_parent(&force);
-            j = model.father[j];
-            let dij = force.dot(&joint_motion(model, j, S::one()));
+        while j > 0 {
+            let dij = force.dot(&ws.s_world[j]);
             d[(i - 1, j - 1)] = dij;
             d[(j - 1, i - 1)] = dij;
+            j = model.father[j];
+        }
+        let f = model.father[i];
+        if f > 0 {
+            ws.ic[f] = ws.ic[f].add(&ws.ic[i]);
         }
     }
 }

@@ -9,7 +9,7 @@ pub mod rnea;
 pub(crate) mod workspace;
 
 pub use crba::crba;
-pub use derivatives::{DerivativeWorkspace, rnea_derivatives};
+pub use derivatives::{RneaDerivatives, rnea_derivatives};
 pub use forward::{ForwardError, ForwardWorkspace, closed_mass_matrix};
 pub use regressor::regressor;
 pub use rnea::{bias_and_gravity, rnea};

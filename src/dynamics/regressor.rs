@@ -55,7 +55,8 @@ fn body_forces<S: Scalar>(v: &Motion<S>, a: &Motion<S>) -> [Force<S>; N_INERTIAL
     out
 }
 
-/// Fills `y` (n × 10n; columns `10(i−1)..10i` belong to link `i`).
+/// Fills `y` (n × 10n; columns `10(i−1)..10i` belong to link `i`). Entries of links that are
+/// not ancestor-related are zero and never written: pass a matrix created zero for this model.
 pub fn regressor<S: Scalar>(
     model: &Model<S>,
     ws: &mut Workspace<S>,
@@ -67,7 +68,6 @@ pub fn regressor<S: Scalar>(
 ) {
     forward_motion(model, ws, q, qd, qdd, g);
     let n = model.n();
-    y.fill(S::zero());
     for j in 1..=n {
         ws.s_world[j] = world_axis(model, &ws.x_world[j], j);
     }

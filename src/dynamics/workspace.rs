@@ -15,8 +15,15 @@ pub struct Workspace<S: Scalar = f64> {
     pub f: Vec<Force<S>>,
     /// Composite inertias (CRBA).
     pub ic: Vec<Inertia<S>>,
-    /// Joint `i`'s unit motion in base coordinates (regressor).
+    /// Joint `i`'s unit motion in base coordinates (regressor, CRBA, derivatives).
     pub s_world: Vec<Motion<S>>,
+    /// Base-frame terms of the RNEA derivatives (see `derivatives.rs`): ṡ_i, u_i, w_i, and the
+    /// composites İ^C and H^C.
+    pub s_dot: Vec<Motion<S>>,
+    pub u: Vec<Motion<S>>,
+    pub w: Vec<Motion<S>>,
+    pub i_dot: Vec<Inertia<S>>,
+    pub h: Vec<Force<S>>,
 }
 
 impl<S: Scalar> Workspace<S> {
@@ -30,6 +37,11 @@ impl<S: Scalar> Workspace<S> {
             f: vec![Force::zero(); k],
             ic: vec![Inertia::zero(); k],
             s_world: vec![Motion::zero(); k],
+            s_dot: vec![Motion::zero(); k],
+            u: vec![Motion::zero(); k],
+            w: vec![Motion::zero(); k],
+            i_dot: vec![Inertia::zero(); k],
+            h: vec![Force::zero(); k],
         }
     }
 }

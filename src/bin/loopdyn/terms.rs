@@ -6,7 +6,9 @@ use nalgebra::DMatrix;
 use serde_json::json;
 
 use crate::{Result, emit, load};
-use loopdyn::dynamics::{Workspace, bias_and_gravity, crba, regressor, rnea};
+use loopdyn::dynamics::{
+    RneaDerivatives, Workspace, bias_and_gravity, crba, regressor, rnea, rnea_derivatives,
+};
 use loopdyn::spatial::N_INERTIAL;
 
 pub fn terms(
@@ -39,6 +41,8 @@ pub fn terms(
     bias_and_gravity(&m, &mut ws, q, dq, &mut c, &mut g);
     let mut y = DMatrix::zeros(n, N_INERTIAL * n);
     regressor(&m, &mut ws, q, dq, ddq, &m.gravity, &mut y);
+    let mut der = RneaDerivatives::new(n);
+    rnea_derivatives(&m, &mut ws, q, dq, ddq, &m.gravity, &mut der);
     let rows = |a: &DMatrix<f64>| {
         (0..a.nrows())
             .map(|i| a.row(i).iter().copied().collect::<Vec<_>>())
@@ -56,7 +60,8 @@ pub fn terms(
     let out = json!({
         "joints": m.joint_names[1..].to_vec(),
         "tau": tau, "D": rows(&dm), "C": c, "G": g,
-        "regressor": rows(&y), "regressor_columns": columns,
+        "regressor": rows(&y),
+        "dtau_dq": rows(&der.dtau_dq), "dtau_ddq": rows(&der.dtau_dqd), "regressor_columns": columns,
         "inertial_parameters": (1..=n).flat_map(|i| m.inertia[i].to_params()).collect::<Vec<f64>>(),
     });
     emit(&(serde_json::to_string(&out).expect("JSON of plain values") + "\n"));
