@@ -22,33 +22,39 @@ pub struct Force<S: Scalar> {
     pub f: V3<S>,
 }
 
+#[inline]
 pub fn v3<S: Scalar>(x: f64, y: f64, z: f64) -> V3<S> {
     V3::new(S::from_f64(x), S::from_f64(y), S::from_f64(z))
 }
 
+#[inline]
 pub fn lift3<S: Scalar>(x: &Vector3<f64>) -> V3<S> {
     x.map(S::from_f64)
 }
 
 impl<S: Scalar> Motion<S> {
+    #[inline]
     pub fn zero() -> Self {
         Motion {
             w: V3::zeros(),
             v: V3::zeros(),
         }
     }
+    #[inline]
     pub fn scale(&self, k: S) -> Self {
         Motion {
             w: self.w * k,
             v: self.v * k,
         }
     }
+    #[inline]
     pub fn add(&self, o: &Self) -> Self {
         Motion {
             w: self.w + o.w,
             v: self.v + o.v,
         }
     }
+    #[inline]
     pub fn sub(&self, o: &Self) -> Self {
         Motion {
             w: self.w - o.w,
@@ -56,6 +62,7 @@ impl<S: Scalar> Motion<S> {
         }
     }
     /// Motion cross product `self ×m o` (the derivative of `o` carried by velocity `self`).
+    #[inline]
     pub fn cross_motion(&self, o: &Motion<S>) -> Motion<S> {
         Motion {
             w: self.w.cross(&o.w),
@@ -63,6 +70,7 @@ impl<S: Scalar> Motion<S> {
         }
     }
     /// Force cross product `self ×f f`.
+    #[inline]
     pub fn cross_force(&self, f: &Force<S>) -> Force<S> {
         Force {
             n: self.w.cross(&f.n) + self.v.cross(&f.f),
@@ -70,24 +78,28 @@ impl<S: Scalar> Motion<S> {
         }
     }
     /// Velocity of the point `p` (same coordinates) of a body moving with this spatial velocity.
+    #[inline]
     pub fn point_velocity(&self, p: &V3<S>) -> V3<S> {
         self.v + self.w.cross(p)
     }
 }
 
 impl<S: Scalar> Force<S> {
+    #[inline]
     pub fn zero() -> Self {
         Force {
             n: V3::zeros(),
             f: V3::zeros(),
         }
     }
+    #[inline]
     pub fn add(&self, o: &Self) -> Self {
         Force {
             n: self.n + o.n,
             f: self.f + o.f,
         }
     }
+    #[inline]
     pub fn sub(&self, o: &Self) -> Self {
         Force {
             n: self.n - o.n,
@@ -95,6 +107,7 @@ impl<S: Scalar> Force<S> {
         }
     }
     /// The power pairing ⟨m, f⟩ (a joint torque is ⟨S, f⟩).
+    #[inline]
     pub fn dot(&self, m: &Motion<S>) -> S {
         self.n.dot(&m.w) + self.f.dot(&m.v)
     }
@@ -109,6 +122,7 @@ pub struct Transform<S: Scalar> {
 }
 
 impl<S: Scalar> Transform<S> {
+    #[inline]
     pub fn identity() -> Self {
         Transform {
             rot: M3::identity(),
@@ -116,12 +130,14 @@ impl<S: Scalar> Transform<S> {
         }
     }
     /// `self ∘ child`: the pose of a grandchild frame, given its pose in this frame's child.
+    #[inline(always)]
     pub fn compose(&self, child: &Transform<S>) -> Transform<S> {
         Transform {
             rot: self.rot * child.rot,
             pos: self.pos + self.rot * child.pos,
         }
     }
+    #[inline]
     pub fn inverse(&self) -> Transform<S> {
         let rt = self.rot.transpose();
         Transform {
@@ -129,10 +145,12 @@ impl<S: Scalar> Transform<S> {
             pos: -(rt * self.pos),
         }
     }
+    #[inline]
     pub fn apply_point(&self, p: &V3<S>) -> V3<S> {
         self.rot * p + self.pos
     }
     /// A parent-coordinates motion expressed in the child frame.
+    #[inline]
     pub fn motion_to_child(&self, m: &Motion<S>) -> Motion<S> {
         let rt = self.rot.transpose();
         Motion {
@@ -141,6 +159,7 @@ impl<S: Scalar> Transform<S> {
         }
     }
     /// A child-coordinates motion expressed in the parent frame.
+    #[inline]
     pub fn motion_to_parent(&self, m: &Motion<S>) -> Motion<S> {
         let w = self.rot * m.w;
         Motion {
@@ -149,6 +168,7 @@ impl<S: Scalar> Transform<S> {
         }
     }
     /// A child-coordinates force expressed in the parent frame.
+    #[inline]
     pub fn force_to_parent(&self, f: &Force<S>) -> Force<S> {
         let ff = self.rot * f.f;
         Force {
@@ -172,6 +192,7 @@ pub struct Inertia<S: Scalar> {
 pub const N_INERTIAL: usize = 10;
 
 impl<S: Scalar> Inertia<S> {
+    #[inline]
     pub fn zero() -> Self {
         Inertia {
             m: S::zero(),
@@ -182,12 +203,14 @@ impl<S: Scalar> Inertia<S> {
 
     /// A body of mass `m` with its centre of mass at `c` and inertia `i_com` about the centre of
     /// mass (axes of this frame): the parallel-axis theorem moves it to the origin.
+    #[inline]
     pub fn from_com(m: S, c: &V3<S>, i_com: &M3<S>) -> Self {
         let h = c * m;
         let i = i_com + (M3::identity() * c.dot(c) - c * c.transpose()) * m;
         Inertia { m, h, i }
     }
 
+    #[inline]
     pub fn add(&self, o: &Self) -> Self {
         Inertia {
             m: self.m + o.m,
@@ -197,6 +220,7 @@ impl<S: Scalar> Inertia<S> {
     }
 
     /// `I·v`, the momentum of a body moving with `v`.
+    #[inline(always)]
     pub fn mul_motion(&self, v: &Motion<S>) -> Force<S> {
         Force {
             n: self.i * v.w + self.h.cross(&v.v),
@@ -205,23 +229,31 @@ impl<S: Scalar> Inertia<S> {
     }
 
     /// This inertia (given in a child frame) expressed in the parent frame of `x`.
+    #[inline(always)]
     pub fn to_parent(&self, x: &Transform<S>) -> Inertia<S> {
-        let h = x.rot * self.h;
-        let i_rot = x.rot * self.i * x.rot.transpose();
-        let p = &x.pos;
-        let pd = p.dot(&h) * S::from_f64(2.0);
-        let i =
-            i_rot + (M3::identity() * p.dot(p) - p * p.transpose()) * self.m + M3::identity() * pd
-                - p * h.transpose()
-                - h * p.transpose();
+        // Ī' = R Ī Rᵀ + m(|p|²1 − ppᵀ) + 2(p·h')1 − p h'ᵀ − h' pᵀ with h' = R h; the shift's
+        // entry (r, c) is k δ_rc − p_r g_c − h'_r p_c with g = m p + h', k = m|p|² + 2 p·h'.
+        // Only the six distinct entries of the symmetric result are computed.
+        let (r, p, m) = (&x.rot, &x.pos, self.m);
+        let h = r * self.h;
+        let ri = r * self.i;
+        let g = p * m + h;
+        let k = (p.dot(p) * m) + p.dot(&h) * S::from_f64(2.0);
+        let e = |a: usize, b: usize| {
+            let rot = ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)];
+            let shift = -(p[a] * g[b]) - h[a] * p[b];
+            if a == b { rot + shift + k } else { rot + shift }
+        };
+        let (xx, xy, xz, yy, yz, zz) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
         Inertia {
-            m: self.m,
-            h: h + p * self.m,
-            i,
+            m,
+            h: h + p * m,
+            i: M3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz),
         }
     }
 
     /// `[m, hx, hy, hz, ixx, ixy, ixz, iyy, iyz, izz]`, the body's block of the regressor.
+    #[inline]
     pub fn to_params(&self) -> [S; N_INERTIAL] {
         let i = &self.i;
         [
@@ -238,6 +270,7 @@ impl<S: Scalar> Inertia<S> {
         ]
     }
 
+    #[inline]
     pub fn from_params(p: &[S; N_INERTIAL]) -> Self {
         let i = M3::new(p[4], p[5], p[6], p[5], p[7], p[8], p[6], p[8], p[9]);
         Inertia {
@@ -249,6 +282,7 @@ impl<S: Scalar> Inertia<S> {
 }
 
 /// URDF's roll-pitch-yaw: R = Rz(yaw)·Ry(pitch)·Rx(roll).
+#[inline]
 pub fn rpy<S: Scalar>(r: S, p: S, y: S) -> M3<S> {
     let (sr, cr, sp, cp, sy, cy) = (r.sin(), r.cos(), p.sin(), p.cos(), y.sin(), y.cos());
     M3::new(
@@ -264,15 +298,61 @@ pub fn rpy<S: Scalar>(r: S, p: S, y: S) -> M3<S> {
     )
 }
 
+#[inline]
 pub fn skew<S: Scalar>(a: &V3<S>) -> M3<S> {
     let z = S::zero();
     M3::new(z, -a.z, a.y, a.z, z, -a.x, -a.y, a.x, z)
 }
 
-/// Rotation by angle `q` about the unit vector `axis` (Rodrigues).
+/// Rotation by angle `q` about the unit vector `axis` (Rodrigues: c·1 + s·[a×] + (1 − c)·aaᵀ).
+#[inline]
 pub fn axis_angle<S: Scalar>(axis: &V3<S>, q: S) -> M3<S> {
-    let k = skew(axis);
-    M3::identity() + k * q.sin() + k * k * (S::one() - q.cos())
+    let (s, c) = (q.sin(), q.cos());
+    M3::identity() * c + skew(axis) * s + axis * axis.transpose() * (S::one() - c)
+}
+
+/// A joint axis classified once: URDF axes are nearly always ±x, ±y or ±z, and a rotation about
+/// one of those only mixes two columns of the frame it turns (12 products instead of about 60).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AxisKind {
+    /// About +e_k (`negative`: −e_k), turning columns `a = k+1` and `b = k+2` (mod 3).
+    Principal {
+        a: usize,
+        b: usize,
+        negative: bool,
+    },
+    General,
+}
+
+impl AxisKind {
+    pub fn of(axis: &Vector3<f64>) -> AxisKind {
+        (0..3)
+            .find(|&k| axis[k].abs() == 1.0 && axis[(k + 1) % 3] == 0.0 && axis[(k + 2) % 3] == 0.0)
+            .map_or(AxisKind::General, |k| AxisKind::Principal {
+                a: (k + 1) % 3,
+                b: (k + 2) % 3,
+                negative: axis[k] < 0.0,
+            })
+    }
+}
+
+/// `r · axis_angle(axis, q)`, `kind` being `AxisKind::of(axis)`.
+#[inline(always)]
+pub fn rotate_about<S: Scalar>(r: &M3<S>, axis: &V3<S>, kind: AxisKind, q: S) -> M3<S> {
+    match kind {
+        AxisKind::General => r * axis_angle(axis, q),
+        AxisKind::Principal { a, b, negative } => {
+            let (s, c) = (q.sin(), q.cos());
+            let s = if negative { -s } else { s };
+            let mut out = *r;
+            for row in 0..3 {
+                let (ra, rb) = (r[(row, a)], r[(row, b)]);
+                out[(row, a)] = ra * c + rb * s;
+                out[(row, b)] = rb * c - ra * s;
+            }
+            out
+        }
+    }
 }
 
 #[cfg(test)]
@@ -296,6 +376,26 @@ mod tests {
         let moved = child.to_parent(&x);
         assert!((moved.i - direct.i).norm() < 1e-13);
         assert!((moved.h - direct.h).norm() < 1e-13);
+    }
+
+    #[test]
+    fn principal_axis_rotation_is_rodrigues() {
+        let r = rpy(0.3, -0.7, 1.1);
+        for axis in [
+            v3(1.0, 0.0, 0.0),
+            v3(0.0, -1.0, 0.0),
+            v3(0.0, 0.0, 1.0),
+            v3(0.0, 0.6, 0.8),
+        ] {
+            assert_eq!(AxisKind::of(&axis) == AxisKind::General, axis.y == 0.6);
+            let want = r * axis_angle(&axis, 0.83);
+            let got = rotate_about(&r, &axis, AxisKind::of(&axis), 0.83);
+            assert!((got - want).norm() < 1e-15);
+            // Rodrigues itself: the axis is fixed and the angle is right.
+            let rot = axis_angle(&axis, 0.83);
+            assert!((rot * axis - axis).norm() < 1e-15);
+            assert!((rot.trace() - (1.0 + 2.0 * 0.83f64.cos())).abs() < 1e-15);
+        }
     }
 
     #[test]

@@ -47,6 +47,7 @@ impl<S: Scalar> Workspace<S> {
 }
 
 /// Motion subspace of joint `i` in its link's frame, times `qd`.
+#[inline]
 pub(crate) fn joint_motion<S: Scalar>(model: &Model<S>, i: usize, qd: S) -> Motion<S> {
     let s = model.axis[i] * qd;
     match model.kind[i] {
@@ -98,6 +99,7 @@ pub fn forward_motion<S: Scalar>(
 }
 
 /// Base-coordinate motion of joint `i`'s unit velocity, its link at pose `x` (base frame).
+#[inline]
 pub(crate) fn world_axis<S: Scalar>(model: &Model<S>, x: &Transform<S>, i: usize) -> Motion<S> {
     let a = x.rot * model.axis[i];
     match model.kind[i] {

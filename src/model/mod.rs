@@ -9,7 +9,7 @@ use std::fmt;
 
 use crate::closure::ClosureModel;
 use crate::scalar::Scalar;
-use crate::spatial::{Inertia, M3, Transform, V3, axis_angle, lift3, rpy};
+use crate::spatial::{AxisKind, Inertia, M3, Transform, V3, lift3, rotate_about, rpy};
 pub use parameters::ParamId;
 pub use topology::Topology;
 pub use urdf::{Description, JointType};
@@ -56,6 +56,7 @@ pub struct Model<S: Scalar = f64> {
     pub kind: Vec<JointType>,
     /// Joint axis, a unit vector in the joint's (= its link's) frame.
     pub axis: Vec<V3<S>>,
+    pub axis_kind: Vec<AxisKind>,
     /// Pose of joint `i`'s frame in link `father[i]`'s frame at q = 0.
     pub x_tree: Vec<Transform<S>>,
     /// Inertia of link `i` with everything fixed to it folded in, in its own frame.
@@ -113,6 +114,7 @@ impl<S: Scalar> Model<S> {
 
         let mut kind = vec![JointType::Fixed];
         let mut axis = vec![V3::zeros()];
+        let mut axis_kind = vec![AxisKind::General];
         let mut x_tree = vec![Transform::identity()];
         let mut joint_names = vec![String::new()];
         for i in 1..=n {
@@ -120,6 +122,7 @@ impl<S: Scalar> Model<S> {
             let j = &d.joints[ji];
             kind.push(j.kind);
             axis.push(lift3(&j.axis.into()));
+            axis_kind.push(AxisKind::of(&j.axis.into()));
             x_tree.push(link_frame[j.parent].1.compose(&origin(ji)));
             joint_names.push(j.name.clone());
         }
@@ -153,6 +156,7 @@ impl<S: Scalar> Model<S> {
             topology,
             kind,
             axis,
+            axis_kind,
             x_tree,
             inertia,
             link_frame,
@@ -163,11 +167,12 @@ impl<S: Scalar> Model<S> {
     }
 
     /// Pose of link `i`'s frame in its father's frame at joint position `q`.
+    #[inline(always)]
     pub fn joint_transform(&self, i: usize, q: S) -> Transform<S> {
         let x = &self.x_tree[i];
         match self.kind[i] {
             JointType::Revolute => Transform {
-                rot: x.rot * axis_angle(&self.axis[i], q),
+                rot: rotate_about(&x.rot, &self.axis[i], self.axis_kind[i], q),
                 pos: x.pos,
             },
             JointType::Prismatic => Transform {
