@@ -1,7 +1,9 @@
 //! loopdyn's side of `benches/compare_pinocchio.sh`: the same algorithms, timed the same way as
 //! `benches/pinocchio_timing.cpp` (15 batches of 2000 calls on one fixed state, median batch).
 //! usage: cargo bench --bench compare -- NAME URDF [NAME URDF ...]
-//! Output lines: "<model> <algorithm> <ns per call>".
+//! Output lines: "<model> <algorithm> <ns per call>". A robot with a closed chain also gets
+//! "tau_c_mass_eta": τ_c and η for every link mass, warm-started along a 1 kHz stream (the
+//! node's per-sample work), which the script compares with Pinocchio's plain tree RNEA.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -9,7 +11,10 @@ use std::time::Instant;
 use nalgebra::DMatrix;
 
 use loopdyn::dynamics::{RneaDerivatives, Workspace, crba, regressor, rnea, rnea_derivatives};
-use loopdyn::model::{Description, Model};
+use loopdyn::model::{DEFAULT_GRAVITY, Description, Model, ParamId};
+use loopdyn::pipeline::Pipeline;
+
+mod support;
 
 fn time_ns(mut f: impl FnMut()) -> f64 {
     let mut t: Vec<f64> = (0..15)
@@ -58,6 +63,21 @@ fn main() {
             "{name} regressor {:.1}",
             time_ns(|| regressor(&m, &mut ws, black_box(&q), &v, &a, &m.gravity, &mut y))
         );
+        if m.closure.n_actuated() < n {
+            let mut p = Pipeline::new(d.clone(), DEFAULT_GRAVITY, &ParamId::masses(&d))
+                .unwrap_or_else(|e| panic!("{e}"));
+            let na = p.model.closure.n_actuated();
+            let states: Vec<_> = (0..1000).map(|k| support::stream_state(na, k)).collect();
+            let mut k = 0;
+            println!(
+                "{name} tau_c_mass_eta {:.1}",
+                time_ns(|| {
+                    let (q, v, a) = &states[k % states.len()];
+                    k += 1;
+                    p.step(black_box(q), v, a).unwrap();
+                })
+            );
+        }
         let mut der = RneaDerivatives::new(n);
         println!(
             "{name} rnea_derivatives {:.1}",

@@ -16,6 +16,9 @@ use loopdyn::node::processor::Processor;
 use loopdyn::pipeline::Pipeline;
 use loopdyn::sensitivity::TrajectorySensitivity;
 
+mod support;
+use support::stream_state;
+
 fn robots_dir() -> Option<PathBuf> {
     if let Ok(p) = std::env::var("LOOPDYN_ROBOTS") {
         return Some(PathBuf::from(p));
@@ -93,21 +96,6 @@ fn tree(c: &mut Criterion) {
             |b| b.iter(|| p.step(black_box(&qa), &va, &aa).unwrap()),
         );
     }
-}
-
-/// A stream of actuated states 1 ms apart, as a closed-chain robot sees them.
-fn stream_state(na: usize, k: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-    let t = k as f64 * 1e-3;
-    let q = (0..na)
-        .map(|j| 0.3 + 0.1 * j as f64 + 0.2 * ((1.0 + j as f64) * t).sin())
-        .collect();
-    let v = (0..na)
-        .map(|j| 0.2 * (1.0 + j as f64) * ((1.0 + j as f64) * t).cos())
-        .collect();
-    let a = (0..na)
-        .map(|j| -0.2 * (1.0 + j as f64).powi(2) * ((1.0 + j as f64) * t).sin())
-        .collect();
-    (q, v, a)
 }
 
 fn closed(c: &mut Criterion) {

@@ -7,11 +7,14 @@ use nalgebra::DMatrix;
 
 use crate::scalar::Scalar;
 
-/// Scratch for [`lstsq`], sized once.
+/// Scratch for [`Lstsq::solve`], sized once. After a solve it keeps the factorization, so that
+/// more right-hand sides for the same matrix cost only [`Lstsq::solve_again`].
 #[derive(Clone, Debug)]
 pub struct Lstsq<S: Scalar> {
+    /// R above the diagonal, the Householder vectors on and below it.
     a: DMatrix<S>,
     b: DMatrix<S>,
+    r_diag: Vec<S>,
     perm: Vec<usize>,
     norms: Vec<f64>,
 }
@@ -27,10 +30,12 @@ pub struct RankDeficient {
 pub const RANK_TOL: f64 = 1e-9;
 
 impl<S: Scalar> Lstsq<S> {
+    /// For `rows × cols` matrices and up to `rhs` right-hand sides at once.
     pub fn new(rows: usize, cols: usize, rhs: usize) -> Self {
         Lstsq {
             a: DMatrix::zeros(rows, cols),
             b: DMatrix::zeros(rows, rhs),
+            r_diag: vec![S::zero(); cols],
             perm: vec![0; cols],
             norms: vec![0.0; cols],
         }
@@ -44,11 +49,18 @@ impl<S: Scalar> Lstsq<S> {
         b: &DMatrix<S>,
         x: &mut DMatrix<S>,
     ) -> Result<(), RankDeficient> {
+        self.factor(a)?;
+        self.solve_again(b, x);
+        Ok(())
+    }
+
+    /// Householder QR with column pivoting of `a`, kept for [`Lstsq::solve_again`]. Works on
+    /// the column-major storage directly: these matrices are small (a loop's 6 × n_p), so index
+    /// arithmetic and bounds checks would cost more than the flops.
+    fn factor(&mut self, a: &DMatrix<S>) -> Result<(), RankDeficient> {
         let (m, n) = a.shape();
-        let k = b.ncols();
         self.a.copy_from(a);
-        self.b.copy_from(b);
-        let (qa, qb) = (&mut self.a, &mut self.b);
+        let qa = self.a.as_mut_slice();
         for j in 0..n {
             self.perm[j] = j;
         }
@@ -56,20 +68,25 @@ impl<S: Scalar> Lstsq<S> {
         for j in 0..n {
             // Pivot: the remaining column with the largest norm below row j.
             for c in j..n {
-                self.norms[c] = (j..m)
-                    .map(|r| qa[(r, c)].re() * qa[(r, c)].re())
+                self.norms[c] = qa[c * m + j..c * m + m]
+                    .iter()
+                    .map(|x| x.re() * x.re())
                     .sum::<f64>();
             }
             let p = (j..n)
                 .max_by(|&x, &y| self.norms[x].total_cmp(&self.norms[y]))
                 .unwrap_or(j);
             if p != j {
-                qa.swap_columns(j, p);
+                for r in 0..m {
+                    qa.swap(j * m + r, p * m + r);
+                }
                 self.perm.swap(j, p);
             }
+            let (done, rest) = qa.split_at_mut((j + 1) * m);
+            let v = &mut done[j * m + j..];
             let mut sq = S::zero();
-            for r in j..m {
-                sq += qa[(r, j)] * qa[(r, j)];
+            for x in v.iter() {
+                sq += *x * *x;
             }
             let norm = sq.sqrt();
             if j == 0 {
@@ -84,51 +101,62 @@ impl<S: Scalar> Lstsq<S> {
                     ratio: if r00 > 0.0 { norm.re() / r00 } else { 0.0 },
                 });
             }
-            // Householder reflector v = x − α e1 with α = −sign(x0)‖x‖ (no cancellation).
-            let alpha = if qa[(j, j)].re() >= 0.0 { -norm } else { norm };
-            qa[(j, j)] -= alpha;
+            // Householder reflector v = x − α e1 with α = −sign(x0)‖x‖ (no cancellation),
+            // scaled so that H = 1 − v vᵀ (v's squared norm is 2).
+            let alpha = if v[0].re() >= 0.0 { -norm } else { norm };
+            v[0] -= alpha;
             let mut vtv = S::zero();
-            for r in j..m {
-                vtv += qa[(r, j)] * qa[(r, j)];
+            for x in v.iter() {
+                vtv += *x * *x;
             }
-            for c in j + 1..n {
-                let mut dot = S::zero();
-                for r in j..m {
-                    dot += qa[(r, j)] * qa[(r, c)];
-                }
-                let s = dot * S::from_f64(2.0) / vtv;
-                for r in j..m {
-                    let vr = qa[(r, j)];
-                    qa[(r, c)] -= vr * s;
-                }
+            let k = (S::from_f64(2.0) / vtv).sqrt();
+            for x in v.iter_mut() {
+                *x *= k;
             }
-            for c in 0..k {
-                let mut dot = S::zero();
-                for r in j..m {
-                    dot += qa[(r, j)] * qb[(r, c)];
-                }
-                let s = dot * S::from_f64(2.0) / vtv;
-                for r in j..m {
-                    let vr = qa[(r, j)];
-                    qb[(r, c)] -= vr * s;
-                }
+            for c in 0..n - j - 1 {
+                let col = &mut rest[c * m + j..c * m + m];
+                reflect(v, col);
             }
-            qa[(j, j)] = alpha;
-        }
-        // Back substitution R y = Qᵀb, then undo the pivoting.
-        for c in 0..k {
-            for j in (0..n).rev() {
-                let mut s = qb[(j, c)];
-                for l in j + 1..n {
-                    s -= qa[(j, l)] * qb[(l, c)];
-                }
-                qb[(j, c)] = s / qa[(j, j)];
-            }
-            for j in 0..n {
-                x[(self.perm[j], c)] = qb[(j, c)];
-            }
+            self.r_diag[j] = alpha;
         }
         Ok(())
+    }
+
+    /// `x` for another right-hand side `b` of the matrix last solved.
+    pub fn solve_again(&mut self, b: &DMatrix<S>, x: &mut DMatrix<S>) {
+        let (m, n) = self.a.shape();
+        let k = b.ncols();
+        self.b.view_mut((0, 0), (m, k)).copy_from(b);
+        let (qa, qb) = (self.a.as_slice(), self.b.as_mut_slice());
+        for c in 0..k {
+            let col = &mut qb[c * m..c * m + m];
+            for j in 0..n {
+                reflect(&qa[j * m + j..j * m + m], &mut col[j..]);
+            }
+            // Back substitution R y = Qᵀb, then undo the pivoting.
+            for j in (0..n).rev() {
+                let mut s = col[j];
+                for l in j + 1..n {
+                    s -= qa[l * m + j] * col[l];
+                }
+                col[j] = s / self.r_diag[j];
+            }
+            for j in 0..n {
+                x[(self.perm[j], c)] = col[j];
+            }
+        }
+    }
+}
+
+/// `y ← (1 − v vᵀ) y`.
+#[inline]
+fn reflect<S: Scalar>(v: &[S], y: &mut [S]) {
+    let mut dot = S::zero();
+    for (a, b) in v.iter().zip(y.iter()) {
+        dot += *a * *b;
+    }
+    for (a, b) in v.iter().zip(y.iter_mut()) {
+        *b -= *a * dot;
     }
 }
 
@@ -146,6 +174,9 @@ mod tests {
         let mut x = DMatrix::zeros(2, 1);
         ls.solve(&a, &b, &mut x).unwrap();
         assert!((&x - &x_true).norm() < 1e-14);
+        let b2 = &a * DMatrix::from_row_slice(2, 1, &[3.0, 0.25]);
+        ls.solve_again(&b2, &mut x);
+        assert!((&x - DMatrix::from_row_slice(2, 1, &[3.0, 0.25])).norm() < 1e-14);
         let dep = DMatrix::from_row_slice(3, 2, &[1.0, 2.0, 2.0, 4.0, -1.0, -2.0]);
         let err = ls.solve(&dep, &b, &mut x).unwrap_err();
         assert_eq!(err.rank, 1);

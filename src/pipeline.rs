@@ -49,7 +49,7 @@ impl Pipeline {
             &mut self.tau_c,
         )?;
         self.sensitivity
-            .compute(&self.model, &mut self.ws, &self.cws, qa, qda, qdda)
+            .compute(&self.model, &self.ws, &self.cws, qa, qda, qdda)
     }
 
     /// Closed-chain forward dynamics: q̈_a from q_a, q̇_a and the actuated torques τ_c, by

@@ -32,20 +32,28 @@ pub struct Jet<S: Scalar> {
 }
 
 impl<S: Scalar> Jet<S> {
-    fn point(p: V3<S>, m: &Motion<S>, a: &Motion<S>) -> Self {
+    fn point<const SECOND: bool>(p: V3<S>, m: &Motion<S>, a: &Motion<S>) -> Self {
         let d = m.v + m.w.cross(&p);
         Jet {
             x: p,
             d,
-            dd: a.v + a.w.cross(&p) + m.w.cross(&d),
+            dd: if SECOND {
+                a.v + a.w.cross(&p) + m.w.cross(&d)
+            } else {
+                V3::zeros()
+            },
         }
     }
-    fn direction(u: V3<S>, m: &Motion<S>, a: &Motion<S>) -> Self {
+    fn direction<const SECOND: bool>(u: V3<S>, m: &Motion<S>, a: &Motion<S>) -> Self {
         let d = m.w.cross(&u);
         Jet {
             x: u,
             d,
-            dd: a.w.cross(&u) + m.w.cross(&d),
+            dd: if SECOND {
+                a.w.cross(&u) + m.w.cross(&d)
+            } else {
+                V3::zeros()
+            },
         }
     }
     fn sub(&self, o: &Self) -> Self {
@@ -62,12 +70,16 @@ impl<S: Scalar> Jet<S> {
             dd: self.dd + o.dd,
         }
     }
-    fn cross(&self, o: &Self) -> Self {
+    fn cross<const SECOND: bool>(&self, o: &Self) -> Self {
         let two = S::from_f64(2.0);
         Jet {
             x: self.x.cross(&o.x),
             d: self.d.cross(&o.x) + self.x.cross(&o.d),
-            dd: self.dd.cross(&o.x) + self.d.cross(&o.d) * two + self.x.cross(&o.dd),
+            dd: if SECOND {
+                self.dd.cross(&o.x) + self.d.cross(&o.d) * two + self.x.cross(&o.dd)
+            } else {
+                V3::zeros()
+            },
         }
     }
     fn scale(&self, k: S) -> Self {
@@ -90,8 +102,10 @@ impl<S: Scalar> LoopModel<S> {
 
     /// Residual jets, `rows()` of them in groups of three, for frames P and C at base poses
     /// `xp`, `xc` (already including the loop-frame offsets) riding on links with motions
-    /// `(mp, ap)` and `(mc, ac)`.
-    pub fn residual(
+    /// `(mp, ap)` and `(mc, ac)`. Without `SECOND`, the second derivatives are left zero (a
+    /// Jacobian column needs only the first).
+    #[inline]
+    pub fn residual<const SECOND: bool>(
         &self,
         xp: &Transform<S>,
         xc: &Transform<S>,
@@ -100,10 +114,10 @@ impl<S: Scalar> LoopModel<S> {
         mc: &Motion<S>,
         ac: &Motion<S>,
     ) -> [Jet<S>; 2] {
-        let pp = Jet::point(xp.pos, mp, ap);
-        let pc = Jet::point(xc.pos, mc, ac);
-        let dir_p = |u: V3<S>| Jet::direction(xp.rot * u, mp, ap);
-        let dir_c = |u: V3<S>| Jet::direction(xc.rot * u, mc, ac);
+        let pp = Jet::point::<SECOND>(xp.pos, mp, ap);
+        let pc = Jet::point::<SECOND>(xc.pos, mc, ac);
+        let dir_p = |u: V3<S>| Jet::direction::<SECOND>(xp.rot * u, mp, ap);
+        let dir_c = |u: V3<S>| Jet::direction::<SECOND>(xc.rot * u, mc, ac);
         let gap = pc.sub(&pp);
         let half = S::from_f64(0.5);
         let all_axes = || {
@@ -114,16 +128,16 @@ impl<S: Scalar> LoopModel<S> {
             };
             // ½ Σ e_Pk × e_Ck: zero when the frames are aligned, its rate is ω_C − ω_P there.
             let s = dir_p(e(0))
-                .cross(&dir_c(e(0)))
-                .add(&dir_p(e(1)).cross(&dir_c(e(1))))
-                .add(&dir_p(e(2)).cross(&dir_c(e(2))));
+                .cross::<SECOND>(&dir_c(e(0)))
+                .add(&dir_p(e(1)).cross::<SECOND>(&dir_c(e(1))))
+                .add(&dir_p(e(2)).cross::<SECOND>(&dir_c(e(2))));
             s.scale(half)
         };
         match self.kind {
-            LoopKind::Revolute => [gap, dir_p(self.axis).cross(&dir_c(self.axis))],
+            LoopKind::Revolute => [gap, dir_p(self.axis).cross::<SECOND>(&dir_c(self.axis))],
             LoopKind::Spherical => [gap, gap],
             LoopKind::Fixed => [gap, all_axes()],
-            LoopKind::Prismatic => [gap.cross(&dir_p(self.axis)), all_axes()],
+            LoopKind::Prismatic => [gap.cross::<SECOND>(&dir_p(self.axis)), all_axes()],
         }
     }
 }

@@ -88,7 +88,7 @@ impl<S: Scalar> ClosureWorkspace<S> {
             bias: DMatrix::zeros(rows, 1),
             y: DMatrix::zeros(np, 1),
             ls: Lstsq::new(rows, np, 1),
-            ls_vel: Lstsq::new(rows, np, na),
+            ls_vel: Lstsq::new(rows, np, na.max(1)),
             axis_w: vec![Motion::zero(); n + 1],
             vel_w: vec![Motion::zero(); n + 1],
             acc_w: vec![Motion::zero(); n + 1],
@@ -123,7 +123,8 @@ fn set_coupled<S: Scalar>(coupled: &[Coupled], independent: &[usize], q: &mut [S
 }
 
 /// Solves the closure at actuated positions `qa`, velocities `qda`, accelerations `qdda`
-/// (URDF order of the actuated joints). Results are in `cws`.
+/// (URDF order of the actuated joints). Results are in `cws`; `ws` is left with the tree's
+/// poses at the solution, which the RNEA that follows reuses.
 pub fn solve<S: Scalar>(
     model: &Model<S>,
     cws: &mut ClosureWorkspace<S>,
@@ -142,6 +143,7 @@ pub fn solve<S: Scalar>(
             cws.q[j - 1] = qa[k];
         }
         set_coupled(&c.coupled, independent, &mut cws.q);
+        forward_kinematics(model, ws, &cws.q);
         cws.residual = 0.0;
         cws.iterations = 0;
     } else {
@@ -199,13 +201,8 @@ pub fn solve<S: Scalar>(
         for i in 0..cws.bias.nrows() {
             cws.bias[(i, 0)] = -cws.bias[(i, 0)];
         }
-        cws.ls
-            .solve(&cws.jp, &cws.bias, &mut cws.y)
-            .map_err(|e| ClosureError::Singular {
-                rank: e.rank,
-                needed: c.passive.len(),
-                ratio: e.ratio,
-            })?;
+        // J_p is the matrix `velocity_map` just factored.
+        cws.ls_vel.solve_again(&cws.bias, &mut cws.y);
         for (k, &j) in c.passive.iter().enumerate() {
             cws.qdd[j - 1] += cws.y[(k, 0)];
         }
@@ -335,6 +332,7 @@ fn newton<S: Scalar>(
         }
         if big < 1e-15 && res <= 1e-9 && iter >= polish {
             // Converged to rounding: the residual is as small as this scale of robot allows.
+            forward_kinematics(model, ws, &cws.q);
             cws.residual = res;
             cws.iterations = iter + 1;
             return closed_tangent(cws);
@@ -377,7 +375,7 @@ fn jacobian<S: Scalar>(
     for l in &c.loops {
         let xp = ws.x_world[l.parent.0].compose(&l.parent.1);
         let xc = ws.x_world[l.child.0].compose(&l.child.1);
-        let value = l.residual(&xp, &xc, &zero, &zero, &zero, &zero);
+        let value = l.residual::<false>(&xp, &xc, &zero, &zero, &zero, &zero);
         let rows = l.rows();
         for (k, jet) in value.iter().enumerate().take(rows / 3) {
             for e in 0..3 {
@@ -395,7 +393,7 @@ fn jacobian<S: Scalar>(
             }
             let mp = if on_p { cws.axis_w[j] } else { zero };
             let mc = if on_c { cws.axis_w[j] } else { zero };
-            let col = l.residual(&xp, &xc, &mp, &zero, &mc, &zero);
+            let col = l.residual::<false>(&xp, &xc, &mp, &zero, &mc, &zero);
             for (k, jet) in col.iter().enumerate().take(rows / 3) {
                 for e in 0..3 {
                     cws.jac[(row + 3 * k + e, j - 1)] = jet.d[e];
@@ -486,7 +484,7 @@ fn bias_acceleration<S: Scalar>(
         let xp = ws.x_world[l.parent.0].compose(&l.parent.1);
         let xc = ws.x_world[l.child.0].compose(&l.child.1);
         let (p, c) = (l.parent.0, l.child.0);
-        let jets = l.residual(
+        let jets = l.residual::<true>(
             &xp,
             &xc,
             &cws.vel_w[p],
@@ -515,15 +513,7 @@ pub fn closed_chain_torques<S: Scalar>(
     tau_c: &mut [S],
 ) -> Result<(), ClosureError> {
     solve(model, cws, ws, qa, qda, qdda, guess)?;
-    crate::dynamics::rnea(
-        model,
-        ws,
-        &cws.q,
-        &cws.qd,
-        &cws.qdd,
-        &model.gravity,
-        tau_tree,
-    );
+    crate::dynamics::rnea_at_poses(model, ws, &cws.qd, &cws.qdd, &model.gravity, tau_tree);
     project(&cws.w, tau_tree, tau_c);
     Ok(())
 }

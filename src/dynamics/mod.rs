@@ -11,6 +11,6 @@ pub(crate) mod workspace;
 pub use crba::crba;
 pub use derivatives::{RneaDerivatives, rnea_derivatives};
 pub use forward::{ForwardError, ForwardWorkspace, closed_mass_matrix};
-pub use regressor::regressor;
-pub use rnea::{bias_and_gravity, rnea};
+pub use regressor::{inertia_change_torques, regressor};
+pub use rnea::{bias_and_gravity, rnea, rnea_at_poses};
 pub use workspace::{Workspace, forward_kinematics};

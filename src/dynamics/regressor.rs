@@ -11,7 +11,7 @@ use nalgebra::DMatrix;
 use super::workspace::{Workspace, forward_motion, joint_motion, world_axis};
 use crate::model::Model;
 use crate::scalar::Scalar;
-use crate::spatial::{Force, Motion, N_INERTIAL, V3};
+use crate::spatial::{Force, Inertia, Motion, N_INERTIAL, V3};
 
 /// The ten columns ∂f/∂π of a body's force f = I a + v ×* (I v), for its motion (v, a).
 fn body_forces<S: Scalar>(v: &Motion<S>, a: &Motion<S>) -> [Force<S>; N_INERTIAL] {
@@ -90,5 +90,27 @@ pub fn regressor<S: Scalar>(
             }
             j = model.father[j];
         }
+    }
+}
+
+/// Y·dπ for a change `dpi` of link `body`'s inertia alone (one combination of its ten regressor
+/// columns, without forming them): the torques of the force dI a + v ×* dI v that link's
+/// motion then needs, carried to the base. Reads the poses and motion the last
+/// [`crate::dynamics::rnea`] left in `ws` (the same state); writes all of `tau`.
+pub fn inertia_change_torques<S: Scalar>(
+    model: &Model<S>,
+    ws: &Workspace<S>,
+    body: usize,
+    dpi: &Inertia<S>,
+    tau: &mut [S],
+) {
+    tau.fill(S::zero());
+    let (v, a) = (&ws.v[body], &ws.a[body]);
+    let mut f = dpi.mul_motion(a).add(&v.cross_force(&dpi.mul_motion(v)));
+    let mut j = body;
+    while j > 0 {
+        tau[j - 1] = f.dot(&joint_motion(model, j, S::one()));
+        f = ws.x_up[j].force_to_parent(&f);
+        j = model.father[j];
     }
 }

@@ -2,7 +2,7 @@
 //! for velocities and accelerations, one pass in for forces. Gravity enters as an upward
 //! acceleration of the base.
 
-use super::workspace::{Workspace, forward_motion, joint_motion};
+use super::workspace::{Workspace, forward_kinematics, joint_motion, motion_at_poses};
 use crate::model::Model;
 use crate::scalar::Scalar;
 use crate::spatial::V3;
@@ -17,7 +17,20 @@ pub fn rnea<S: Scalar>(
     g: &V3<S>,
     tau: &mut [S],
 ) {
-    forward_motion(model, ws, q, qd, qdd, g);
+    forward_kinematics(model, ws, q);
+    rnea_at_poses(model, ws, qd, qdd, g, tau);
+}
+
+/// [`rnea`] with the poses of its `q` already in `ws` (as [`crate::closure::solve`] leaves them).
+pub fn rnea_at_poses<S: Scalar>(
+    model: &Model<S>,
+    ws: &mut Workspace<S>,
+    qd: &[S],
+    qdd: &[S],
+    g: &V3<S>,
+    tau: &mut [S],
+) {
+    motion_at_poses(model, ws, qd, qdd, g);
     let n = model.n();
     for i in 1..=n {
         let inertia = &model.inertia[i];

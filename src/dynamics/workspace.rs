@@ -81,6 +81,17 @@ pub fn forward_motion<S: Scalar>(
     g: &V3<S>,
 ) {
     forward_kinematics(model, ws, q);
+    motion_at_poses(model, ws, qd, qdd, g);
+}
+
+/// [`forward_motion`] with the poses already in `ws` (as the closure solver leaves them).
+pub fn motion_at_poses<S: Scalar>(
+    model: &Model<S>,
+    ws: &mut Workspace<S>,
+    qd: &[S],
+    qdd: &[S],
+    g: &V3<S>,
+) {
     ws.v[0] = Motion::zero();
     ws.a[0] = Motion {
         w: V3::zeros(),

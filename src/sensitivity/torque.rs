@@ -3,7 +3,9 @@
 //! * Inertial parameters: the tree's torques are linear in each link's ten inertial parameters π
 //!   (τ = Y π, [`crate::dynamics::regressor`]), and π is a fixed function of the URDF numbers
 //!   (mass, centre of mass, inertia about it), whose derivative is constant: ∂τ/∂p = Y ∂π/∂p,
-//!   exact. W does not depend on inertias, so η = Wᵀ ∂τ/∂p.
+//!   exact. That one combination of Y's columns is the torque of a single link force
+//!   ([`inertia_change_torques`]), from the motion the closed chain's RNEA just computed.
+//!   W does not depend on inertias, so η = Wᵀ ∂τ/∂p.
 //! * Geometric parameters (joint origins) also move the loop solution and W. Those run the whole
 //!   pipeline — closure, RNEA, projection — in [`Dual`] numbers seeded on the parameter: the
 //!   tangent of τ_c is η, exact to rounding.
@@ -12,16 +14,16 @@ use nalgebra::DMatrix;
 
 use super::dual_chain::DualChain;
 use crate::closure::{ClosureError, ClosureWorkspace};
-use crate::dynamics::{Workspace, regressor};
+use crate::dynamics::{Workspace, inertia_change_torques};
 use crate::model::{Description, Model, ModelError, ParamId};
 use crate::scalar::Dual;
-use crate::spatial::N_INERTIAL;
+use crate::spatial::Inertia;
 
 enum Method {
     /// Link `body` and ∂π_body/∂p.
     Regressor {
         body: usize,
-        dpi: [f64; N_INERTIAL],
+        dpi: Inertia<f64>,
     },
     Forward(Box<DualChain>),
 }
@@ -30,12 +32,10 @@ enum Method {
 pub struct TorqueSensitivity {
     pub params: Vec<ParamId>,
     methods: Vec<Method>,
-    y: DMatrix<f64>,
     /// ∂τ_tree/∂p (n × parameters) of the last [`TorqueSensitivity::compute`].
     pub eta_tree: DMatrix<f64>,
     /// η = ∂τ_c/∂p (n_a × parameters).
     pub eta: DMatrix<f64>,
-    uses_regressor: bool,
 }
 
 impl TorqueSensitivity {
@@ -53,7 +53,8 @@ impl TorqueSensitivity {
                     // ∂π/∂p is constant: read it off the seeded inertias once.
                     let seeded: Model<Dual> = Model::build(d, g, Some(p))?;
                     let body = model.link_frame[link].0;
-                    let dpi = seeded.inertia[body].to_params().map(|v| v.eps);
+                    let dpi =
+                        Inertia::from_params(&seeded.inertia[body].to_params().map(|v| v.eps));
                     Method::Regressor { body, dpi }
                 }
                 ParamId::Origin { .. } => {
@@ -78,40 +79,25 @@ impl TorqueSensitivity {
                 }
             });
         }
-        let uses_regressor = methods
-            .iter()
-            .any(|m| matches!(m, Method::Regressor { .. }));
         Ok(TorqueSensitivity {
             params: params.to_vec(),
             methods,
-            y: DMatrix::zeros(n, N_INERTIAL * n),
             eta_tree: DMatrix::zeros(n, params.len()),
             eta: DMatrix::zeros(na, params.len()),
-            uses_regressor,
         })
     }
 
-    /// η at the closed-chain state in `cws` (solved for `qa`, `qda`, `qdda` just before).
+    /// η at the closed-chain state in `cws` (solved for `qa`, `qda`, `qdda` just before), `ws`
+    /// still holding that state's RNEA, as [`crate::closure::closed_chain_torques`] leaves it.
     pub fn compute(
         &mut self,
         model: &Model<f64>,
-        ws: &mut Workspace<f64>,
+        ws: &Workspace<f64>,
         cws: &ClosureWorkspace<f64>,
         qa: &[f64],
         qda: &[f64],
         qdda: &[f64],
     ) -> Result<(), ClosureError> {
-        if self.uses_regressor {
-            regressor(
-                model,
-                ws,
-                &cws.q,
-                &cws.qd,
-                &cws.qdd,
-                &model.gravity,
-                &mut self.y,
-            );
-        }
         let n = model.n();
         for (k, method) in self.methods.iter_mut().enumerate() {
             match method {
@@ -121,14 +107,8 @@ impl TorqueSensitivity {
                     self.eta.column_mut(k).fill(0.0);
                 }
                 Method::Regressor { body, dpi } => {
-                    let c0 = N_INERTIAL * (*body - 1);
-                    for i in 0..n {
-                        let mut s = 0.0;
-                        for (l, dp) in dpi.iter().enumerate() {
-                            s += self.y[(i, c0 + l)] * dp;
-                        }
-                        self.eta_tree[(i, k)] = s;
-                    }
+                    let column = &mut self.eta_tree.as_mut_slice()[k * n..(k + 1) * n];
+                    inertia_change_torques(model, ws, *body, dpi, column);
                     for a in 0..self.eta.nrows() {
                         let mut s = 0.0;
                         for i in 0..n {
