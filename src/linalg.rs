@@ -126,10 +126,10 @@ impl<S: Scalar> Lstsq<S> {
     pub fn solve_again(&mut self, b: &DMatrix<S>, x: &mut DMatrix<S>) {
         let (m, n) = self.a.shape();
         let k = b.ncols();
-        self.b.view_mut((0, 0), (m, k)).copy_from(b);
         let (qa, qb) = (self.a.as_slice(), self.b.as_mut_slice());
         for c in 0..k {
             let col = &mut qb[c * m..c * m + m];
+            col.copy_from_slice(&b.as_slice()[c * m..c * m + m]);
             for j in 0..n {
                 reflect(&qa[j * m + j..j * m + m], &mut col[j..]);
             }

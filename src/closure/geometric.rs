@@ -100,44 +100,64 @@ impl<S: Scalar> LoopModel<S> {
         }
     }
 
-    /// Residual jets, `rows()` of them in groups of three, for frames P and C at base poses
-    /// `xp`, `xc` (already including the loop-frame offsets) riding on links with motions
-    /// `(mp, ap)` and `(mc, ac)`. Without `SECOND`, the second derivatives are left zero (a
-    /// Jacobian column needs only the first).
+    /// What every evaluation at one configuration shares: frames P and C at base poses `xp`,
+    /// `xc` (already including the loop-frame offsets), and the free axis in base coordinates.
+    #[inline]
+    pub fn pose(&self, xp: &Transform<S>, xc: &Transform<S>) -> LoopPose<S> {
+        LoopPose {
+            p: *xp,
+            c: *xc,
+            axis_p: xp.rot * self.axis,
+            axis_c: xc.rot * self.axis,
+        }
+    }
+
+    /// Residual jets, `rows()` of them in groups of three, at `pose`, for frames P and C riding
+    /// on links with motions `(mp, ap)` and `(mc, ac)`. Without `SECOND`, the second
+    /// derivatives are left zero (a Jacobian column needs only the first).
     #[inline]
     pub fn residual<const SECOND: bool>(
         &self,
-        xp: &Transform<S>,
-        xc: &Transform<S>,
+        pose: &LoopPose<S>,
         mp: &Motion<S>,
         ap: &Motion<S>,
         mc: &Motion<S>,
         ac: &Motion<S>,
     ) -> [Jet<S>; 2] {
-        let pp = Jet::point::<SECOND>(xp.pos, mp, ap);
-        let pc = Jet::point::<SECOND>(xc.pos, mc, ac);
-        let dir_p = |u: V3<S>| Jet::direction::<SECOND>(xp.rot * u, mp, ap);
-        let dir_c = |u: V3<S>| Jet::direction::<SECOND>(xc.rot * u, mc, ac);
+        let pp = Jet::point::<SECOND>(pose.p.pos, mp, ap);
+        let pc = Jet::point::<SECOND>(pose.c.pos, mc, ac);
         let gap = pc.sub(&pp);
-        let half = S::from_f64(0.5);
+        // Frame axes in base coordinates are the rotations' columns.
         let all_axes = || {
-            let e = |k: usize| {
-                let mut u = V3::zeros();
-                u[k] = S::one();
-                u
+            let e = |x: &Transform<S>, m, a, k: usize| {
+                Jet::direction::<SECOND>(x.rot.column(k).into_owned(), m, a)
             };
             // ½ Σ e_Pk × e_Ck: zero when the frames are aligned, its rate is ω_C − ω_P there.
-            let s = dir_p(e(0))
-                .cross::<SECOND>(&dir_c(e(0)))
-                .add(&dir_p(e(1)).cross::<SECOND>(&dir_c(e(1))))
-                .add(&dir_p(e(2)).cross::<SECOND>(&dir_c(e(2))));
-            s.scale(half)
+            let (p, c) = (&pose.p, &pose.c);
+            let s = e(p, mp, ap, 0)
+                .cross::<SECOND>(&e(c, mc, ac, 0))
+                .add(&e(p, mp, ap, 1).cross::<SECOND>(&e(c, mc, ac, 1)))
+                .add(&e(p, mp, ap, 2).cross::<SECOND>(&e(c, mc, ac, 2)));
+            s.scale(S::from_f64(0.5))
         };
+        let axis_p = || Jet::direction::<SECOND>(pose.axis_p, mp, ap);
         match self.kind {
-            LoopKind::Revolute => [gap, dir_p(self.axis).cross::<SECOND>(&dir_c(self.axis))],
+            LoopKind::Revolute => {
+                let axis_c = Jet::direction::<SECOND>(pose.axis_c, mc, ac);
+                [gap, axis_p().cross::<SECOND>(&axis_c)]
+            }
             LoopKind::Spherical => [gap, gap],
             LoopKind::Fixed => [gap, all_axes()],
-            LoopKind::Prismatic => [gap.cross::<SECOND>(&dir_p(self.axis)), all_axes()],
+            LoopKind::Prismatic => [gap.cross::<SECOND>(&axis_p()), all_axes()],
         }
     }
+}
+
+/// See [`LoopModel::pose`].
+#[derive(Clone, Copy, Debug)]
+pub struct LoopPose<S: Scalar> {
+    p: Transform<S>,
+    c: Transform<S>,
+    axis_p: V3<S>,
+    axis_c: V3<S>,
 }

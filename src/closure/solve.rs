@@ -375,7 +375,8 @@ fn jacobian<S: Scalar>(
     for l in &c.loops {
         let xp = ws.x_world[l.parent.0].compose(&l.parent.1);
         let xc = ws.x_world[l.child.0].compose(&l.child.1);
-        let value = l.residual::<false>(&xp, &xc, &zero, &zero, &zero, &zero);
+        let pose = l.pose(&xp, &xc);
+        let value = l.residual::<false>(&pose, &zero, &zero, &zero, &zero);
         let rows = l.rows();
         for (k, jet) in value.iter().enumerate().take(rows / 3) {
             for e in 0..3 {
@@ -393,7 +394,7 @@ fn jacobian<S: Scalar>(
             }
             let mp = if on_p { cws.axis_w[j] } else { zero };
             let mc = if on_c { cws.axis_w[j] } else { zero };
-            let col = l.residual::<false>(&xp, &xc, &mp, &zero, &mc, &zero);
+            let col = l.residual::<false>(&pose, &mp, &zero, &mc, &zero);
             for (k, jet) in col.iter().enumerate().take(rows / 3) {
                 for e in 0..3 {
                     cws.jac[(row + 3 * k + e, j - 1)] = jet.d[e];
@@ -485,8 +486,7 @@ fn bias_acceleration<S: Scalar>(
         let xc = ws.x_world[l.child.0].compose(&l.child.1);
         let (p, c) = (l.parent.0, l.child.0);
         let jets = l.residual::<true>(
-            &xp,
-            &xc,
+            &l.pose(&xp, &xc),
             &cws.vel_w[p],
             &cws.acc_w[p],
             &cws.vel_w[c],

@@ -106,11 +106,12 @@ pub fn inertia_change_torques<S: Scalar>(
 ) {
     tau.fill(S::zero());
     let (v, a) = (&ws.v[body], &ws.a[body]);
-    let mut f = dpi.mul_motion(a).add(&v.cross_force(&dpi.mul_motion(v)));
+    let f = dpi.mul_motion(a).add(&v.cross_force(&dpi.mul_motion(v)));
+    // In base coordinates one transform serves every ancestor.
+    let f = ws.x_world[body].force_to_parent(&f);
     let mut j = body;
     while j > 0 {
-        tau[j - 1] = f.dot(&joint_motion(model, j, S::one()));
-        f = ws.x_up[j].force_to_parent(&f);
+        tau[j - 1] = f.dot(&world_axis(model, &ws.x_world[j], j));
         j = model.father[j];
     }
 }
