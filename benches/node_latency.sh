@@ -1,27 +1,69 @@
 #!/usr/bin/env bash
-# Publish → receive latency (p50/p99/max), loss, CPU time per message and resident memory of
-# ~/torques of the release node, against (a) a bare ros2-client relay (the DDS floor) and (b) an
-# rclpy node doing the same computation with Pinocchio, in one run, inside a private network
-# namespace (loopback only). Not a test. usage: benches/node_latency.sh [RATE_HZ] [COUNT]
+# The node against the DDS floor and the rclpy peer, in one run, inside a private network
+# namespace (loopback only). Not a test. Targets:
+#   relay      a bare ros2-client node republishing /joint_states (benches/relay.rs)
+#   loopdyn    the release node on the bundled five-link robot (τ_c + tree + 5 mass η topics)
+#   pinocchio  an rclpy node computing τ_c with Pinocchio (benches/rclpy_pinocchio_node.py)
+# The probe (benches/probe.rs, Rust, so that it is never what saturates) publishes /joint_states
+# stamped with the send time and receives ~/torques. Three parts:
+#   1. RATE Hz (default 1000), COUNT messages: latency p50/p99/max, loss, CPU µs per message, RSS;
+#   2. the highest rate of SWEEP each target sustains with zero loss (2 s per rate);
+#   3. LONG messages (default 10⁶) at LONG_RATE (default 10000) Hz through loopdyn: RSS every
+#      10⁵ messages (must stay flat), loss, CPU.
+# usage: benches/node_latency.sh [RATE] [COUNT] [LONG]     (LONG=0 skips part 3)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RATE=${1:-1000}
 COUNT=${2:-5000}
+LONG=${3:-1000000}
+LONG_RATE=${LONG_RATE:-10000}
+SWEEP=${SWEEP:-"1000 2000 3000 5000 7500 10000 15000 20000"}
 VENV=tests/.venv
 [ -x "$VENV/bin/python" ] || { echo "run 'bash tests/run' once first (it creates $VENV)"; exit 2; }
-cargo build --release --bin loopdyn_node --bench relay --quiet
-RELAY=$(ls -t target/release/deps/relay-* | grep -v '\.d$' | head -1)
-export RATE COUNT RELAY PY="$VENV/bin/python" ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+cargo build --release --bin loopdyn_node --bench relay --bench probe --quiet
+bin() { ls -t target/release/deps/"$1"-* | grep -v '\.d$' | head -1; }
+export RATE COUNT LONG LONG_RATE SWEEP RELAY=$(bin relay) PROBE=$(bin probe) PY="$VENV/bin/python"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 exec unshare -n bash -c '
   ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo
-  run() { # name topic command...
-    local name=$1 topic=$2; shift 2
-    "$@" > /dev/null 2>&1 & local pid=$!
+  target() { # name -> topic and command
+    case $1 in
+      relay) echo "/relay/torques $RELAY" ;;
+      loopdyn) echo "/loopdyn/torques target/release/loopdyn_node" ;;
+      pinocchio) echo "/pin/torques $PY benches/rclpy_pinocchio_node.py" ;;
+    esac
+  }
+  probe() { # name rate count [probe args...] -> one JSON line
+    local name=$1 rate=$2 count=$3; shift 3
+    set -- $(target "$name") "$@"
+    local topic=$1; shift
+    local cmd=("$1" "$2"); [ "$name" = pinocchio ] || cmd=("$1")
+    "${cmd[@]}" > /dev/null 2>&1 & local pid=$!
     sleep 1
-    printf "%-10s " "$name"; "$PY" benches/latency_probe.py "$topic" "$pid" --rate "$RATE" --count "$COUNT"
+    "$PROBE" "$topic" "$pid" --rate "$rate" --count "$count" "${@:${#cmd[@]}+1}"
     kill -INT "$pid"; wait "$pid" 2>/dev/null || true
   }
-  run relay /relay/torques "$RELAY"
-  run loopdyn /loopdyn/torques target/release/loopdyn_node
-  run pinocchio /pin/torques "$PY" benches/rclpy_pinocchio_node.py
+  field() { python3 -c "import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])" "$1" "$2"; }
+  echo "== $RATE Hz, $COUNT messages"
+  printf "%-10s %8s %8s %8s %6s %12s %14s\n" target p50_us p99_us max_us lost cpu_us/msg rss_MB
+  for t in relay loopdyn pinocchio; do
+    j=$(probe $t "$RATE" "$COUNT")
+    printf "%-10s %8s %8s %8s %6s %12s %6.1f->%5.1f\n" $t "$(field "$j" p50_us)" "$(field "$j" p99_us)" "$(field "$j" max_us)" \
+      "$(field "$j" lost)" "$(field "$j" cpu_us_per_msg)" "$(echo "$(field "$j" rss_kib_start)/1024" | bc -l)" "$(echo "$(field "$j" rss_kib_end)/1024" | bc -l)"
+  done
+  echo "== highest zero-loss rate (2 s per rate, of: $SWEEP)"
+  for t in relay loopdyn pinocchio; do
+    best=0; line=""
+    for r in $SWEEP; do
+      j=$(probe $t "$r" $((2 * r)))
+      if [ "$(field "$j" lost)" = 0 ]; then best=$r; line="p50 $(field "$j" p50_us) us, cpu $(field "$j" cpu_us_per_msg) us/msg"; else
+        line="$line; at $r Hz lost $(field "$j" lost)/$((2 * r))"; break; fi
+    done
+    printf "%-10s %6s msg/s  (%s)\n" $t "$best" "$line"
+  done
+  if [ "$LONG" -gt 0 ]; then
+    echo "== $LONG messages at $LONG_RATE Hz through loopdyn"
+    j=$(probe loopdyn "$LONG_RATE" "$LONG" --warmup 2 --rss-every 100000)
+    echo "$j"
+  fi
 '

@@ -466,17 +466,24 @@ fn run(argv: Vec<String>) -> Result<(), String> {
                     match stats.process(proc, &msg) {
                         Ok(Outcome::Primed) => {}
                         Ok(Outcome::Published) => {
-                            let _ = outputs.torques.publish(proc.torques.clone());
+                            // The outputs are volatile: a sample no subscriber is matched to is
+                            // never seen by anyone, so it is not even serialized.
+                            let send = |p: &Publisher<JointState>, m: &JointState| {
+                                if p.get_subscription_count(&node) > 0 {
+                                    let _ = p.publish(m.clone());
+                                }
+                            };
+                            send(&outputs.torques, &proc.torques);
                             if settings.publish_tree_joint_states {
-                                let _ = outputs.tree.publish(proc.tree.clone());
+                                send(&outputs.tree, &proc.tree);
                             }
                             for ((_, p), m) in outputs.sensitivity.iter().zip(&proc.sensitivity) {
-                                let _ = p.publish(m.clone());
+                                send(p, m);
                             }
                             if let Some(t) = proc.trajectory.as_ref() {
                                 if proc.trajectory_ready {
                                     for ((_, p), m) in outputs.trajectory.iter().zip(&t.messages) {
-                                        let _ = p.publish(m.clone());
+                                        send(p, m);
                                     }
                                 } else if let Some(why) = &t.suspended {
                                     log.warn_throttled(Some(&node), "trajectory", &format!("trajectory sensitivity suspended, nothing published for it: {why}"));
