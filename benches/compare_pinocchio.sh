@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
-# loopdyn against Pinocchio (the `pin` wheel's compiled library), side by side in one run:
-# builds benches/pinocchio_timing.cpp against the wheel, times the same algorithms on the same
-# URDF files the same way, alternating the two programs for several rounds, and prints the
-# median of each: model, algorithm, loopdyn ns, Pinocchio ns, ratio; last line the worst ratio.
+# loopdyn against Pinocchio side by side in one run. Pinocchio is timed twice: the `pin` wheel's
+# compiled library (baseline x86-64, reading the URDF files) and a header-only -march=native
+# build of the same timing program (reading benches/pinocchio_dump.py's text of the models the
+# wheel built, so that nothing of the differently aligned library is linked; both print a
+# checksum of τ, compared here). The three programs alternate for ROUNDS rounds; each number
+# is the median. Table: model, algorithm, loopdyn ns, both Pinocchio ns, ratio to the better
+# one; then the closed-chain line (five-link τ_c + η for every mass, warm-started as in a
+# stream, against 1.5 × Pinocchio's tree RNEA); last line `worst ratio R (model, algorithm)`.
 # Not a test (speed is measured here, never asserted). usage: benches/compare_pinocchio.sh [ROUNDS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-ROUNDS=${1:-3}
+ROUNDS=${1:-5}
 VENV=benches/.venv
 if [ ! -x "$VENV/bin/python" ]; then
   python3 -m venv "$VENV"
@@ -14,28 +18,40 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 P=$(ls -d "$VENV"/lib/python3*/site-packages/cmeel.prefix)
 R="$P/share/example-robot-data/robots"
-BIN=target/pinocchio_timing
-if [ ! -x "$BIN" ] || [ benches/pinocchio_timing.cpp -nt "$BIN" ]; then
-  mkdir -p target
-  # The wheel's library is a baseline x86-64 build: compile against it with the same ABI
-  # (no -march=native), and the definitions its CMake config exports.
-  g++ -O3 -std=c++17 -DNDEBUG \
-    -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 \
-    -DBOOST_FUSION_INVOKE_MAX_ARITY=12 -DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION -DPINOCCHIO_WITH_URDFDOM \
+DEFS="-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 -DBOOST_FUSION_INVOKE_MAX_ARITY=12"
+WHEEL=target/pinocchio_timing
+NATIVE=target/pinocchio_timing_native
+mkdir -p target/pinocchio_models
+if [ ! -x "$WHEEL" ] || [ benches/pinocchio_timing.cpp -nt "$WHEEL" ]; then
+  # Against the wheel's library: its ABI (no -march=native) and the definitions its CMake
+  # config exports.
+  g++ -O3 -std=c++17 -DNDEBUG $DEFS -DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION -DPINOCCHIO_WITH_URDFDOM \
     -DPINOCCHIO_URDFDOM_HEADERS_MAJOR_VERSION=3 -DPINOCCHIO_URDFDOM_HEADERS_MINOR_VERSION=0 -DPINOCCHIO_URDFDOM_HEADERS_PATCH_VERSION=0 \
     -I"$P/include" -I"$P/include/eigen3" -I"$P/include/urdfdom_headers" -I"$P/include/urdfdom" \
-    benches/pinocchio_timing.cpp -o "$BIN" \
+    benches/pinocchio_timing.cpp -o "$WHEEL" \
     -L"$P/lib" -lpinocchio_default -lpinocchio_parsers -lurdfdom_model -lboost_filesystem -lboost_serialization -Wl,-rpath,"$P/lib"
+fi
+if [ ! -x "$NATIVE" ] || [ benches/pinocchio_timing.cpp -nt "$NATIVE" ]; then
+  echo "building the header-only -march=native Pinocchio peer (about 2 min)..." >&2
+  g++ -O3 -march=native -std=c++17 -DNDEBUG $DEFS -DPINOCCHIO_FROM_DUMP -I"$P/include" -I"$P/include/eigen3" \
+    benches/pinocchio_timing.cpp -o "$NATIVE"
 fi
 MODELS=(five_link urdf/five_link.urdf palletizer urdf/palletizer.urdf
         ur5 "$R/ur_description/urdf/ur5_robot.urdf" panda "$R/panda_description/urdf/panda.urdf"
         talos "$R/talos_data/robots/talos_full_v2.urdf")
+DUMPS=()
+for ((i = 0; i < ${#MODELS[@]}; i += 2)); do
+  d="target/pinocchio_models/${MODELS[i]}.txt"
+  "$VENV/bin/python" benches/pinocchio_dump.py "${MODELS[i + 1]}" > "$d"
+  DUMPS+=("${MODELS[i]}" "$d")
+done
 cargo build --release --bench compare --quiet 2>/dev/null || cargo build --release --bench compare
 LOOPDYN=$(ls -t target/release/deps/compare-* | grep -v '\.d$' | head -1)
 OUT=$(mktemp -d)
 for r in $(seq "$ROUNDS"); do
   "$LOOPDYN" "${MODELS[@]}" > "$OUT/loopdyn.$r"
-  "$BIN" "${MODELS[@]}" > "$OUT/pinocchio.$r"
+  "$WHEEL" "${MODELS[@]}" > "$OUT/wheel.$r"
+  "$NATIVE" "${DUMPS[@]}" > "$OUT/native.$r"
 done
 python3 - "$OUT" "$ROUNDS" <<'PY'
 import statistics, sys
@@ -46,14 +62,24 @@ def read(who):
         for line in open(f"{out}/{who}.{r}"):
             model, alg, ns = line.split()
             t.setdefault((model, alg), []).append(float(ns))
-    return {k: statistics.median(v) for k, v in t.items()}
-mine, theirs = read("loopdyn"), read("pinocchio")
-print(f"{'model':<12} {'algorithm':<18} {'loopdyn ns':>11} {'Pinocchio ns':>13} {'ratio':>7}")
+    return {k: statistics.median(v) if k[1] != "check" else v[0] for k, v in t.items()}
+mine, wheel, native = read("loopdyn"), read("wheel"), read("native")
+for k in wheel:
+    if k[1] == "check" and abs(wheel[k] - native[k]) > 1e-9 * max(1.0, abs(wheel[k])):
+        sys.exit(f"{k[0]}: the native build's model differs from the wheel's (sum of tau {native[k]} vs {wheel[k]})")
+print(f"{'model':<12} {'algorithm':<17} {'loopdyn ns':>10} {'Pin. wheel':>11} {'Pin. native':>12} {'ratio':>6}")
 worst = None
 for k in mine:
-    ratio = mine[k] / theirs[k]
-    print(f"{k[0]:<12} {k[1]:<18} {mine[k]:>11.0f} {theirs[k]:>13.0f} {ratio:>7.2f}")
+    if k not in wheel:
+        continue
+    best = min(wheel[k], native[k])
+    ratio = mine[k] / best
+    print(f"{k[0]:<12} {k[1]:<17} {mine[k]:>10.0f} {wheel[k]:>11.0f} {native[k]:>12.0f} {ratio:>6.2f}")
     if worst is None or ratio > worst[0]:
         worst = (ratio, k)
+for k in mine:
+    if k[1] == "tau_c_mass_eta":
+        base = min(wheel[(k[0], "rnea")], native[(k[0], "rnea")])
+        print(f"closed chain {k[0]}: tau_c + eta(all masses) {mine[k]:.0f} ns = {mine[k] / base:.2f} x Pinocchio's tree RNEA ({base:.0f} ns; target <= 1.5)")
 print(f"worst ratio {worst[0]:.2f} ({worst[1][0]}, {worst[1][1]})")
 PY

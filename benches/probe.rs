@@ -82,11 +82,18 @@ fn main() {
     let env = RosEnv::from_vars(|k| std::env::var(k).ok()).unwrap();
     let context = Context::from_domain_participant(participant(&env).unwrap()).unwrap();
     let mut node = context
-        .new_node(NodeName::new("/", "latency_probe").unwrap(), NodeOptions::new())
+        .new_node(
+            NodeName::new("/", "latency_probe").unwrap(),
+            NodeOptions::new(),
+        )
         .unwrap();
     let ty = || MessageTypeName::new("sensor_msgs", "JointState");
     let js = node
-        .create_topic(&Name::parse("/joint_states").unwrap(), ty(), &qos(true, 1000, false))
+        .create_topic(
+            &Name::parse("/joint_states").unwrap(),
+            ty(),
+            &qos(true, 1000, false),
+        )
         .unwrap();
     let publisher = node.create_publisher::<JointState>(&js, None).unwrap();
     let out = node
@@ -95,7 +102,8 @@ fn main() {
     let sub = node.create_subscription::<JointState>(&out, None).unwrap();
 
     // Receive side: (stamp, receive time) pairs, on its own thread with the node's spinner.
-    let received: Arc<Mutex<Vec<(i64, i64)>>> = Arc::new(Mutex::new(Vec::with_capacity(count + 1000)));
+    let received: Arc<Mutex<Vec<(i64, i64)>>> =
+        Arc::new(Mutex::new(Vec::with_capacity(count + 1000)));
     let (stop_tx, stop_rx) = smol::channel::bounded::<()>(1);
     let rx_log = received.clone();
     let receiver = std::thread::spawn(move || {
@@ -166,7 +174,11 @@ fn main() {
         .filter_map(|s| got.get(s).map(|r| (r - s) as f64 / 1e3))
         .collect();
     lat.sort_by(f64::total_cmp);
-    let q = |p: f64| lat.get(((lat.len().max(1) - 1) as f64 * p) as usize).copied().unwrap_or(f64::NAN);
+    let q = |p: f64| {
+        lat.get(((lat.len().max(1) - 1) as f64 * p) as usize)
+            .copied()
+            .unwrap_or(f64::NAN)
+    };
     let rss_min = rss.iter().min().copied().unwrap_or(0);
     let rss_max = rss.iter().max().copied().unwrap_or(0);
     println!(

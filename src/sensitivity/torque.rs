@@ -109,12 +109,17 @@ impl TorqueSensitivity {
                 Method::Regressor { body, dpi } => {
                     let column = &mut self.eta_tree.as_mut_slice()[k * n..(k + 1) * n];
                     inertia_change_torques(model, ws, *body, dpi, column);
-                    for a in 0..self.eta.nrows() {
-                        let mut s = 0.0;
-                        for i in 0..n {
-                            s += cws.w[(i, a)] * self.eta_tree[(i, k)];
+                    // Only the body's ancestors carry torque: project those rows alone.
+                    let na = self.eta.nrows();
+                    let eta = &mut self.eta.as_mut_slice()[k * na..(k + 1) * na];
+                    eta.fill(0.0);
+                    let mut j = *body;
+                    while j > 0 {
+                        let t = column[j - 1];
+                        for (a, e) in eta.iter_mut().enumerate() {
+                            *e += cws.w[(j - 1, a)] * t;
                         }
-                        self.eta[(a, k)] = s;
+                        j = model.father[j];
                     }
                 }
                 Method::Forward(f) => {
