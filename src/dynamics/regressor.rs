@@ -11,46 +11,43 @@ use nalgebra::DMatrix;
 use super::workspace::{Workspace, forward_motion, joint_motion, world_axis};
 use crate::model::Model;
 use crate::scalar::Scalar;
-use crate::spatial::{Force, Inertia, Motion, N_INERTIAL, V3};
+use crate::spatial::{Force, Inertia, M3, Motion, N_INERTIAL, V3, skew};
 
-/// The ten columns ∂f/∂π of a body's force f = I a + v ×* (I v), for its motion (v, a).
+/// The ten columns ∂f/∂π of a body's force f = I a + v ×* (I v), for its motion (v, a) =
+/// ((ω, v₀), (α, a₀)), in closed form.
+#[inline]
 fn body_forces<S: Scalar>(v: &Motion<S>, a: &Motion<S>) -> [Force<S>; N_INERTIAL] {
     let (w, vl, al, aw) = (v.w, v.v, a.v, a.w);
     let z = V3::zeros();
-    let e = |k: usize| {
-        let mut u = V3::zeros();
-        u[k] = S::one();
-        u
-    };
     let mut out = [Force { n: z, f: z }; N_INERTIAL];
-    // m: (0, a + ω × v)
+    // m: (0, a₀ + ω × v₀)
     out[0] = Force {
         n: z,
         f: al + w.cross(&vl),
     };
-    // h = e_k: n = e_k × a + ω × (e_k × v) − v × (e_k × ω), f = −e_k × α − ω × (e_k × ω)
+    // h: f_h = (h × a₀ + ω × (h × v₀) − v₀ × (h × ω), −h × α − ω × (h × ω)), linear in h; by
+    // the triple-product expansion its matrices are n = −[a₀×] + ω v₀ᵀ − v₀ ωᵀ and
+    // f = [α×] − |ω|²𝟙 + ω ωᵀ, whose columns are the three h columns.
+    let nh = -skew(&al) + w * vl.transpose() - vl * w.transpose();
+    let fh = skew(&aw) - M3::identity() * w.dot(&w) + w * w.transpose();
     for k in 0..3 {
-        let ek = e(k);
         out[1 + k] = Force {
-            n: ek.cross(&al) + w.cross(&ek.cross(&vl)) - vl.cross(&ek.cross(&w)),
-            f: -ek.cross(&aw) - w.cross(&ek.cross(&w)),
+            n: nh.column(k).into_owned(),
+            f: fh.column(k).into_owned(),
         };
     }
-    // Rotational inertia, symmetric basis E (xx, xy, xz, yy, yz, zz): n = E α + ω × (E ω).
+    // Rotational inertia, symmetric basis E_rs (xx, xy, xz, yy, yz, zz): n = E α + ω × (E ω)
+    // = α_s e_r + α_r e_s + ω_s (ω × e_r) + ω_r (ω × e_s), with ω × e_r column r of [ω×].
+    let wx = skew(&w);
     let pairs = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
     for (idx, &(r, s)) in pairs.iter().enumerate() {
-        let apply = |x: &V3<S>| {
-            let mut y = V3::zeros();
-            y[r] += x[s];
-            if r != s {
-                y[s] += x[r];
-            }
-            y
-        };
-        out[4 + idx] = Force {
-            n: apply(&aw) + w.cross(&apply(&w)),
-            f: z,
-        };
+        let mut n = wx.column(r) * w[s];
+        n[r] += aw[s];
+        if r != s {
+            n += wx.column(s) * w[r];
+            n[s] += aw[r];
+        }
+        out[4 + idx] = Force { n, f: z };
     }
     out
 }
@@ -82,8 +79,13 @@ pub fn regressor<S: Scalar>(
             } else {
                 ws.x_world[i].motion_to_child(&ws.s_world[j])
             };
-            for (k, f) in cols.iter().enumerate() {
-                y[(j - 1, c0 + k)] = f.dot(&s);
+            // The mass column has no moment and the rotational-inertia columns no force.
+            y[(j - 1, c0)] = cols[0].f.dot(&s.v);
+            for k in 1..4 {
+                y[(j - 1, c0 + k)] = cols[k].dot(&s);
+            }
+            for k in 4..N_INERTIAL {
+                y[(j - 1, c0 + k)] = cols[k].n.dot(&s.w);
             }
             if model.father[j] == 0 {
                 break;
