@@ -157,7 +157,7 @@ fn main() {
         }
         let _ = publisher.publish(m);
         let done = i + 1 - warmup.min(i + 1);
-        if i >= warmup && done % rss_every == 0 && done < count {
+        if i >= warmup && done.is_multiple_of(rss_every) && done < count {
             rss.push(proc_rss_kib(pid));
         }
     }
