@@ -4,9 +4,11 @@
 #   relay      a bare ros2-client node republishing /joint_states (benches/relay.rs)
 #   loopdyn    the release node on the bundled five-link robot (τ_c + tree + 5 mass η topics)
 #   pinocchio  an rclpy node computing τ_c with Pinocchio (benches/rclpy_pinocchio_node.py)
-# The probe (benches/probe.rs, Rust, so that it is never what saturates) publishes /joint_states
-# stamped with the send time and receives ~/torques. Three parts:
-#   1. RATE Hz (default 1000), COUNT messages: latency p50/p99/max, loss, CPU µs per message, RSS;
+# All three subscribe /joint_states best effort, keep last 1000 (loopdyn: -p joint_states_depth:=1000,
+# for high rates). The probe (benches/probe.rs, Rust, so that it is never what saturates)
+# publishes /joint_states stamped with the send time and receives ~/torques. Three parts:
+#   1. RATE Hz (default 1000), COUNT messages, REPS (default 3) runs alternating the targets:
+#      medians of latency p50/p99, worst max, total loss, CPU µs per message, RSS;
 #   2. the highest rate of SWEEP each target sustains with zero loss (2 s per rate);
 #   3. LONG messages (default 10⁶) at LONG_RATE (default 10000) Hz through loopdyn: RSS every
 #      10⁵ messages (must stay flat), loss, CPU.
@@ -17,19 +19,20 @@ RATE=${1:-1000}
 COUNT=${2:-5000}
 LONG=${3:-1000000}
 LONG_RATE=${LONG_RATE:-10000}
+REPS=${REPS:-3}
 SWEEP=${SWEEP:-"1000 2000 3000 5000 7500 10000 15000 20000"}
 VENV=tests/.venv
 [ -x "$VENV/bin/python" ] || { echo "run 'bash tests/run' once first (it creates $VENV)"; exit 2; }
 cargo build --release --bin loopdyn_node --bench relay --bench probe --quiet
 bin() { ls -t target/release/deps/"$1"-* | grep -v '\.d$' | head -1; }
-export RATE COUNT LONG LONG_RATE SWEEP RELAY=$(bin relay) PROBE=$(bin probe) PY="$VENV/bin/python"
+export RATE COUNT REPS LONG LONG_RATE SWEEP RELAY=$(bin relay) PROBE=$(bin probe) PY="$VENV/bin/python"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 exec unshare -n bash -c '
   ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo
   target() { # name -> topic and command
     case $1 in
       relay) echo "/relay/torques $RELAY" ;;
-      loopdyn) echo "/loopdyn/torques target/release/loopdyn_node" ;;
+      loopdyn) echo "/loopdyn/torques target/release/loopdyn_node --ros-args -p joint_states_depth:=1000" ;;
       pinocchio) echo "/pin/torques $PY benches/rclpy_pinocchio_node.py" ;;
     esac
   }
@@ -37,20 +40,17 @@ exec unshare -n bash -c '
     local name=$1 rate=$2 count=$3; shift 3
     set -- $(target "$name") "$@"
     local topic=$1; shift
-    local cmd=("$1" "$2"); [ "$name" = pinocchio ] || cmd=("$1")
+    local cmd=("$1"); case $name in pinocchio) cmd=("$1" "$2") ;; loopdyn) cmd=("$1" "$2" "$3" "$4") ;; esac
     "${cmd[@]}" > /dev/null 2>&1 & local pid=$!
     sleep 1
     "$PROBE" "$topic" "$pid" --rate "$rate" --count "$count" "${@:${#cmd[@]}+1}"
     kill -INT "$pid"; wait "$pid" 2>/dev/null || true
   }
   field() { python3 -c "import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])" "$1" "$2"; }
-  echo "== $RATE Hz, $COUNT messages"
-  printf "%-10s %8s %8s %8s %6s %12s %14s\n" target p50_us p99_us max_us lost cpu_us/msg rss_MB
-  for t in relay loopdyn pinocchio; do
-    j=$(probe $t "$RATE" "$COUNT")
-    printf "%-10s %8s %8s %8s %6s %12s %6.1f->%5.1f\n" $t "$(field "$j" p50_us)" "$(field "$j" p99_us)" "$(field "$j" max_us)" \
-      "$(field "$j" lost)" "$(field "$j" cpu_us_per_msg)" "$(echo "$(field "$j" rss_kib_start)/1024" | bc -l)" "$(echo "$(field "$j" rss_kib_end)/1024" | bc -l)"
-  done
+  echo "== $RATE Hz, $COUNT messages, medians of $REPS alternating runs"
+  for rep in $(seq "$REPS"); do
+    for t in relay loopdyn pinocchio; do echo "$t $(probe $t "$RATE" "$COUNT")"; done
+  done | python3 benches/latency_summary.py
   echo "== highest zero-loss rate (2 s per rate, of: $SWEEP)"
   for t in relay loopdyn pinocchio; do
     best=0; line=""

@@ -46,7 +46,7 @@ def main():
         out.effort = list(W.T @ np.array([tau[j.idx_v] for j in joints]))
         pub.publish(out)
 
-    node.create_subscription(JointState, "/joint_states", on_state, QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
+    node.create_subscription(JointState, "/joint_states", on_state, QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):

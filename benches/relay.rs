@@ -18,7 +18,7 @@ fn main() {
         .create_topic(
             &Name::parse("/joint_states").unwrap(),
             MessageTypeName::new("sensor_msgs", "JointState"),
-            &qos(false, 100, false),
+            &qos(false, 1000, false),
         )
         .unwrap();
     let sub = node.create_subscription::<JointState>(&js, None).unwrap();
