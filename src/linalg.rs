@@ -2,6 +2,9 @@
 //! Closure constraints of planar loops in 3-D have redundant rows, so `A x = b` is solved in the
 //! least-squares sense by Householder QR with column pivoting; a rank below the number of
 //! unknowns (a singular loop) is reported, never divided through.
+//!
+//! For the small symmetric matrices of forward dynamics (D_c): Cholesky and Jacobi eigenvalues
+//! that work in place, so that no sample allocates.
 
 use nalgebra::DMatrix;
 
@@ -160,9 +163,133 @@ fn reflect<S: Scalar>(v: &[S], y: &mut [S]) {
     }
 }
 
+/// A Cholesky pivot was not positive: the matrix is not positive definite (to rounding).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NotPositiveDefinite;
+
+/// A = L Lᵀ in place: the lower triangle of the symmetric `a` becomes L (the upper is left).
+pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), NotPositiveDefinite> {
+    let n = a.nrows();
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return Err(NotPositiveDefinite);
+        }
+        let d = d.sqrt();
+        a[(j, j)] = d;
+        for i in j + 1..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / d;
+        }
+    }
+    Ok(())
+}
+
+/// Solves L Lᵀ x = b in place (`l` from [`cholesky_in_place`]).
+pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
+    let n = b.len();
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
+
+/// The eigenvalues of the symmetric `a` into `ev`, by cyclic Jacobi rotations on `work` (a
+/// copy, same size): no allocation, and accurate for the small matrices here (D_c is n_a × n_a).
+pub fn symmetric_eigenvalues(a: &DMatrix<f64>, work: &mut DMatrix<f64>, ev: &mut [f64]) {
+    let n = a.nrows();
+    work.copy_from(a);
+    let w = work;
+    for _sweep in 0..64 {
+        let (mut off, mut diag) = (0.0, 0.0);
+        for p in 0..n {
+            diag += w[(p, p)] * w[(p, p)];
+            for q in p + 1..n {
+                off += w[(p, q)] * w[(p, q)];
+            }
+        }
+        if off.is_nan() || off <= f64::EPSILON * f64::EPSILON * diag {
+            break;
+        }
+        for p in 0..n {
+            for q in p + 1..n {
+                let apq = w[(p, q)];
+                if apq == 0.0 {
+                    continue;
+                }
+                // The rotation (c, s) = (cos φ, sin φ) that zeroes the (p, q) entry:
+                // t = tan φ is the smaller root of t² + 2θt − 1 = 0, θ = cot 2φ.
+                let theta = (w[(q, q)] - w[(p, p)]) / (2.0 * apq);
+                let t = if theta.abs() > 1e150 {
+                    0.5 / theta
+                } else {
+                    theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
+                };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..n {
+                    let (kp, kq) = (w[(k, p)], w[(k, q)]);
+                    w[(k, p)] = c * kp - s * kq;
+                    w[(k, q)] = s * kp + c * kq;
+                }
+                for k in 0..n {
+                    let (pk, qk) = (w[(p, k)], w[(q, k)]);
+                    w[(p, k)] = c * pk - s * qk;
+                    w[(q, k)] = s * pk + c * qk;
+                }
+            }
+        }
+    }
+    for (i, e) in ev.iter_mut().enumerate() {
+        *e = w[(i, i)];
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cholesky_and_jacobi_eigenvalues_match_nalgebra() {
+        // A random symmetric positive definite matrix: B Bᵀ + 0.1·1.
+        let b = DMatrix::from_fn(4, 4, |i, j| ((3 * i + 7 * j) as f64 * 0.37).sin());
+        let a = &b * b.transpose() + DMatrix::identity(4, 4) * 0.1;
+        let mut l = a.clone();
+        cholesky_in_place(&mut l).unwrap();
+        let mut x = [1.0, -2.0, 0.5, 3.0];
+        cholesky_solve_in_place(&l, &mut x);
+        let back = &a * nalgebra::DVector::from_column_slice(&x);
+        for (i, want) in [1.0, -2.0, 0.5, 3.0].iter().enumerate() {
+            assert!((back[i] - want).abs() < 1e-12);
+        }
+        let mut ev = [0.0; 4];
+        symmetric_eigenvalues(&a, &mut DMatrix::zeros(4, 4), &mut ev);
+        ev.sort_by(f64::total_cmp);
+        let mut want: Vec<f64> = a.clone().symmetric_eigenvalues().iter().copied().collect();
+        want.sort_by(f64::total_cmp);
+        for (g, w) in ev.iter().zip(&want) {
+            assert!((g - w).abs() < 1e-12 * want[3], "{ev:?} vs {want:?}");
+        }
+        let mut not_pd = a.clone();
+        not_pd[(2, 2)] = -1.0;
+        assert_eq!(cholesky_in_place(&mut not_pd), Err(NotPositiveDefinite));
+    }
 
     #[test]
     fn redundant_rows_are_fine_and_rank_loss_is_reported() {

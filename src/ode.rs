@@ -91,75 +91,94 @@ const E: [f64; 7] = [
 /// The right-hand side y' = f(t, y), written into its third argument.
 pub type Rhs<'a, E> = dyn FnMut(f64, &[f64], &mut [f64]) -> Result<(), E> + 'a;
 
-/// Integrates y' = f(t, y) from `t0` to `t1` in place, starting with step `h` (updated to the
-/// last accepted step, to continue with).
-pub fn dopri5<Err>(
-    f: &mut Rhs<'_, Err>,
-    t0: f64,
-    t1: f64,
-    y: &mut [f64],
-    h: &mut f64,
-    tol: &Tolerances,
-) -> Result<(), OdeError<Err>> {
-    let n = y.len();
-    let mut k = vec![vec![0.0; n]; 7];
-    let mut tmp = vec![0.0; n];
-    let mut t = t0;
-    let dir = if t1 >= t0 { 1.0 } else { -1.0 };
-    if (t1 - t0).abs() == 0.0 {
-        return Ok(());
+/// Dormand–Prince 5(4) with its stage buffers, sized once for a state of `n` values.
+#[derive(Clone, Debug, Default)]
+pub struct Dopri5 {
+    k: Vec<Vec<f64>>,
+    tmp: Vec<f64>,
+}
+
+impl Dopri5 {
+    pub fn new(n: usize) -> Self {
+        Dopri5 {
+            k: vec![vec![0.0; n]; 7],
+            tmp: vec![0.0; n],
+        }
     }
-    *h = h.abs().min((t1 - t0).abs()).max(tol.h_min);
-    f(t, y, &mut k[0]).map_err(|error| OdeError::Rhs { t, error })?;
-    while (t1 - t) * dir > 0.0 {
-        let hs = h.min((t1 - t).abs()) * dir;
-        for s in 1..7 {
-            for i in 0..n {
-                let mut acc = y[i];
-                for j in 0..s {
-                    acc += hs * A[s][j] * k[j][i];
+
+    /// Integrates y' = f(t, y) from `t0` to `t1` in place, starting with step `h` (updated to
+    /// the last accepted step, to continue with).
+    pub fn integrate<Err>(
+        &mut self,
+        f: &mut Rhs<'_, Err>,
+        t0: f64,
+        t1: f64,
+        y: &mut [f64],
+        h: &mut f64,
+        tol: &Tolerances,
+    ) -> Result<(), OdeError<Err>> {
+        let n = y.len();
+        if self.tmp.len() != n {
+            *self = Dopri5::new(n);
+        }
+        let (k, tmp) = (&mut self.k, &mut self.tmp);
+        let mut t = t0;
+        let dir = if t1 >= t0 { 1.0 } else { -1.0 };
+        if (t1 - t0).abs() == 0.0 {
+            return Ok(());
+        }
+        *h = h.abs().min((t1 - t0).abs()).max(tol.h_min);
+        f(t, y, &mut k[0]).map_err(|error| OdeError::Rhs { t, error })?;
+        while (t1 - t) * dir > 0.0 {
+            let hs = h.min((t1 - t).abs()) * dir;
+            for s in 1..7 {
+                for i in 0..n {
+                    let mut acc = y[i];
+                    for j in 0..s {
+                        acc += hs * A[s][j] * k[j][i];
+                    }
+                    tmp[i] = acc;
                 }
-                tmp[i] = acc;
+                let rest = &mut k[s..];
+                f(t + C[s] * hs, &tmp[..], &mut rest[0]).map_err(|error| OdeError::Rhs {
+                    t: t + C[s] * hs,
+                    error,
+                })?;
             }
-            let rest = &mut k[s..];
-            f(t + C[s] * hs, &tmp, &mut rest[0]).map_err(|error| OdeError::Rhs {
-                t: t + C[s] * hs,
-                error,
-            })?;
-        }
-        // tmp now holds the fifth-order solution (stage 7 is evaluated there).
-        let mut err = 0.0f64;
-        for i in 0..n {
-            let mut e = 0.0;
-            for s in 0..7 {
-                e += E[s] * k[s][i];
+            // tmp now holds the fifth-order solution (stage 7 is evaluated there).
+            let mut err = 0.0f64;
+            for i in 0..n {
+                let mut e = 0.0;
+                for s in 0..7 {
+                    e += E[s] * k[s][i];
+                }
+                let sc = tol.atol + tol.rtol * y[i].abs().max(tmp[i].abs());
+                err = err.max((hs * e / sc).abs());
             }
-            let sc = tol.atol + tol.rtol * y[i].abs().max(tmp[i].abs());
-            err = err.max((hs * e / sc).abs());
-        }
-        if err <= 1.0 {
-            t += hs;
-            y.copy_from_slice(&tmp);
-            k.swap(0, 6);
-            let grow = if err == 0.0 {
-                5.0
+            if err <= 1.0 {
+                t += hs;
+                y.copy_from_slice(tmp);
+                k.swap(0, 6);
+                let grow = if err == 0.0 {
+                    5.0
+                } else {
+                    (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+                };
+                *h = hs.abs() * grow;
             } else {
-                (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
-            };
-            *h = hs.abs() * grow;
-        } else {
-            let shrink = if err.is_finite() {
-                (0.9 * err.powf(-0.2)).clamp(0.1, 0.9)
-            } else {
-                0.1
-            };
-            *h = hs.abs() * shrink;
-            if *h < tol.h_min {
-                return Err(OdeError::StepTooSmall { t, h: *h });
+                let shrink = if err.is_finite() {
+                    (0.9 * err.powf(-0.2)).clamp(0.1, 0.9)
+                } else {
+                    0.1
+                };
+                *h = hs.abs() * shrink;
+                if *h < tol.h_min {
+                    return Err(OdeError::StepTooSmall { t, h: *h });
+                }
             }
         }
+        Ok(())
     }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -175,19 +194,20 @@ mod tests {
         };
         let mut y = [1.0, 0.0];
         let mut h = 0.1;
-        dopri5(
-            &mut f,
-            0.0,
-            10.0,
-            &mut y,
-            &mut h,
-            &Tolerances {
-                rtol: 1e-12,
-                atol: 1e-14,
-                h_min: 1e-14,
-            },
-        )
-        .unwrap();
+        Dopri5::new(2)
+            .integrate(
+                &mut f,
+                0.0,
+                10.0,
+                &mut y,
+                &mut h,
+                &Tolerances {
+                    rtol: 1e-12,
+                    atol: 1e-14,
+                    h_min: 1e-14,
+                },
+            )
+            .unwrap();
         assert!(
             (y[0] - 10f64.cos()).abs() < 1e-10 && (y[1] + 10f64.sin()).abs() < 1e-10,
             "{y:?}"

@@ -3,6 +3,7 @@
 
 use crate::closure::{ClosureError, ClosureWorkspace, Guess, closed_chain_torques};
 use crate::dynamics::{ForwardError, ForwardWorkspace, Workspace, closed_mass_matrix};
+use crate::linalg::cholesky_solve_in_place;
 use crate::model::{Description, JointType, Model, ModelError, ParamId};
 use crate::sensitivity::TorqueSensitivity;
 
@@ -73,17 +74,10 @@ impl Pipeline {
         )
         .map_err(ForwardError::Closure)?;
         closed_mass_matrix(&self.model, &mut self.ws, &self.cws, fws)?;
-        let rhs = nalgebra::DVector::from_iterator(
-            tau_c.len(),
-            tau_c.iter().zip(&fws.h_c).map(|(t, h)| t - h),
-        );
-        let x = fws
-            .dc
-            .clone()
-            .cholesky()
-            .ok_or(ForwardError::Singular { ratio: 0.0 })?
-            .solve(&rhs);
-        qdda.copy_from_slice(x.as_slice());
+        for ((x, t), h) in qdda.iter_mut().zip(tau_c).zip(&fws.h_c) {
+            *x = t - h;
+        }
+        cholesky_solve_in_place(&fws.chol, qdda);
         Ok(())
     }
 

@@ -1,7 +1,7 @@
 //! Integrating the closed chain's forward dynamics under given actuated torques.
 
 use crate::dynamics::{ForwardError, ForwardWorkspace};
-use crate::ode::{OdeError, Tolerances, dopri5};
+use crate::ode::{Dopri5, OdeError, Tolerances};
 use crate::pipeline::Pipeline;
 
 /// States `[q_a..., q̇_a...]` at each of `times` (the first is the initial time), starting from
@@ -21,6 +21,7 @@ pub fn simulate(
     let mut tau = vec![0.0; na];
     let mut out = vec![y.clone()];
     let mut h = 1e-3;
+    let mut ode = Dopri5::new(2 * na);
     pipeline.cws.reset();
     for w in times.windows(2) {
         let mut f = |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), ForwardError> {
@@ -29,7 +30,7 @@ pub fn simulate(
             let (q, v) = y.split_at(na);
             pipeline.forward_dynamics(&mut fws, q, v, &tau, &mut dy[na..])
         };
-        match dopri5(&mut f, w[0], w[1], &mut y, &mut h, tol) {
+        match ode.integrate(&mut f, w[0], w[1], &mut y, &mut h, tol) {
             Ok(()) => {}
             Err(OdeError::StepTooSmall { t, h }) => {
                 // Say why the step collapsed: how close D_c is to singular where it stopped.

@@ -1,5 +1,6 @@
-//! The hot path — one JointState in, every output message's values out — allocates nothing
-//! after start-up: a counting global allocator, per thread, proves it.
+//! The hot path — one JointState in, every output message's values out, the live trajectory
+//! sensitivity included — allocates nothing after start-up: a counting global allocator, per
+//! thread, proves it.
 
 mod common;
 
@@ -60,6 +61,16 @@ fn stream(names: &[&str], n: usize, f: impl Fn(usize, f64) -> f64) -> Vec<JointS
 }
 
 fn check(file: &str, params: &[&str], names: &[&str], source: AccelerationSource) {
+    check_with(file, params, names, source, false);
+}
+
+fn check_with(
+    file: &str,
+    params: &[&str],
+    names: &[&str],
+    source: AccelerationSource,
+    trajectory: bool,
+) {
     let d = common::description(file);
     let ids = ParamId::parse_list(
         &d,
@@ -67,9 +78,17 @@ fn check(file: &str, params: &[&str], names: &[&str], source: AccelerationSource
     )
     .unwrap();
     let mut p = Processor::new(Pipeline::new(d, [0.0, 0.0, -9.81], &ids).unwrap(), source);
-    let msgs = stream(names, 1200, |j, t| {
-        0.3 + 0.2 * j as f64 + 0.3 * ((1.0 + j as f64) * t).sin()
-    });
+    p.set_trajectory_sensitivity(trajectory).unwrap();
+    let msgs = if trajectory {
+        // Away from the five-link robot's flat fold (q2 = q4), where σ is suspended.
+        stream(names, 1200, |j, t| {
+            [0.3, 1.2, 0.2][j] + 0.1 * ((1.0 + j as f64) * t).sin()
+        })
+    } else {
+        stream(names, 1200, |j, t| {
+            0.3 + 0.2 * j as f64 + 0.3 * ((1.0 + j as f64) * t).sin()
+        })
+    };
     for m in &msgs[..200] {
         p.process(m).unwrap();
     }
@@ -82,6 +101,10 @@ fn check(file: &str, params: &[&str], names: &[&str], source: AccelerationSource
     }
     let during = allocations() - before;
     assert_eq!(published, 1000);
+    if let Some(t) = &p.trajectory {
+        assert!(p.trajectory_ready, "{file}: σ is published");
+        assert_eq!(t.suspended_samples, 0, "{file}: σ was suspended");
+    }
     assert_eq!(during, 0, "{file}: {during} allocations in 1000 samples");
 }
 
@@ -109,5 +132,16 @@ fn processing_a_joint_state_allocates_nothing() {
         &["flange/mass", "upper_arm/com_x", "wrist_pitch/origin_x"],
         &["j1_base", "j2_lower_arm", "j3_crank", "j4_flange"],
         AccelerationSource::Backward,
+    );
+}
+
+#[test]
+fn the_live_trajectory_sensitivity_allocates_nothing_either() {
+    check_with(
+        "five_link.urdf",
+        &["link1/mass", "link3/iyy", "joint3/origin_x"],
+        &["joint1", "joint2", "joint4"],
+        AccelerationSource::Backward,
+        true,
     );
 }

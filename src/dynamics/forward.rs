@@ -8,6 +8,7 @@ use nalgebra::DMatrix;
 
 use super::{Workspace, crba};
 use crate::closure::{ClosureError, ClosureWorkspace};
+use crate::linalg::{cholesky_in_place, symmetric_eigenvalues};
 use crate::model::Model;
 
 /// D_c is treated as singular below this ratio of its smallest to largest eigenvalue.
@@ -44,6 +45,10 @@ pub struct ForwardWorkspace {
     /// D_c of the last call, and the ratio of its smallest to largest eigenvalue.
     pub dc: DMatrix<f64>,
     pub ratio: f64,
+    /// D_c's Cholesky factor (lower triangle) after a forward dynamics or a sensitivity step.
+    pub chol: DMatrix<f64>,
+    eig_work: DMatrix<f64>,
+    eigenvalues: Vec<f64>,
     pub(crate) tau_tree: Vec<f64>,
     /// h_c of the last forward dynamics.
     pub h_c: Vec<f64>,
@@ -58,6 +63,9 @@ impl ForwardWorkspace {
             dw: DMatrix::zeros(n, na),
             dc: DMatrix::zeros(na, na),
             ratio: 0.0,
+            chol: DMatrix::zeros(na, na),
+            eig_work: DMatrix::zeros(na, na),
+            eigenvalues: vec![0.0; na],
             tau_tree: vec![0.0; n],
             h_c: vec![0.0; na],
             zeros: vec![0.0; na],
@@ -65,7 +73,8 @@ impl ForwardWorkspace {
     }
 }
 
-/// D_c = Wᵀ D W at the closure state in `cws` (solved just before), checked for singularity.
+/// D_c = Wᵀ D W at the closure state in `cws` (solved just before), checked for singularity,
+/// and its Cholesky factor in `fws.chol`.
 pub fn closed_mass_matrix(
     model: &Model,
     ws: &mut Workspace,
@@ -75,13 +84,17 @@ pub fn closed_mass_matrix(
     crba(model, ws, &cws.q, &mut fws.d);
     fws.d.mul_to(&cws.w, &mut fws.dw);
     cws.w.tr_mul_to(&fws.dw, &mut fws.dc);
-    let ev = fws.dc.clone().symmetric_eigenvalues();
-    let (lo, hi) = ev.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
-        (lo.min(e), hi.max(e.abs()))
-    });
+    symmetric_eigenvalues(&fws.dc, &mut fws.eig_work, &mut fws.eigenvalues);
+    let (lo, hi) = fws
+        .eigenvalues
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
+            (lo.min(e), hi.max(e.abs()))
+        });
     fws.ratio = if hi > 0.0 { lo / hi } else { 0.0 };
     if hi.is_nan() || hi <= 0.0 || lo < SINGULAR_RATIO * hi {
         return Err(ForwardError::Singular { ratio: fws.ratio });
     }
-    Ok(())
+    fws.chol.copy_from(&fws.dc);
+    cholesky_in_place(&mut fws.chol).map_err(|_| ForwardError::Singular { ratio: fws.ratio })
 }

@@ -20,7 +20,9 @@ pub struct LiveTrajectory {
     pipeline: Pipeline,
     ts: TrajectorySensitivity,
     fws: ForwardWorkspace,
-    prev: Option<(f64, Vec<[f64; 3]>)>,
+    /// The previous sample's time, and (q, q̇, q̈) of every actuated joint there and here.
+    prev: Option<f64>,
+    there: Vec<[f64; 3]>,
     here: Vec<[f64; 3]>,
     /// One message per parameter: `position` = σ, `velocity` = σ̇.
     pub messages: Vec<JointState>,
@@ -51,6 +53,7 @@ impl LiveTrajectory {
             pipeline,
             ts,
             prev: None,
+            there: vec![[0.0; 3]; na],
             here: vec![[0.0; 3]; na],
             messages: vec![template; p.sensitivity.params.len()],
             suspended: None,
@@ -87,8 +90,8 @@ impl LiveTrajectory {
                         .map_err(|e| format!("at t = {t:.6}: {e}"))
                     })
             }
-            Some((t0, there)) => {
-                let here = &self.here;
+            Some(t0) => {
+                let (here, there) = (&self.here, &self.there);
                 let mut nominal = |s: f64, qs: &mut [f64], vs: &mut [f64], as_: &mut [f64]| {
                     for k in 0..here.len() {
                         let [x, dx, ddx] = hermite5(t0, t, there[k], here[k], s);
@@ -103,7 +106,8 @@ impl LiveTrajectory {
         match result {
             Ok(()) => {
                 self.suspended = None;
-                self.prev = Some((t, self.here.clone()));
+                self.prev = Some(t);
+                self.there.copy_from_slice(&self.here);
                 for (k, m) in self.messages.iter_mut().enumerate() {
                     m.header.stamp = header.stamp;
                     m.header.frame_id.clone_from(&header.frame_id);

@@ -9,13 +9,14 @@
 
 use std::fmt;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
 use super::dual_chain::DualChain;
 use crate::closure::ClosureError;
 use crate::dynamics::{ForwardError, ForwardWorkspace, closed_mass_matrix};
+use crate::linalg::cholesky_solve_in_place;
 use crate::model::{Description, Model, ModelError};
-use crate::ode::{OdeError, Tolerances, dopri5};
+use crate::ode::{Dopri5, OdeError, Tolerances};
 use crate::pipeline::Pipeline;
 use crate::scalar::Dual;
 
@@ -104,6 +105,10 @@ pub struct TrajectorySensitivity {
     y: Vec<f64>,
     h: f64,
     pub tolerances: Tolerances,
+    ode: Dopri5,
+    /// The nominal (q_a, q̇_a, q̈_a) at a stage, and one right-hand side of D_c σ̈ = r.
+    nominal: [Vec<f64>; 3],
+    r: Vec<f64>,
 }
 
 impl TrajectorySensitivity {
@@ -119,6 +124,9 @@ impl TrajectorySensitivity {
             dsigma: DMatrix::zeros(na, np),
             y: vec![0.0; 2 * na * np],
             h: 1e-3,
+            ode: Dopri5::new(2 * na * np),
+            nominal: [vec![0.0; na], vec![0.0; na], vec![0.0; na]],
+            r: vec![0.0; na],
             tolerances: Tolerances {
                 rtol: 1e-10,
                 atol: 1e-12,
@@ -155,23 +163,25 @@ impl TrajectorySensitivity {
         .map_err(TrajectoryError::Dynamics)?;
         let na = qa.len();
         let np = pipeline.sensitivity.params.len();
-        let chol = self
-            .fws
-            .dc
-            .clone()
-            .cholesky()
-            .ok_or(TrajectoryError::Dynamics(ForwardError::Singular {
-                ratio: 0.0,
-            }))?;
         let half = na * np;
+        let (dq, dqd, eta) = (
+            &self.derivatives.dtau_dqa,
+            &self.derivatives.dtau_dqda,
+            &pipeline.sensitivity.eta,
+        );
         for p in 0..np {
-            let s = DVector::from_column_slice(&y[p * na..(p + 1) * na]);
-            let sd = DVector::from_column_slice(&y[half + p * na..half + (p + 1) * na]);
-            let eta = pipeline.sensitivity.eta.column(p);
-            let rhs = -(eta + &self.derivatives.dtau_dqa * &s + &self.derivatives.dtau_dqda * &sd);
-            let sdd = chol.solve(&rhs);
-            dy[p * na..(p + 1) * na].copy_from_slice(sd.as_slice());
-            dy[half + p * na..half + (p + 1) * na].copy_from_slice(sdd.as_slice());
+            let s = &y[p * na..(p + 1) * na];
+            let sd = &y[half + p * na..half + (p + 1) * na];
+            for i in 0..na {
+                let mut v = eta[(i, p)];
+                for k in 0..na {
+                    v += dq[(i, k)] * s[k] + dqd[(i, k)] * sd[k];
+                }
+                self.r[i] = -v;
+            }
+            cholesky_solve_in_place(&self.fws.chol, &mut self.r);
+            dy[p * na..(p + 1) * na].copy_from_slice(sd);
+            dy[half + p * na..half + (p + 1) * na].copy_from_slice(&self.r);
         }
         Ok(())
     }
@@ -185,8 +195,10 @@ impl TrajectorySensitivity {
         t1: f64,
     ) -> Result<(), TrajectoryError> {
         let na = pipeline.model.closure.n_actuated();
-        let (mut qa, mut qda, mut qdda) = (vec![0.0; na], vec![0.0; na], vec![0.0; na]);
+        // Moved out (no allocation) so that the right-hand side can borrow `self`.
         let mut y = std::mem::take(&mut self.y);
+        let mut ode = std::mem::take(&mut self.ode);
+        let [mut qa, mut qda, mut qdda] = std::mem::take(&mut self.nominal);
         let mut h = self.h;
         let tol = self.tolerances;
         let result = {
@@ -194,8 +206,9 @@ impl TrajectorySensitivity {
                 nominal(t, &mut qa, &mut qda, &mut qdda);
                 self.rhs(pipeline, &qa, &qda, &qdda, y, dy)
             };
-            dopri5(&mut f, t0, t1, &mut y, &mut h, &tol)
+            ode.integrate(&mut f, t0, t1, &mut y, &mut h, &tol)
         };
+        self.ode = ode;
         self.h = h;
         let np = self.sigma.ncols();
         for p in 0..np {
@@ -205,7 +218,7 @@ impl TrajectorySensitivity {
             }
         }
         self.y = y;
-        match result {
+        let out = match result {
             Ok(()) => Ok(()),
             Err(OdeError::Rhs {
                 t,
@@ -234,7 +247,9 @@ impl TrajectorySensitivity {
                 )))
             }
             Err(e) => Err(TrajectoryError::Integration(e.to_string())),
-        }
+        };
+        self.nominal = [qa, qda, qdda];
+        out
     }
 }
 
