@@ -92,10 +92,18 @@ const E: [f64; 7] = [
 pub type Rhs<'a, E> = dyn FnMut(f64, &[f64], &mut [f64]) -> Result<(), E> + 'a;
 
 /// Dormand–Prince 5(4) with its stage buffers, sized once for a state of `n` values.
+///
+/// Its last stage is f at the end point (first same as last), so a call that starts where the
+/// previous one ended, at the same state, does not evaluate f there again: the right-hand side
+/// must then be the same function at that point (as when one trajectory is integrated window
+/// by window); otherwise call [`Dopri5::forget`] first.
 #[derive(Clone, Debug, Default)]
 pub struct Dopri5 {
     k: Vec<Vec<f64>>,
     tmp: Vec<f64>,
+    /// Where the last call ended, and whether `k[0]` holds f there.
+    end: Option<f64>,
+    y_end: Vec<f64>,
 }
 
 impl Dopri5 {
@@ -103,7 +111,14 @@ impl Dopri5 {
         Dopri5 {
             k: vec![vec![0.0; n]; 7],
             tmp: vec![0.0; n],
+            end: None,
+            y_end: vec![0.0; n],
         }
+    }
+
+    /// The right-hand side changed: evaluate it afresh at the next start.
+    pub fn forget(&mut self) {
+        self.end = None;
     }
 
     /// Integrates y' = f(t, y) from `t0` to `t1` in place, starting with step `h` (updated to
@@ -128,7 +143,11 @@ impl Dopri5 {
             return Ok(());
         }
         *h = h.abs().min((t1 - t0).abs()).max(tol.h_min);
-        f(t, y, &mut k[0]).map_err(|error| OdeError::Rhs { t, error })?;
+        let continues = self.end == Some(t0) && self.y_end[..] == y[..];
+        self.end = None;
+        if !continues {
+            f(t, y, &mut k[0]).map_err(|error| OdeError::Rhs { t, error })?;
+        }
         while (t1 - t) * dir > 0.0 {
             let hs = h.min((t1 - t).abs()) * dir;
             for s in 1..7 {
@@ -177,6 +196,8 @@ impl Dopri5 {
                 }
             }
         }
+        self.end = Some(t1);
+        self.y_end.copy_from_slice(y);
         Ok(())
     }
 }
@@ -184,6 +205,37 @@ impl Dopri5 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_window_that_continues_reuses_the_last_stage() {
+        let tol = Tolerances {
+            rtol: 1e-10,
+            atol: 1e-12,
+            h_min: 1e-12,
+        };
+        let calls = std::cell::Cell::new(0);
+        let mut f = |_t: f64, y: &[f64], d: &mut [f64]| -> Result<(), ()> {
+            calls.set(calls.get() + 1);
+            d[0] = y[1];
+            d[1] = -y[0];
+            Ok(())
+        };
+        let (mut ode, mut y, mut h) = (Dopri5::new(2), [1.0, 0.0], 0.1);
+        ode.integrate(&mut f, 0.0, 1.0, &mut y, &mut h, &tol)
+            .unwrap();
+        let first = calls.get();
+        ode.integrate(&mut f, 1.0, 2.0, &mut y, &mut h, &tol)
+            .unwrap();
+        let second = calls.get() - first;
+        assert_eq!(second % 6, 0, "no evaluation at the start: {second}");
+        assert!((y[0] - 2f64.cos()).abs() < 1e-9 && (y[1] + 2f64.sin()).abs() < 1e-9);
+        // After forget(), the start is evaluated again.
+        ode.forget();
+        let before = calls.get();
+        ode.integrate(&mut f, 2.0, 3.0, &mut y, &mut h, &tol)
+            .unwrap();
+        assert_eq!((calls.get() - before) % 6, 1);
+    }
 
     #[test]
     fn harmonic_oscillator_to_tolerance() {

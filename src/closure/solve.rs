@@ -31,6 +31,10 @@ pub enum Guess<'a> {
     Passive(&'a [f64]),
     /// From a solution already found: for `S = Dual`, Newton's steps then carry the tangent.
     Exact(&'a [f64]),
+    /// At a solution already found whose positions carry no tangent (only velocities or
+    /// accelerations are seeded): no Newton step at all, the constraint Jacobian is evaluated
+    /// there once.
+    Solved(&'a [f64]),
 }
 
 /// Scratch and results of [`solve`]; holds the previous sample of a stream.
@@ -169,6 +173,20 @@ pub fn solve<S: Scalar>(
                     }
                     r => r?,
                 }
+            }
+            Guess::Solved(q0) => {
+                for (v, x) in cws.q.iter_mut().zip(q0) {
+                    *v = S::from_f64(*x);
+                }
+                for (k, &j) in c.actuated.iter().enumerate() {
+                    cws.q[j - 1] = qa[k];
+                }
+                set_coupled(&c.coupled, independent, &mut cws.q);
+                jacobian(model, cws, ws, independent);
+                cws.residual = (0..cws.r.nrows())
+                    .map(|i| cws.r[(i, 0)].re().abs())
+                    .fold(0.0, f64::max);
+                cws.iterations = 0;
             }
             Guess::Stream if cws.has_prev => {
                 // Moved out and back (no allocation) so that `cws` can be borrowed mutably.

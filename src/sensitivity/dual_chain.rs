@@ -54,12 +54,22 @@ impl DualChain {
     /// τ and τ_c at the inputs, the closure polished from `q`, the f64 solution there (Newton's
     /// steps then carry the tangents of the passive joints).
     pub fn torques(&mut self, q: &[f64]) -> Result<(), ClosureError> {
+        self.torques_from(Guess::Exact(q))
+    }
+
+    /// [`DualChain::torques`] when only velocities or accelerations carry tangents: the
+    /// positions are `q` exactly, no Newton step is needed.
+    pub fn torques_at_positions(&mut self, q: &[f64]) -> Result<(), ClosureError> {
+        self.torques_from(Guess::Solved(q))
+    }
+
+    fn torques_from(&mut self, guess: Guess) -> Result<(), ClosureError> {
         closed_chain_torques(
             &self.model,
             &mut self.cws,
             &mut self.ws,
             (&self.qa, &self.qda, &self.qdda),
-            Guess::Exact(q),
+            guess,
             &mut self.tau,
             &mut self.tau_c,
         )

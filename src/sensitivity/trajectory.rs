@@ -56,7 +56,11 @@ impl ClosedChainDerivatives {
                     c.qda[i] = Dual::new(qda[i], seed(by_velocity));
                     c.qdda[i] = Dual::new(qdda[i], 0.0);
                 }
-                c.torques(q)?;
+                if by_velocity {
+                    c.torques_at_positions(q)?;
+                } else {
+                    c.torques(q)?;
+                }
                 let out = if by_velocity {
                     &mut self.dtau_dqda
                 } else {
@@ -137,6 +141,7 @@ impl TrajectorySensitivity {
 
     /// Back to σ = σ̇ = 0.
     pub fn reset(&mut self) {
+        self.ode.forget();
         self.y.fill(0.0);
         self.sigma.fill(0.0);
         self.dsigma.fill(0.0);
