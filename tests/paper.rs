@@ -321,3 +321,34 @@ fn four_bar_power_balance_catches_the_jdot_qdot_term() {
         assert_close("rocker", p.deviation(3, psi), 0.0, 1e-10);
     }
 }
+
+#[test]
+fn affine_closures_are_found_and_agree_with_newton() {
+    // A parallelogram's passive joints are affine in the actuated ones; a general four-bar's
+    // are not.
+    for (file, affine) in [
+        ("five_link.urdf", true),
+        ("palletizer.urdf", true),
+        ("four_bar.urdf", false),
+    ] {
+        let p = pipeline(file, &[]);
+        assert_eq!(p.model.closure.affine.is_some(), affine, "{file}");
+    }
+    // Every sample through the affine shortcut equals Newton's solution of the loops.
+    let mut fast = pipeline("five_link.urdf", &["link2/mass", "link3/mass"]);
+    let mut newton = pipeline("five_link.urdf", &["link2/mass", "link3/mass"]);
+    newton.model.closure.affine = None;
+    for (q, dq, ddq) in random_states(200, 5) {
+        fast.step(&q, &dq, &ddq).unwrap();
+        newton.step(&q, &dq, &ddq).unwrap();
+        for k in 0..3 {
+            let scale = newton.tau_c[k].abs().max(1.0);
+            assert_close("tau_c", fast.tau_c[k], newton.tau_c[k], 1e-10 * scale);
+            for p in 0..2 {
+                let (a, b) = (fast.sensitivity.eta[(k, p)], newton.sensitivity.eta[(k, p)]);
+                assert_close("eta", a, b, 1e-10 * b.abs().max(1.0));
+            }
+        }
+        assert_eq!(fast.cws.iterations, 0);
+    }
+}

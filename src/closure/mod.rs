@@ -15,6 +15,8 @@ pub use solve::{ClosureWorkspace, Guess, check_mobility, closed_chain_torques, p
 use std::collections::HashMap;
 use std::fmt;
 
+use nalgebra::DMatrix;
+
 use crate::model::{Description, JointType, ModelError, Topology};
 use crate::scalar::Scalar;
 use crate::spatial::{Transform, V3, lift3, rpy};
@@ -50,6 +52,21 @@ pub struct ClosureModel<S: Scalar> {
     /// q = 0): the start of the first solve of every stream, so that every stream follows the
     /// assembly branch the URDF describes.
     pub reference_q: Vec<f64>,
+    /// Set at load when the loops' solution is affine in the actuated joints (a parallelogram's
+    /// is): see [`Affine`].
+    pub affine: Option<Affine>,
+}
+
+/// A closure whose every joint is affine in the actuated ones, q = q_0 + W (q_a − q_a0) with a
+/// constant W, so that J̇q̇ = 0. Found at load by testing that prediction at configurations
+/// spread around the reference ([`solve::find_affine`]); every sample still evaluates the loop
+/// residual at the prediction and falls back to Newton's method if the loops are not closed.
+#[derive(Clone, Debug)]
+pub struct Affine {
+    pub q0: Vec<f64>,
+    pub qa0: Vec<f64>,
+    /// n × n_a.
+    pub w: DMatrix<f64>,
 }
 
 /// Why a closed-chain state could not be computed.
@@ -343,6 +360,7 @@ impl<S: Scalar> ClosureModel<S> {
             coupled,
             loops,
             reference_q,
+            affine: None,
         })
     }
 }

@@ -188,6 +188,7 @@ pub fn solve<S: Scalar>(
                     .fold(0.0, f64::max);
                 cws.iterations = 0;
             }
+            Guess::Stream if affine_sample(model, cws, ws, qa, qda, qdda) => return Ok(()),
             Guess::Stream if cws.has_prev => {
                 // Moved out and back (no allocation) so that `cws` can be borrowed mutably.
                 let (q_prev, x_prev) = (
@@ -384,7 +385,7 @@ fn jacobian<S: Scalar>(
 ) {
     let c = &model.closure;
     let n = model.n();
-    forward_kinematics(model, ws, &cws.q);
+    residual(model, cws, ws);
     for i in 1..=n {
         cws.axis_w[i] = world_axis(model, &ws.x_world[i], i);
     }
@@ -394,13 +395,7 @@ fn jacobian<S: Scalar>(
         let xp = ws.x_world[l.parent.0].compose(&l.parent.1);
         let xc = ws.x_world[l.child.0].compose(&l.child.1);
         let pose = l.pose(&xp, &xc);
-        let value = l.residual::<false>(&pose, &zero, &zero, &zero, &zero);
         let rows = l.rows();
-        for (k, jet) in value.iter().enumerate().take(rows / 3) {
-            for e in 0..3 {
-                cws.r[(row + 3 * k + e, 0)] = jet.x[e];
-            }
-        }
         for j in 1..=n {
             let on_p = l.parent.0 > 0 && model.topology.supports(j, l.parent.0);
             let on_c = l.child.0 > 0 && model.topology.supports(j, l.child.0);
@@ -437,6 +432,115 @@ fn jacobian<S: Scalar>(
             }
         }
     }
+}
+
+/// The loops' residual `cws.r` at `cws.q` (poses into `ws`); returns its largest entry.
+fn residual<S: Scalar>(
+    model: &Model<S>,
+    cws: &mut ClosureWorkspace<S>,
+    ws: &mut Workspace<S>,
+) -> f64 {
+    forward_kinematics(model, ws, &cws.q);
+    let zero = Motion::zero();
+    let mut row = 0;
+    for l in &model.closure.loops {
+        let xp = ws.x_world[l.parent.0].compose(&l.parent.1);
+        let xc = ws.x_world[l.child.0].compose(&l.child.1);
+        let value = l.residual::<false>(&l.pose(&xp, &xc), &zero, &zero, &zero, &zero);
+        for (k, jet) in value.iter().enumerate().take(l.rows() / 3) {
+            for e in 0..3 {
+                cws.r[(row + 3 * k + e, 0)] = jet.x[e];
+            }
+        }
+        row += l.rows();
+    }
+    (0..row)
+        .map(|i| cws.r[(i, 0)].re().abs())
+        .fold(0.0, f64::max)
+}
+
+/// The whole sample from [`crate::closure::Affine`], if the model has one and the loops are
+/// closed at its prediction; false (nothing to use) otherwise.
+fn affine_sample<S: Scalar>(
+    model: &Model<S>,
+    cws: &mut ClosureWorkspace<S>,
+    ws: &mut Workspace<S>,
+    qa: &[S],
+    qda: &[S],
+    qdda: &[S],
+) -> bool {
+    let c = &model.closure;
+    let Some(af) = &c.affine else { return false };
+    let na = c.actuated.len();
+    for i in 0..model.n() {
+        let (mut q, mut v, mut a) = (S::from_f64(af.q0[i]), S::zero(), S::zero());
+        for k in 0..na {
+            let w = af.w[(i, k)];
+            q += (qa[k] - S::from_f64(af.qa0[k])) * w;
+            v += qda[k] * w;
+            a += qdda[k] * w;
+        }
+        (cws.q[i], cws.qd[i], cws.qdd[i]) = (q, v, a);
+    }
+    let res = residual(model, cws, ws);
+    if res > CLOSED {
+        return false;
+    }
+    cws.residual = res;
+    cws.iterations = 0;
+    for (x, w) in cws.w.iter_mut().zip(af.w.iter()) {
+        *x = S::from_f64(*w);
+    }
+    for (k, &j) in c.passive.iter().enumerate() {
+        for l in 0..na {
+            cws.x_pa[(k, l)] = cws.w[(j - 1, l)];
+        }
+    }
+    for (p, v) in cws.prev_q.iter_mut().zip(&cws.q) {
+        *p = v.re();
+    }
+    for (p, v) in cws.prev_x.iter_mut().zip(cws.x_pa.iter()) {
+        *p = v.re();
+    }
+    cws.has_prev = true;
+    true
+}
+
+/// Whether the closure of `model` (just solved at its reference by `cws`) is affine in the
+/// actuated joints: the prediction q_0 + W (q_a − q_a0) closes the loops to rounding at 16
+/// configurations spread over ±0.8 rad (or m) around the reference.
+pub(crate) fn find_affine(
+    model: &Model<f64>,
+    cws: &ClosureWorkspace<f64>,
+) -> Option<crate::closure::Affine> {
+    let c = &model.closure;
+    let na = c.actuated.len();
+    let af = crate::closure::Affine {
+        q0: cws.q.clone(),
+        qa0: c.actuated.iter().map(|&j| cws.q[j - 1]).collect(),
+        w: cws.w.clone(),
+    };
+    let mut test = ClosureWorkspace::new(model);
+    let mut ws = Workspace::new(model);
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    for _ in 0..16 {
+        for i in 0..model.n() {
+            test.q[i] = af.q0[i];
+        }
+        for k in 0..na {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let d = 1.6 * ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.8;
+            for i in 0..model.n() {
+                test.q[i] += af.w[(i, k)] * d;
+            }
+        }
+        if !(residual(model, &mut test, &mut ws) <= CLOSED) {
+            return None;
+        }
+    }
+    Some(af)
 }
 
 /// W and ∂q_p/∂q_a at `cws.q` (Jacobians must be current, as after [`newton`]).
@@ -591,5 +695,6 @@ pub fn check_mobility(model: &mut Model<f64>) -> Result<(), String> {
         ));
     }
     model.closure.reference_q = cws.q.clone();
+    model.closure.affine = find_affine(model, &cws);
     Ok(())
 }

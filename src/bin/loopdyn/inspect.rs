@@ -95,6 +95,7 @@ pub fn inspect(path: &Path, as_json: bool) -> Result<()> {
             "links": links,
             "joints": joints,
             "loops": loops,
+            "affine_closure": m.closure.affine.is_some(),
             "couplings": couplings,
             "parameters": params,
         });
@@ -152,6 +153,12 @@ pub fn inspect(path: &Path, as_json: bool) -> Result<()> {
             o,
             "loop joint '{}' ({:?}): {} ↔ {}",
             l.name, l.kind, l.parent.link, l.child.link
+        );
+    }
+    if m.closure.affine.is_some() {
+        let _ = writeln!(
+            o,
+            "the loops' solution is affine in the actuated joints (W constant): samples skip Newton's method"
         );
     }
     for c in &couplings {
