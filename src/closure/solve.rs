@@ -536,7 +536,8 @@ pub(crate) fn find_affine(
                 test.q[i] += af.w[(i, k)] * d;
             }
         }
-        if !(residual(model, &mut test, &mut ws) <= CLOSED) {
+        let res = residual(model, &mut test, &mut ws);
+        if res.is_nan() || res > CLOSED {
             return None;
         }
     }
