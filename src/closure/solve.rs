@@ -483,7 +483,7 @@ fn affine_sample<S: Scalar>(
         (cws.q[i], cws.qd[i], cws.qdd[i]) = (q, v, a);
     }
     let res = residual(model, cws, ws);
-    if res > CLOSED {
+    if res.is_nan() || res > CLOSED {
         return false;
     }
     cws.residual = res;
