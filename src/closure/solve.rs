@@ -150,6 +150,9 @@ pub fn solve<S: Scalar>(
         forward_kinematics(model, ws, &cws.q);
         cws.residual = 0.0;
         cws.iterations = 0;
+    } else if affine_sample(model, cws, ws, qa, qda, qdda) {
+        // Whatever the guess: the affine solution is exact, tangents of q_a included.
+        return Ok(());
     } else {
         match guess {
             Guess::Exact(q0) | Guess::Passive(q0) => {
@@ -188,7 +191,6 @@ pub fn solve<S: Scalar>(
                     .fold(0.0, f64::max);
                 cws.iterations = 0;
             }
-            Guess::Stream if affine_sample(model, cws, ws, qa, qda, qdda) => return Ok(()),
             Guess::Stream if cws.has_prev => {
                 // Moved out and back (no allocation) so that `cws` can be borrowed mutably.
                 let (q_prev, x_prev) = (

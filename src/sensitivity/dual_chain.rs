@@ -25,6 +25,10 @@ impl DualChain {
         let g = [model.gravity.x, model.gravity.y, model.gravity.z];
         let mut dual: Model<Dual> = Model::build(d, g, seed)?;
         dual.closure.reference_q = model.closure.reference_q.clone();
+        // The affine solution holds for the model as loaded; a seeded parameter may move it.
+        if seed.is_none() {
+            dual.closure.affine = model.closure.affine.clone();
+        }
         let (n, na) = (model.n(), model.closure.n_actuated());
         Ok(DualChain {
             ws: Workspace::new(&dual),
