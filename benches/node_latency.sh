@@ -44,7 +44,10 @@ exec unshare -n bash -c '
     "${cmd[@]}" > /dev/null 2>&1 & local pid=$!
     sleep 1
     "$PROBE" "$topic" "$pid" --rate "$rate" --count "$count" "${@:${#cmd[@]}+1}"
-    kill -INT "$pid"; wait "$pid" 2>/dev/null || true
+    # SIGINT ends every target cleanly; an rclpy one can hang in its shutdown now and then.
+    kill -INT "$pid"
+    for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true
   }
   field() { python3 -c "import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])" "$1" "$2"; }
   echo "== $RATE Hz, $COUNT messages, medians of $REPS alternating runs"
