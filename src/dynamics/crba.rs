@@ -13,7 +13,7 @@ use crate::scalar::Scalar;
 pub fn crba<S: Scalar>(model: &Model<S>, ws: &mut Workspace<S>, q: &[S], d: &mut DMatrix<S>) {
     let n = model.n();
     for i in 1..=n {
-        let x = ws.x_world[model.father[i]].compose(&model.joint_transform(i, q[i - 1]));
+        let x = model.world_pose(&ws.x_world[model.father[i]], i, q[i - 1]);
         ws.s_world[i] = world_axis(model, &x, i);
         ws.ic[i] = model.inertia[i].to_parent(&x);
         ws.x_world[i] = x;

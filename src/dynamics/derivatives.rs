@@ -85,7 +85,7 @@ pub fn rnea_derivatives<S: Scalar>(
     };
     for i in 1..=n {
         let f = model.father[i];
-        ws.x_world[i] = ws.x_world[f].compose(&model.joint_transform(i, q[i - 1]));
+        ws.x_world[i] = model.world_pose(&ws.x_world[f], i, q[i - 1]);
         let s = world_axis(model, &ws.x_world[i], i);
         let (vf, af) = (ws.v[f], ws.a[f]);
         let sd = vf.cross_motion(&s);

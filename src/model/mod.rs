@@ -59,6 +59,9 @@ pub struct Model<S: Scalar = f64> {
     pub axis_kind: Vec<AxisKind>,
     /// Pose of joint `i`'s frame in link `father[i]`'s frame at q = 0.
     pub x_tree: Vec<Transform<S>>,
+    /// Whether `x_tree[i]`'s rotation is exactly the identity (no tangent either): most URDF
+    /// joints have rpy = 0, and [`Model::world_pose`] then skips a 3 × 3 product.
+    pub tree_rot_identity: Vec<bool>,
     /// Inertia of link `i` with everything fixed to it folded in, in its own frame.
     pub inertia: Vec<Inertia<S>>,
     /// For every URDF link: the numbered link it rides on and its pose in that link's frame.
@@ -157,6 +160,17 @@ impl<S: Scalar> Model<S> {
             kind,
             axis,
             axis_kind,
+            tree_rot_identity: x_tree
+                .iter()
+                .map(|x| {
+                    (0..3).all(|r| {
+                        (0..3).all(|c| {
+                            let e = x.rot[(r, c)];
+                            e.re() == if r == c { 1.0 } else { 0.0 } && e.tangent() == 0.0
+                        })
+                    })
+                })
+                .collect(),
             x_tree,
             inertia,
             link_frame,
@@ -180,6 +194,36 @@ impl<S: Scalar> Model<S> {
                 pos: x.pos + x.rot * (self.axis[i] * q),
             },
             JointType::Fixed => *x,
+        }
+    }
+
+    /// Pose of link `i` in the base frame at joint position `q`, its father's pose being `xf`:
+    /// `xf ∘ joint_transform(i, q)`, one 3 × 3 product cheaper when the joint frame is not
+    /// rotated in its father's.
+    #[inline(always)]
+    pub fn world_pose(&self, xf: &Transform<S>, i: usize, q: S) -> Transform<S> {
+        let x = &self.x_tree[i];
+        let turned = |r: &M3<S>| {
+            if self.tree_rot_identity[i] {
+                *r
+            } else {
+                r * x.rot
+            }
+        };
+        let pos = xf.pos + xf.rot * x.pos;
+        match self.kind[i] {
+            JointType::Revolute => Transform {
+                rot: rotate_about(&turned(&xf.rot), &self.axis[i], self.axis_kind[i], q),
+                pos,
+            },
+            JointType::Prismatic => {
+                let rot = turned(&xf.rot);
+                Transform {
+                    pos: pos + rot * (self.axis[i] * q),
+                    rot,
+                }
+            }
+            JointType::Fixed => xf.compose(x),
         }
     }
 
