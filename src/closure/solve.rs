@@ -126,6 +126,27 @@ fn set_coupled<S: Scalar>(coupled: &[Coupled], independent: &[usize], q: &mut [S
     }
 }
 
+/// `q` = `q0` (every tree joint), with the actuated joints at `qa`.
+fn start_at<S: Scalar>(actuated: &[usize], q0: &[f64], qa: &[S], q: &mut [S]) {
+    for (v, x) in q.iter_mut().zip(q0) {
+        *v = S::from_f64(*x);
+    }
+    for (k, &j) in actuated.iter().enumerate() {
+        q[j - 1] = qa[k];
+    }
+}
+
+/// Keeps this sample (its q and ∂q_p/∂q_a) as the start of the stream's next one.
+fn remember<S: Scalar>(cws: &mut ClosureWorkspace<S>) {
+    for (p, v) in cws.prev_q.iter_mut().zip(&cws.q) {
+        *p = v.re();
+    }
+    for (p, v) in cws.prev_x.iter_mut().zip(cws.x_pa.iter()) {
+        *p = v.re();
+    }
+    cws.has_prev = true;
+}
+
 /// Solves the closure at actuated positions `qa`, velocities `qda`, accelerations `qdda`
 /// (URDF order of the actuated joints). Results are in `cws`; `ws` is left with the tree's
 /// poses at the solution, which the RNEA that follows reuses.
@@ -156,12 +177,7 @@ pub fn solve<S: Scalar>(
     } else {
         match guess {
             Guess::Exact(q0) | Guess::Passive(q0) => {
-                for (v, x) in cws.q.iter_mut().zip(q0) {
-                    *v = S::from_f64(*x);
-                }
-                for (k, &j) in c.actuated.iter().enumerate() {
-                    cws.q[j - 1] = qa[k];
-                }
+                start_at(&c.actuated, q0, qa, &mut cws.q);
                 // From a converged value, one Newton step makes the tangent exact:
                 // x' = −J⁺ ∂r/∂p up to the (rounding-level) residual.
                 let polish = if matches!(guess, Guess::Exact(_)) {
@@ -178,17 +194,9 @@ pub fn solve<S: Scalar>(
                 }
             }
             Guess::Solved(q0) => {
-                for (v, x) in cws.q.iter_mut().zip(q0) {
-                    *v = S::from_f64(*x);
-                }
-                for (k, &j) in c.actuated.iter().enumerate() {
-                    cws.q[j - 1] = qa[k];
-                }
+                start_at(&c.actuated, q0, qa, &mut cws.q);
                 set_coupled(&c.coupled, independent, &mut cws.q);
-                jacobian(model, cws, ws, independent);
-                cws.residual = (0..cws.r.nrows())
-                    .map(|i| cws.r[(i, 0)].re().abs())
-                    .fold(0.0, f64::max);
+                cws.residual = jacobian(model, cws, ws, independent);
                 cws.iterations = 0;
             }
             Guess::Stream if cws.has_prev => {
@@ -235,13 +243,7 @@ pub fn solve<S: Scalar>(
             cws.qdd[cp.joint - 1] += a;
         }
     }
-    for (p, v) in cws.prev_q.iter_mut().zip(&cws.q) {
-        *p = v.re();
-    }
-    for (p, v) in cws.prev_x.iter_mut().zip(cws.x_pa.iter()) {
-        *p = v.re();
-    }
-    cws.has_prev = true;
+    remember(cws);
     Ok(())
 }
 
@@ -315,10 +317,7 @@ fn newton<S: Scalar>(
     let mut extra = 0;
     for iter in 0..MAX_ITER {
         set_coupled(&model.closure.coupled, independent, &mut cws.q);
-        jacobian(model, cws, ws, independent);
-        res = (0..cws.r.nrows())
-            .map(|i| cws.r[(i, 0)].re().abs())
-            .fold(0.0, f64::max);
+        res = jacobian(model, cws, ws, independent);
         if !res.is_finite() {
             break;
         }
@@ -378,16 +377,16 @@ fn closed_tangent<S: Scalar>(cws: &ClosureWorkspace<S>) -> Result<(), ClosureErr
 }
 
 /// Residual `cws.r` and the reduced Jacobians `cws.jp` (passive) and `cws.ja` (actuated), with
-/// coupled joints substituted, at `cws.q`.
+/// coupled joints substituted, at `cws.q`; returns the residual's largest entry.
 fn jacobian<S: Scalar>(
     model: &Model<S>,
     cws: &mut ClosureWorkspace<S>,
     ws: &mut Workspace<S>,
     independent: &[usize],
-) {
+) -> f64 {
     let c = &model.closure;
     let n = model.n();
-    residual(model, cws, ws);
+    let res = residual(model, cws, ws);
     for i in 1..=n {
         cws.axis_w[i] = world_axis(model, &ws.x_world[i], i);
     }
@@ -434,6 +433,7 @@ fn jacobian<S: Scalar>(
             }
         }
     }
+    res
 }
 
 /// The loops' residual `cws.r` at `cws.q` (poses into `ws`); returns its largest entry.
@@ -498,13 +498,7 @@ fn affine_sample<S: Scalar>(
             cws.x_pa[(k, l)] = cws.w[(j - 1, l)];
         }
     }
-    for (p, v) in cws.prev_q.iter_mut().zip(&cws.q) {
-        *p = v.re();
-    }
-    for (p, v) in cws.prev_x.iter_mut().zip(cws.x_pa.iter()) {
-        *p = v.re();
-    }
-    cws.has_prev = true;
+    remember(cws);
     true
 }
 

@@ -78,11 +78,7 @@ pub fn rnea_derivatives<S: Scalar>(
 ) {
     let n = model.n();
     let two = S::from_f64(2.0);
-    ws.v[0] = Motion::zero();
-    ws.a[0] = Motion {
-        w: V3::zeros(),
-        v: -g,
-    };
+    ws.set_base_motion(g);
     for i in 1..=n {
         let f = model.father[i];
         ws.x_world[i] = model.world_pose(&ws.x_world[f], i, q[i - 1]);

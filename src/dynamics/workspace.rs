@@ -44,6 +44,15 @@ impl<S: Scalar> Workspace<S> {
             h: vec![Force::zero(); k],
         }
     }
+
+    /// The base at rest, with gravity `g` entering as an upward acceleration of it.
+    pub(crate) fn set_base_motion(&mut self, g: &V3<S>) {
+        self.v[0] = Motion::zero();
+        self.a[0] = Motion {
+            w: V3::zeros(),
+            v: -g,
+        };
+    }
 }
 
 /// Motion subspace of joint `i` in its link's frame, times `qd`.
@@ -92,11 +101,7 @@ pub fn motion_at_poses<S: Scalar>(
     qdd: &[S],
     g: &V3<S>,
 ) {
-    ws.v[0] = Motion::zero();
-    ws.a[0] = Motion {
-        w: V3::zeros(),
-        v: -g,
-    };
+    ws.set_base_motion(g);
     for i in 1..=model.n() {
         let f = model.father[i];
         let x = &ws.x_up[i];

@@ -198,32 +198,18 @@ impl<S: Scalar> Model<S> {
     }
 
     /// Pose of link `i` in the base frame at joint position `q`, its father's pose being `xf`:
-    /// `xf ∘ joint_transform(i, q)`, one 3 × 3 product cheaper when the joint frame is not
-    /// rotated in its father's.
+    /// `xf ∘ joint_transform(i, q)`, one 3 × 3 product cheaper for a revolute joint whose frame
+    /// is not rotated in its father's.
     #[inline(always)]
     pub fn world_pose(&self, xf: &Transform<S>, i: usize, q: S) -> Transform<S> {
         let x = &self.x_tree[i];
-        let turned = |r: &M3<S>| {
-            if self.tree_rot_identity[i] {
-                *r
-            } else {
-                r * x.rot
+        if self.tree_rot_identity[i] && self.kind[i] == JointType::Revolute {
+            Transform {
+                rot: rotate_about(&xf.rot, &self.axis[i], self.axis_kind[i], q),
+                pos: xf.pos + xf.rot * x.pos,
             }
-        };
-        let pos = xf.pos + xf.rot * x.pos;
-        match self.kind[i] {
-            JointType::Revolute => Transform {
-                rot: rotate_about(&turned(&xf.rot), &self.axis[i], self.axis_kind[i], q),
-                pos,
-            },
-            JointType::Prismatic => {
-                let rot = turned(&xf.rot);
-                Transform {
-                    pos: pos + rot * (self.axis[i] * q),
-                    rot,
-                }
-            }
-            JointType::Fixed => xf.compose(x),
+        } else {
+            xf.compose(&self.joint_transform(i, q))
         }
     }
 
