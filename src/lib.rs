@@ -28,3 +28,4 @@ pub mod scalar;
 pub mod sensitivity;
 pub mod simulation;
 pub mod spatial;
+pub mod trig;

@@ -41,6 +41,8 @@ pub trait Scalar:
     fn tangent(self) -> f64;
     fn sin(self) -> Self;
     fn cos(self) -> Self;
+    /// `(sin, cos)`, sharing one argument reduction ([`crate::trig`]).
+    fn sin_cos(self) -> (Self, Self);
     fn sqrt(self) -> Self;
     fn abs(self) -> Self {
         if self.re() < 0.0 { -self } else { self }
@@ -65,6 +67,10 @@ impl Scalar for f64 {
     }
     fn cos(self) -> Self {
         f64::cos(self)
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        crate::trig::sin_cos(self)
     }
     fn sqrt(self) -> Self {
         f64::sqrt(self)
@@ -102,6 +108,11 @@ impl Scalar for Dual {
     }
     fn cos(self) -> Self {
         Dual::new(self.re.cos(), -self.eps * self.re.sin())
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = crate::trig::sin_cos(self.re);
+        (Dual::new(s, self.eps * c), Dual::new(c, -self.eps * s))
     }
     fn sqrt(self) -> Self {
         let s = self.re.sqrt();

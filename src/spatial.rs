@@ -106,6 +106,41 @@ impl<S: Scalar> Force<S> {
             f: self.f - o.f,
         }
     }
+    /// [`Inertia::rotated_principal`]'s rotation applied to both parts.
+    #[inline(always)]
+    pub fn rotated_principal(&self, a: usize, b: usize, c: S, s: S) -> Force<S> {
+        let _ = b;
+        match a {
+            1 => self.rotated_about::<1, 2>(c, s),
+            2 => self.rotated_about::<2, 0>(c, s),
+            _ => self.rotated_about::<0, 1>(c, s),
+        }
+    }
+
+    #[inline(always)]
+    fn rotated_about<const A: usize, const B: usize>(&self, c: S, s: S) -> Force<S> {
+        let (a, b) = (A, B);
+        let turn = |v: &V3<S>| {
+            let mut out = *v;
+            out[a] = v[a] * c - v[b] * s;
+            out[b] = v[a] * s + v[b] * c;
+            out
+        };
+        Force {
+            n: turn(&self.n),
+            f: turn(&self.f),
+        }
+    }
+
+    /// The same force about a point that sees the current origin at `p` (same axes).
+    #[inline(always)]
+    pub fn translated(&self, p: &V3<S>) -> Force<S> {
+        Force {
+            n: self.n + p.cross(&self.f),
+            f: self.f,
+        }
+    }
+
     /// The power pairing ⟨m, f⟩ (a joint torque is ⟨S, f⟩).
     #[inline]
     pub fn dot(&self, m: &Motion<S>) -> S {
@@ -231,18 +266,76 @@ impl<S: Scalar> Inertia<S> {
     /// This inertia (given in a child frame) expressed in the parent frame of `x`.
     #[inline(always)]
     pub fn to_parent(&self, x: &Transform<S>) -> Inertia<S> {
-        // Ī' = R Ī Rᵀ + m(|p|²1 − ppᵀ) + 2(p·h')1 − p h'ᵀ − h' pᵀ with h' = R h; the shift's
-        // entry (r, c) is k δ_rc − p_r g_c − h'_r p_c with g = m p + h', k = m|p|² + 2 p·h'.
-        // Only the six distinct entries of the symmetric result are computed.
-        let (r, p, m) = (&x.rot, &x.pos, self.m);
-        let h = r * self.h;
+        self.rotated(&x.rot).translated(&x.pos)
+    }
+
+    /// The same body about the same point, in axes turned by `r` (R Ī Rᵀ, R h): only the six
+    /// distinct entries of the symmetric result are computed.
+    #[inline(always)]
+    pub fn rotated(&self, r: &M3<S>) -> Inertia<S> {
         let ri = r * self.i;
-        let g = p * m + h;
-        let k = (p.dot(p) * m) + p.dot(&h) * S::from_f64(2.0);
         let e = |a: usize, b: usize| {
-            let rot = ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)];
+            ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)]
+        };
+        let (xx, xy, xz, yy, yz, zz) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
+        Inertia {
+            m: self.m,
+            h: r * self.h,
+            i: M3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz),
+        }
+    }
+
+    /// [`Inertia::rotated`] for a rotation about principal axis k = 3 − a − b by the angle of
+    /// cosine `c` and sine `s` (axes `a`, `b` as in [`AxisKind`]): the (a, b) block turns by the
+    /// double angle, the (a|b, k) entries by the angle, and the k k entry stays.
+    #[inline(always)]
+    pub fn rotated_principal(&self, a: usize, b: usize, c: S, s: S) -> Inertia<S> {
+        // Constant indices: the turn compiles to straight-line code without bounds checks.
+        let _ = b;
+        match a {
+            1 => self.rotated_about::<1, 2, 0>(c, s),
+            2 => self.rotated_about::<2, 0, 1>(c, s),
+            _ => self.rotated_about::<0, 1, 2>(c, s),
+        }
+    }
+
+    #[inline(always)]
+    fn rotated_about<const A: usize, const B: usize, const K: usize>(&self, c: S, s: S) -> Self {
+        let (a, b, k) = (A, B, K);
+        let i = &self.i;
+        let (c2, s2) = (c * c - s * s, (c * s) * 2.0);
+        let mean = (i[(a, a)] + i[(b, b)]) * 0.5;
+        let half = (i[(a, a)] - i[(b, b)]) * 0.5;
+        let iab = i[(a, b)];
+        let turn = half * c2 - iab * s2;
+        let mut out = *self;
+        out.i[(a, a)] = mean + turn;
+        out.i[(b, b)] = mean - turn;
+        let ab = half * s2 + iab * c2;
+        out.i[(a, b)] = ab;
+        out.i[(b, a)] = ab;
+        let (ak, bk) = (i[(a, k)], i[(b, k)]);
+        let (ak, bk) = (ak * c - bk * s, ak * s + bk * c);
+        out.i[(a, k)] = ak;
+        out.i[(k, a)] = ak;
+        out.i[(b, k)] = bk;
+        out.i[(k, b)] = bk;
+        let (ha, hb) = (self.h[a], self.h[b]);
+        out.h[a] = ha * c - hb * s;
+        out.h[b] = ha * s + hb * c;
+        out
+    }
+
+    /// The same body about a new origin from which the current one is at `p` (same axes). Ī' = Ī + m(|p|²1 − ppᵀ) + 2(p·h)1 − p hᵀ − h pᵀ:
+    /// entry (r, c) adds k δ_rc − p_r g_c − h_r p_c with g = m p + h, k = m|p|² + 2 p·h.
+    #[inline(always)]
+    pub fn translated(&self, p: &V3<S>) -> Inertia<S> {
+        let (h, m) = (&self.h, self.m);
+        let g = p * m + h;
+        let k = (p.dot(p) * m) + p.dot(h) * 2.0;
+        let e = |a: usize, b: usize| {
             let shift = -(p[a] * g[b]) - h[a] * p[b];
-            if a == b { rot + shift + k } else { rot + shift }
+            self.i[(a, b)] + if a == b { shift + k } else { shift }
         };
         let (xx, xy, xz, yy, yz, zz) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
         Inertia {
@@ -307,7 +400,13 @@ pub fn skew<S: Scalar>(a: &V3<S>) -> M3<S> {
 /// Rotation by angle `q` about the unit vector `axis` (Rodrigues: c·1 + s·[a×] + (1 − c)·aaᵀ).
 #[inline]
 pub fn axis_angle<S: Scalar>(axis: &V3<S>, q: S) -> M3<S> {
-    let (s, c) = (q.sin(), q.cos());
+    let (s, c) = q.sin_cos();
+    rodrigues(axis, s, c)
+}
+
+/// [`axis_angle`] from the angle's sine and cosine.
+#[inline]
+pub fn rodrigues<S: Scalar>(axis: &V3<S>, s: S, c: S) -> M3<S> {
     M3::identity() * c + skew(axis) * s + axis * axis.transpose() * (S::one() - c)
 }
 
@@ -342,16 +441,73 @@ pub fn rotate_about<S: Scalar>(r: &M3<S>, axis: &V3<S>, kind: AxisKind, q: S) ->
     match kind {
         AxisKind::General => r * axis_angle(axis, q),
         AxisKind::Principal { a, b, negative } => {
-            let (s, c) = (q.sin(), q.cos());
-            let s = if negative { -s } else { s };
-            let mut out = *r;
-            for row in 0..3 {
-                let (ra, rb) = (r[(row, a)], r[(row, b)]);
-                out[(row, a)] = ra * c + rb * s;
-                out[(row, b)] = rb * c - ra * s;
-            }
-            out
+            let (s, c) = q.sin_cos();
+            turn_columns(r, a, b, c, if negative { -s } else { s })
         }
+    }
+}
+
+/// `r · R` for R the rotation about principal axis k = 3 − a − b of cosine `c`, sine `s`.
+#[inline(always)]
+pub fn turn_columns<S: Scalar>(r: &M3<S>, a: usize, b: usize, c: S, s: S) -> M3<S> {
+    let _ = b;
+    match a {
+        1 => turn_columns_of::<S, 1, 2>(r, c, s),
+        2 => turn_columns_of::<S, 2, 0>(r, c, s),
+        _ => turn_columns_of::<S, 0, 1>(r, c, s),
+    }
+}
+
+#[inline(always)]
+fn turn_columns_of<S: Scalar, const A: usize, const B: usize>(r: &M3<S>, c: S, s: S) -> M3<S> {
+    let (a, b) = (A, B);
+    let mut out = *r;
+    for row in 0..3 {
+        let (ra, rb) = (r[(row, a)], r[(row, b)]);
+        out[(row, a)] = ra * c + rb * s;
+        out[(row, b)] = rb * c - ra * s;
+    }
+    out
+}
+
+/// A constant rotation (a joint's origin rpy) classified once: URDF origins are nearly always
+/// unrotated or turned about one principal axis (rpy with one non-zero angle).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FixedRot<S: Scalar> {
+    Identity,
+    /// About principal axis k = 3 − a − b (a = k+1, b = k+2 mod 3) by the angle of cosine `c`
+    /// and sine `s`.
+    Principal {
+        a: usize,
+        b: usize,
+        c: S,
+        s: S,
+    },
+    General,
+}
+
+impl<S: Scalar> FixedRot<S> {
+    /// The form of `r`, judged on values and tangents alike: a tangent (a seeded rpy angle)
+    /// makes an exact zero or one variable, so it keeps only the forms it does not break.
+    pub fn of(r: &M3<S>) -> FixedRot<S> {
+        let exact = |x: S, v: f64| x.re() == v && x.tangent() == 0.0;
+        let same = |x: S, y: S| x.re() == y.re() && x.tangent() == y.tangent();
+        for k in 0..3 {
+            let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+            let fixed_k = exact(r[(k, k)], 1.0)
+                && [(k, a), (k, b), (a, k), (b, k)]
+                    .iter()
+                    .all(|&e| exact(r[e], 0.0));
+            if fixed_k && same(r[(a, a)], r[(b, b)]) && same(r[(a, b)], -r[(b, a)]) {
+                let (c, s) = (r[(a, a)], r[(b, a)]);
+                return if exact(c, 1.0) && exact(s, 0.0) {
+                    FixedRot::Identity
+                } else {
+                    FixedRot::Principal { a, b, c, s }
+                };
+            }
+        }
+        FixedRot::General
     }
 }
 

@@ -1,15 +1,18 @@
-//! The tree algorithms against independent references on loopdyn's robots: the closed-form
+//! The tree algorithms against independent references on loopdyn's robots and on
+//! tests/mixed_joints.urdf (every joint form `src/model/joint.rs` treats apart): the closed-form
 //! RNEA derivatives against forward-mode dual numbers pushed through the RNEA (exact, a
-//! different algorithm), their D against the CRBA and their τ against the RNEA. Real robots
-//! (UR5, Panda, Talos, ...) are compared with Pinocchio in tests/test_pinocchio.py.
+//! different algorithm), their D (base frame) against the CRBA (link frames) and their τ against
+//! the RNEA; the CRBA's columns against RNEA with one unit acceleration. Real robots (UR5,
+//! Panda, Talos, ...) are compared with Pinocchio in tests/test_pinocchio.py.
 
 mod common;
 
 use common::{Rng, description};
 use loopdyn::dynamics::{RneaDerivatives, Workspace, crba, rnea, rnea_derivatives};
-use loopdyn::model::{DEFAULT_GRAVITY, Model};
+use loopdyn::model::{DEFAULT_GRAVITY, Description, Model};
 use loopdyn::scalar::Dual;
 use nalgebra::DMatrix;
+use nalgebra::Vector3;
 
 fn close(got: f64, want: f64, what: &str) {
     assert!(
@@ -18,15 +21,52 @@ fn close(got: f64, want: f64, what: &str) {
     );
 }
 
+const ROBOTS: [&str; 5] = [
+    "two_link.urdf",
+    "five_link.urdf",
+    "four_bar.urdf",
+    "palletizer.urdf",
+    "mixed_joints.urdf",
+];
+
+fn load(name: &str) -> Description {
+    if name == "mixed_joints.urdf" {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mixed_joints.urdf");
+        Description::from_file(&path).unwrap()
+    } else {
+        description(name)
+    }
+}
+
+#[test]
+fn crba_columns_are_rnea_of_unit_accelerations() {
+    for name in ROBOTS {
+        let m = Model::new(&load(name)).unwrap();
+        let n = m.n();
+        let mut ws = Workspace::new(&m);
+        let mut rng = Rng::new(5);
+        let (zero, no_gravity) = (vec![0.0; n], Vector3::zeros());
+        for _ in 0..4 {
+            let q = rng.vec(n, -3.0, 3.0);
+            let mut dm = DMatrix::zeros(n, n);
+            crba(&m, &mut ws, &q, &mut dm);
+            let mut col = vec![0.0; n];
+            for j in 0..n {
+                let mut e = zero.clone();
+                e[j] = 1.0;
+                rnea(&m, &mut ws, &q, &zero, &e, &no_gravity, &mut col);
+                for i in 0..n {
+                    close(dm[(i, j)], col[i], &format!("{name}: D[{i},{j}]"));
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn rnea_derivatives_match_dual_numbers_and_crba() {
-    for name in [
-        "two_link.urdf",
-        "five_link.urdf",
-        "four_bar.urdf",
-        "palletizer.urdf",
-    ] {
-        let d = description(name);
+    for name in ROBOTS {
+        let d = load(name);
         let m = Model::new(&d).unwrap();
         let md: Model<Dual> = Model::build(&d, DEFAULT_GRAVITY, None).unwrap();
         let n = m.n();

@@ -24,6 +24,7 @@ ROBOTS = {
     "palletizer_tree": REPO / "urdf" / "palletizer.urdf",
     "five_link_tree": REPO / "urdf" / "five_link.urdf",
     "four_bar_tree": REPO / "urdf" / "four_bar.urdf",
+    "mixed_joints": REPO / "tests" / "mixed_joints.urdf",
 }
 
 # loopdyn's per-link order [m, hx, hy, hz, ixx, ixy, ixz, iyy, iyz, izz] from Pinocchio's

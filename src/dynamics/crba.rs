@@ -1,10 +1,12 @@
-//! Composite-rigid-body algorithm: the joint-space inertia matrix D(q) of eq. 2, in base
-//! coordinates (as Pinocchio does): composites are then plain sums of ten numbers, and each
-//! entry D_ij = s_j · I^C_i s_i is one 6-D dot product with no transform along the way.
+//! Composite-rigid-body algorithm: the joint-space inertia matrix D(q) of eq. 2, in link
+//! coordinates (Featherstone's `CRBA.m`): going from the leaves to the base, link i's composite
+//! inertia crosses joint i to its father, and column i's momentum I^C_i s_i climbs the ancestors
+//! giving D_ij at each, every crossing in the cheap form of `joint.rs` (a principal axis turns
+//! two coordinates; no pose in base coordinates is needed).
 
 use nalgebra::DMatrix;
 
-use super::workspace::{Workspace, world_axis};
+use super::workspace::Workspace;
 use crate::model::Model;
 use crate::scalar::Scalar;
 
@@ -13,23 +15,24 @@ use crate::scalar::Scalar;
 pub fn crba<S: Scalar>(model: &Model<S>, ws: &mut Workspace<S>, q: &[S], d: &mut DMatrix<S>) {
     let n = model.n();
     for i in 1..=n {
-        let x = model.world_pose(&ws.x_world[model.father[i]], i, q[i - 1]);
-        ws.s_world[i] = world_axis(model, &x, i);
-        ws.ic[i] = model.inertia[i].to_parent(&x);
-        ws.x_world[i] = x;
+        ws.sin_cos[i] = model.joint_sin_cos(i, q[i - 1]);
+        ws.ic[i] = model.inertia[i];
     }
     for i in (1..=n).rev() {
-        let force = ws.ic[i].mul_motion(&ws.s_world[i]);
+        let mut momentum = model.joint_momentum(i, &ws.ic[i]);
+        d[(i - 1, i - 1)] = model.joint_power(i, &momentum);
         let mut j = i;
-        while j > 0 {
-            let dij = force.dot(&ws.s_world[j]);
+        while model.father[j] > 0 {
+            momentum = model.force_to_father(j, q[j - 1], ws.sin_cos[j], &momentum);
+            j = model.father[j];
+            let dij = model.joint_power(j, &momentum);
             d[(i - 1, j - 1)] = dij;
             d[(j - 1, i - 1)] = dij;
-            j = model.father[j];
         }
         let f = model.father[i];
         if f > 0 {
-            ws.ic[f] = ws.ic[f].add(&ws.ic[i]);
+            let carried = model.inertia_to_father(i, q[i - 1], ws.sin_cos[i], &ws.ic[i]);
+            ws.ic[f] = ws.ic[f].add(&carried);
         }
     }
 }

@@ -81,7 +81,12 @@ pub fn rnea_derivatives<S: Scalar>(
     ws.set_base_motion(g);
     for i in 1..=n {
         let f = model.father[i];
-        ws.x_world[i] = model.world_pose(&ws.x_world[f], i, q[i - 1]);
+        ws.x_world[i] = model.world_pose(
+            &ws.x_world[f],
+            i,
+            q[i - 1],
+            model.joint_sin_cos(i, q[i - 1]),
+        );
         let s = world_axis(model, &ws.x_world[i], i);
         let (vf, af) = (ws.v[f], ws.a[f]);
         let sd = vf.cross_motion(&s);

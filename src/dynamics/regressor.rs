@@ -8,7 +8,7 @@
 
 use nalgebra::DMatrix;
 
-use super::workspace::{Workspace, forward_motion, joint_motion, world_axis};
+use super::workspace::{Workspace, forward_motion, world_axis};
 use crate::model::Model;
 use crate::scalar::Scalar;
 use crate::spatial::{Force, Inertia, M3, Motion, N_INERTIAL, V3, skew};
@@ -38,18 +38,36 @@ fn body_forces<S: Scalar>(v: &Motion<S>, a: &Motion<S>) -> [Force<S>; N_INERTIAL
     }
     // Rotational inertia, symmetric basis E_rs (xx, xy, xz, yy, yz, zz): n = E α + ω × (E ω)
     // = α_s e_r + α_r e_s + ω_s (ω × e_r) + ω_r (ω × e_s), with ω × e_r column r of [ω×].
-    let wx = skew(&w);
-    let pairs = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
-    for (idx, &(r, s)) in pairs.iter().enumerate() {
-        let mut n = wx.column(r) * w[s];
-        n[r] += aw[s];
-        if r != s {
-            n += wx.column(s) * w[r];
-            n[s] += aw[r];
-        }
-        out[4 + idx] = Force { n, f: z };
-    }
+    let wx = [
+        V3::new(S::zero(), w.z, -w.y),
+        V3::new(-w.z, S::zero(), w.x),
+        V3::new(w.y, -w.x, S::zero()),
+    ];
+    let e = |n: V3<S>| Force { n, f: z };
+    out[4] = e(inertia_column::<S, 0, 0>(&w, &aw, &wx));
+    out[5] = e(inertia_column::<S, 0, 1>(&w, &aw, &wx));
+    out[6] = e(inertia_column::<S, 0, 2>(&w, &aw, &wx));
+    out[7] = e(inertia_column::<S, 1, 1>(&w, &aw, &wx));
+    out[8] = e(inertia_column::<S, 1, 2>(&w, &aw, &wx));
+    out[9] = e(inertia_column::<S, 2, 2>(&w, &aw, &wx));
     out
+}
+
+/// The moment column of the symmetric basis element E_RC, `wx` holding ω × e_r (constant
+/// indices, so that it compiles to straight-line code).
+#[inline(always)]
+fn inertia_column<S: Scalar, const R: usize, const C: usize>(
+    w: &V3<S>,
+    aw: &V3<S>,
+    wx: &[V3<S>; 3],
+) -> V3<S> {
+    let mut n = wx[R] * w[C];
+    n[R] += aw[C];
+    if R != C {
+        n += wx[C] * w[R];
+        n[C] += aw[R];
+    }
+    n
 }
 
 /// Fills `y` (n × 10n; columns `10(i−1)..10i` belong to link `i`). Entries of links that are
@@ -75,7 +93,7 @@ pub fn regressor<S: Scalar>(
         loop {
             // Joint j's axis in link i's frame (its own, exactly, for j = i).
             let s = if j == i {
-                joint_motion(model, i, S::one())
+                model.joint_motion(i, S::one())
             } else {
                 ws.x_world[i].motion_to_child(&ws.s_world[j])
             };

@@ -2,7 +2,7 @@
 //! for velocities and accelerations, one pass in for forces. Gravity enters as an upward
 //! acceleration of the base.
 
-use super::workspace::{Workspace, forward_kinematics, joint_motion, motion_at_poses};
+use super::workspace::{Workspace, forward_kinematics, motion_at_poses};
 use crate::model::Model;
 use crate::scalar::Scalar;
 use crate::spatial::V3;
@@ -39,7 +39,7 @@ pub fn rnea_at_poses<S: Scalar>(
             .add(&ws.v[i].cross_force(&inertia.mul_motion(&ws.v[i])));
     }
     for i in (1..=n).rev() {
-        tau[i - 1] = ws.f[i].dot(&joint_motion(model, i, S::one()));
+        tau[i - 1] = ws.f[i].dot(&model.joint_motion(i, S::one()));
         let f = model.father[i];
         if f > 0 {
             let fp = ws.x_up[i].force_to_parent(&ws.f[i]);

@@ -15,6 +15,9 @@ pub struct Workspace<S: Scalar = f64> {
     pub f: Vec<Force<S>>,
     /// Composite inertias (CRBA).
     pub ic: Vec<Inertia<S>>,
+    /// (sin q_i, cos q_i) of revolute joints (CRBA).
+    pub sin_cos: Vec<(S, S)>,
+
     /// Joint `i`'s unit motion in base coordinates (regressor, CRBA, derivatives).
     pub s_world: Vec<Motion<S>>,
     /// Base-frame terms of the RNEA derivatives (see `derivatives.rs`): ṡ_i, u_i, w_i, and the
@@ -36,6 +39,8 @@ impl<S: Scalar> Workspace<S> {
             a: vec![Motion::zero(); k],
             f: vec![Force::zero(); k],
             ic: vec![Inertia::zero(); k],
+            sin_cos: vec![(S::zero(), S::one()); k],
+
             s_world: vec![Motion::zero(); k],
             s_dot: vec![Motion::zero(); k],
             u: vec![Motion::zero(); k],
@@ -52,22 +57,6 @@ impl<S: Scalar> Workspace<S> {
             w: V3::zeros(),
             v: -g,
         };
-    }
-}
-
-/// Motion subspace of joint `i` in its link's frame, times `qd`.
-#[inline]
-pub(crate) fn joint_motion<S: Scalar>(model: &Model<S>, i: usize, qd: S) -> Motion<S> {
-    let s = model.axis[i] * qd;
-    match model.kind[i] {
-        JointType::Prismatic => Motion {
-            w: V3::zeros(),
-            v: s,
-        },
-        _ => Motion {
-            w: s,
-            v: V3::zeros(),
-        },
     }
 }
 
@@ -105,11 +94,11 @@ pub fn motion_at_poses<S: Scalar>(
     for i in 1..=model.n() {
         let f = model.father[i];
         let x = &ws.x_up[i];
-        let vj = joint_motion(model, i, qd[i - 1]);
+        let vj = model.joint_motion(i, qd[i - 1]);
         ws.v[i] = x.motion_to_child(&ws.v[f]).add(&vj);
         ws.a[i] = x
             .motion_to_child(&ws.a[f])
-            .add(&joint_motion(model, i, qdd[i - 1]))
+            .add(&model.joint_motion(i, qdd[i - 1]))
             .add(&ws.v[i].cross_motion(&vj));
     }
 }

@@ -1,6 +1,7 @@
 //! What the robot is: built once from a [`Description`], then constant (Pinocchio's `Model`).
 
 pub mod annotation;
+mod joint;
 pub mod parameters;
 pub mod topology;
 pub mod urdf;
@@ -9,7 +10,7 @@ use std::fmt;
 
 use crate::closure::ClosureModel;
 use crate::scalar::Scalar;
-use crate::spatial::{AxisKind, Inertia, M3, Transform, V3, lift3, rotate_about, rpy};
+use crate::spatial::{AxisKind, FixedRot, Inertia, M3, Transform, V3, lift3, rpy};
 pub use parameters::ParamId;
 pub use topology::Topology;
 pub use urdf::{Description, JointType};
@@ -59,9 +60,8 @@ pub struct Model<S: Scalar = f64> {
     pub axis_kind: Vec<AxisKind>,
     /// Pose of joint `i`'s frame in link `father[i]`'s frame at q = 0.
     pub x_tree: Vec<Transform<S>>,
-    /// Whether `x_tree[i]`'s rotation is exactly the identity (no tangent either): most URDF
-    /// joints have rpy = 0, and [`Model::world_pose`] then skips a 3 × 3 product.
-    pub tree_rot_identity: Vec<bool>,
+    /// The form of `x_tree[i]`'s rotation, for the shortcuts of `joint.rs`.
+    pub tree_rot: Vec<FixedRot<S>>,
     /// Inertia of link `i` with everything fixed to it folded in, in its own frame.
     pub inertia: Vec<Inertia<S>>,
     /// For every URDF link: the numbered link it rides on and its pose in that link's frame.
@@ -160,17 +160,7 @@ impl<S: Scalar> Model<S> {
             kind,
             axis,
             axis_kind,
-            tree_rot_identity: x_tree
-                .iter()
-                .map(|x| {
-                    (0..3).all(|r| {
-                        (0..3).all(|c| {
-                            let e = x.rot[(r, c)];
-                            e.re() == if r == c { 1.0 } else { 0.0 } && e.tangent() == 0.0
-                        })
-                    })
-                })
-                .collect(),
+            tree_rot: x_tree.iter().map(|x| FixedRot::of(&x.rot)).collect(),
             x_tree,
             inertia,
             link_frame,
@@ -178,39 +168,6 @@ impl<S: Scalar> Model<S> {
             joint_names,
             closure,
         })
-    }
-
-    /// Pose of link `i`'s frame in its father's frame at joint position `q`.
-    #[inline(always)]
-    pub fn joint_transform(&self, i: usize, q: S) -> Transform<S> {
-        let x = &self.x_tree[i];
-        match self.kind[i] {
-            JointType::Revolute => Transform {
-                rot: rotate_about(&x.rot, &self.axis[i], self.axis_kind[i], q),
-                pos: x.pos,
-            },
-            JointType::Prismatic => Transform {
-                rot: x.rot,
-                pos: x.pos + x.rot * (self.axis[i] * q),
-            },
-            JointType::Fixed => *x,
-        }
-    }
-
-    /// Pose of link `i` in the base frame at joint position `q`, its father's pose being `xf`:
-    /// `xf ∘ joint_transform(i, q)`, one 3 × 3 product cheaper for a revolute joint whose frame
-    /// is not rotated in its father's.
-    #[inline(always)]
-    pub fn world_pose(&self, xf: &Transform<S>, i: usize, q: S) -> Transform<S> {
-        let x = &self.x_tree[i];
-        if self.tree_rot_identity[i] && self.kind[i] == JointType::Revolute {
-            Transform {
-                rot: rotate_about(&xf.rot, &self.axis[i], self.axis_kind[i], q),
-                pos: xf.pos + xf.rot * x.pos,
-            }
-        } else {
-            xf.compose(&self.joint_transform(i, q))
-        }
     }
 
     /// Names of the actuated joints, in URDF order (the order of τ_c everywhere).
