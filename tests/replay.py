@@ -92,7 +92,11 @@ def main():
 
     rclpy.init()
     node = rclpy.create_node("loopdyn_replay")
-    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+    # The recorder must keep everything the node sends: at 1 kHz the node's eight or so output
+    # topics outpace one Python executor (a few thousand callbacks/s), so the backlog sits in
+    # the reader caches until playback ends; a cache smaller than a topic's whole stream drops
+    # its oldest samples on a loaded machine (seen: 3 of 1999 with depth 1000).
+    qos = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
     pub = node.create_publisher(JointState, a.topic, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     lock = threading.Lock()
     recorded = {}  # topic -> [(receive ns, msg)]
