@@ -80,6 +80,9 @@ for k in mine:
 for k in mine:
     if k[1] == "tau_c_mass_eta":
         base = min(wheel[(k[0], "rnea")], native[(k[0], "rnea")])
-        print(f"closed chain {k[0]}: tau_c + eta(all masses) {mine[k]:.0f} ns = {mine[k] / base:.2f} x Pinocchio's tree RNEA ({base:.0f} ns; target <= 1.5)")
+        # Every robot with passive joints (loops, or mimic joints as in Panda's and Talos's
+        # grippers) gets this line; the target is the five-link robot's.
+        target = "; target <= 1.5" if k[0] == "five_link" else ""
+        print(f"constrained {k[0]}: tau_c + eta(all masses) {mine[k]:.0f} ns = {mine[k] / base:.2f} x Pinocchio's tree RNEA ({base:.0f} ns{target})")
 print(f"worst ratio {worst[0]:.2f} ({worst[1][0]}, {worst[1][1]})")
 PY

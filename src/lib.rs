@@ -28,4 +28,3 @@ pub mod scalar;
 pub mod sensitivity;
 pub mod simulation;
 pub mod spatial;
-pub mod trig;

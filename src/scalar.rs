@@ -41,7 +41,7 @@ pub trait Scalar:
     fn tangent(self) -> f64;
     fn sin(self) -> Self;
     fn cos(self) -> Self;
-    /// `(sin, cos)`, sharing one argument reduction ([`crate::trig`]).
+    /// `(sin, cos)`, sharing one argument reduction (glibc's `sincos`).
     fn sin_cos(self) -> (Self, Self);
     fn sqrt(self) -> Self;
     fn abs(self) -> Self {
@@ -70,7 +70,7 @@ impl Scalar for f64 {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        crate::trig::sin_cos(self)
+        f64::sin_cos(self)
     }
     fn sqrt(self) -> Self {
         f64::sqrt(self)
@@ -111,7 +111,7 @@ impl Scalar for Dual {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        let (s, c) = crate::trig::sin_cos(self.re);
+        let (s, c) = self.re.sin_cos();
         (Dual::new(s, self.eps * c), Dual::new(c, -self.eps * s))
     }
     fn sqrt(self) -> Self {
