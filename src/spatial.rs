@@ -554,6 +554,64 @@ mod tests {
         }
     }
 
+    /// FixedRot's forms and the shortcuts they select, against plain 3 × 3 products; a seeded
+    /// angle keeps the principal form only if it turns about that same axis.
+    #[test]
+    fn fixed_rotations_are_classified_and_applied_exactly() {
+        use crate::scalar::Dual;
+        let inertia = Inertia::from_com(
+            1.3,
+            &v3(0.1, -0.2, 0.3),
+            &M3::new(0.05, 0.004, -0.002, 0.004, 0.06, 0.003, -0.002, 0.003, 0.04),
+        );
+        let force = Force {
+            n: v3(0.3, -1.2, 0.7),
+            f: v3(2.0, 0.5, -0.4),
+        };
+        for (angles, principal) in [
+            ([0.0, 0.0, 0.0], None),
+            ([0.7, 0.0, 0.0], Some(0)),
+            ([0.0, -1.1, 0.0], Some(1)),
+            ([0.0, 0.0, std::f64::consts::FRAC_PI_2], Some(2)),
+            ([0.3, -0.4, 0.5], None),
+        ] {
+            let r = rpy(angles[0], angles[1], angles[2]);
+            let form = FixedRot::of(&r);
+            let identity = angles == [0.0; 3];
+            match (form, principal) {
+                (FixedRot::Identity, None) => assert!(identity),
+                (FixedRot::Principal { a, b, c, s }, Some(k)) => {
+                    assert_eq!((a, b), ((k + 1) % 3, (k + 2) % 3));
+                    let want = inertia.rotated(&r);
+                    let got = inertia.rotated_principal(a, b, c, s);
+                    assert!((got.i - want.i).norm() < 1e-15 && (got.h - want.h).norm() < 1e-15);
+                    let got = force.rotated_principal(a, b, c, s);
+                    assert!(
+                        (got.n - r * force.n).norm() < 1e-15
+                            && (got.f - r * force.f).norm() < 1e-15
+                    );
+                    assert!((turn_columns(&r, a, b, c, s) - r * r).norm() < 1e-15);
+                }
+                (FixedRot::General, None) => assert!(!identity),
+                (form, _) => panic!("{angles:?} classified {form:?}"),
+            }
+        }
+        let seeded = |k: usize| {
+            let a = |j: usize| {
+                if j == k {
+                    Dual::seeded(0.0)
+                } else {
+                    Dual::from_f64(0.0)
+                }
+            };
+            FixedRot::of(&rpy(a(0), a(1), a(2)))
+        };
+        assert!(matches!(seeded(0), FixedRot::Principal { a: 1, b: 2, .. }));
+        assert!(matches!(seeded(2), FixedRot::Principal { a: 0, b: 1, .. }));
+        let r = rpy(Dual::from_f64(0.7), Dual::seeded(0.0), Dual::from_f64(0.0));
+        assert_eq!(FixedRot::of(&r), FixedRot::General);
+    }
+
     #[test]
     fn transforms_preserve_power() {
         let x = Transform {
