@@ -10,7 +10,7 @@ mod geometric;
 mod solve;
 
 pub use geometric::LoopModel;
-pub use solve::{ClosureWorkspace, Guess, check_mobility, closed_chain_torques, project, solve};
+pub use solve::{ClosureWorkspace, Guess, check_mobility, closed_chain_torques, solve};
 
 use std::collections::HashMap;
 use std::fmt;

@@ -46,6 +46,14 @@ pub struct ClosureWorkspace<S: Scalar = f64> {
     pub qdd: Vec<S>,
     /// W = ∂q/∂q_a (n × n_a), the paper's eq. 6.
     pub w: DMatrix<S>,
+    /// W's nonzeros row by row, gathered wherever W is set: (actuated index, value). An
+    /// actuated, mimic or parallelogram joint's row has one or two, so W q̇_a, Wᵀτ and every
+    /// inertial η cost that rather than n × n_a. Capacity n × n_a from the start.
+    w_row_start: Vec<usize>,
+    w_rows: Vec<(usize, S)>,
+    /// Whether `w` (with its rows and ∂q_p/∂q_a) holds a constant W — explicit couplings
+    /// only, or an affine closure — that later samples keep without rebuilding it.
+    w_fixed: bool,
     /// ‖closure residual‖∞ at the solution (m or rad).
     pub residual: f64,
     pub iterations: usize,
@@ -80,6 +88,9 @@ impl<S: Scalar> ClosureWorkspace<S> {
             qd: vec![S::zero(); n],
             qdd: vec![S::zero(); n],
             w: DMatrix::zeros(n, na),
+            w_row_start: vec![0; n + 1],
+            w_rows: Vec::with_capacity(n * na),
+            w_fixed: false,
             residual: 0.0,
             iterations: 0,
             x_pa: DMatrix::zeros(np, na),
@@ -111,6 +122,35 @@ impl<S: Scalar> ClosureWorkspace<S> {
     /// ∂q_p/∂q_a (n_p × n_a) at the last solution.
     pub fn passive_jacobian(&self) -> &DMatrix<S> {
         &self.x_pa
+    }
+
+    /// The nonzeros (actuated index, value) of row `i` of W (tree joint `i + 1`).
+    pub fn w_row(&self, i: usize) -> &[(usize, S)] {
+        &self.w_rows[self.w_row_start[i]..self.w_row_start[i + 1]]
+    }
+
+    /// τ_c = Wᵀ τ_tree (eq. 7).
+    pub fn project(&self, tau_tree: &[S], tau_c: &mut [S]) {
+        tau_c.fill(S::zero());
+        for (i, t) in tau_tree.iter().enumerate() {
+            for &(a, w) in self.w_row(i) {
+                tau_c[a] += w * *t;
+            }
+        }
+    }
+
+    fn gather_w_rows(&mut self) {
+        self.w_rows.clear();
+        for i in 0..self.w.nrows() {
+            self.w_row_start[i] = self.w_rows.len();
+            for a in 0..self.w.ncols() {
+                let x = self.w[(i, a)];
+                if x.re() != 0.0 || x.tangent() != 0.0 {
+                    self.w_rows.push((a, x));
+                }
+            }
+        }
+        self.w_row_start[self.w.nrows()] = self.w_rows.len();
     }
 }
 
@@ -217,9 +257,9 @@ pub fn solve<S: Scalar>(
     for i in 0..model.n() {
         let mut v = S::zero();
         let mut a = S::zero();
-        for k in 0..na {
-            v += cws.w[(i, k)] * qda[k];
-            a += cws.w[(i, k)] * qdda[k];
+        for &(k, w) in cws.w_row(i) {
+            v += w * qda[k];
+            a += w * qdda[k];
         }
         cws.qd[i] = v;
         cws.qdd[i] = a;
@@ -490,13 +530,17 @@ fn affine_sample<S: Scalar>(
     }
     cws.residual = res;
     cws.iterations = 0;
-    for (x, w) in cws.w.iter_mut().zip(af.w.iter()) {
-        *x = S::from_f64(*w);
-    }
-    for (k, &j) in c.passive.iter().enumerate() {
-        for l in 0..na {
-            cws.x_pa[(k, l)] = cws.w[(j - 1, l)];
+    if !cws.w_fixed {
+        for (x, w) in cws.w.iter_mut().zip(af.w.iter()) {
+            *x = S::from_f64(*w);
         }
+        cws.gather_w_rows();
+        for (k, &j) in c.passive.iter().enumerate() {
+            for l in 0..na {
+                cws.x_pa[(k, l)] = cws.w[(j - 1, l)];
+            }
+        }
+        cws.w_fixed = true;
     }
     remember(cws);
     true
@@ -547,6 +591,9 @@ fn velocity_map<S: Scalar>(
 ) -> Result<(), ClosureError> {
     let c = &model.closure;
     let na = c.actuated.len();
+    if c.loops.is_empty() && cws.w_fixed {
+        return Ok(());
+    }
     if !c.loops.is_empty() {
         for r in 0..cws.ja.nrows() {
             for k in 0..na {
@@ -581,6 +628,9 @@ fn velocity_map<S: Scalar>(
             cws.w[(cp.joint - 1, l)] = v;
         }
     }
+    cws.gather_w_rows();
+    // Without loops W is made of the couplings' constant coefficients alone.
+    cws.w_fixed = c.loops.is_empty();
     Ok(())
 }
 
@@ -633,19 +683,8 @@ pub fn closed_chain_torques<S: Scalar>(
 ) -> Result<(), ClosureError> {
     solve(model, cws, ws, qa, qda, qdda, guess)?;
     crate::dynamics::rnea_at_poses(model, ws, &cws.qd, &cws.qdd, &model.gravity, tau_tree);
-    project(&cws.w, tau_tree, tau_c);
+    cws.project(tau_tree, tau_c);
     Ok(())
-}
-
-/// τ_c = Wᵀ τ_tree (eq. 7).
-pub fn project<S: Scalar>(w: &DMatrix<S>, tau_tree: &[S], tau_c: &mut [S]) {
-    for (k, out) in tau_c.iter_mut().enumerate() {
-        let mut s = S::zero();
-        for (i, t) in tau_tree.iter().enumerate() {
-            s += w[(i, k)] * *t;
-        }
-        *out = s;
-    }
 }
 
 /// At load: the loops close at the reference configuration, the passive joints are exactly fixed by them

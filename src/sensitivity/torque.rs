@@ -36,13 +36,6 @@ pub struct TorqueSensitivity {
     pub eta_tree: DMatrix<f64>,
     /// η = ∂τ_c/∂p (n_a × parameters).
     pub eta: DMatrix<f64>,
-    /// The nonzeros of W's rows at the last sample: row j's are `w_rows[w_row_start[j]..
-    /// w_row_start[j + 1]]`, (actuated index, value). W is mostly zero wherever joints are
-    /// coupled one to one (mimic joints, parallelograms: an actuated joint's row is a unit
-    /// vector), so every inertial η projects each tree torque onto its few nonzeros only.
-    /// Capacity n × n_a from the start: refilled without allocating.
-    w_row_start: Vec<usize>,
-    w_rows: Vec<(usize, f64)>,
 }
 
 impl TorqueSensitivity {
@@ -91,8 +84,6 @@ impl TorqueSensitivity {
             methods,
             eta_tree: DMatrix::zeros(n, params.len()),
             eta: DMatrix::zeros(na, params.len()),
-            w_row_start: vec![0; n + 1],
-            w_rows: Vec::with_capacity(n * na),
         })
     }
 
@@ -108,17 +99,6 @@ impl TorqueSensitivity {
         qdda: &[f64],
     ) -> Result<(), ClosureError> {
         let n = model.n();
-        let w = &cws.w;
-        self.w_rows.clear();
-        for j in 0..n {
-            self.w_row_start[j] = self.w_rows.len();
-            for a in 0..w.ncols() {
-                if w[(j, a)] != 0.0 {
-                    self.w_rows.push((a, w[(j, a)]));
-                }
-            }
-        }
-        self.w_row_start[n] = self.w_rows.len();
         for (k, method) in self.methods.iter_mut().enumerate() {
             match method {
                 Method::Regressor { body: 0, .. } => {
@@ -136,8 +116,8 @@ impl TorqueSensitivity {
                     let mut j = *body;
                     while j > 0 {
                         let t = column[j - 1];
-                        let row = &self.w_rows[self.w_row_start[j - 1]..self.w_row_start[j]];
-                        for &(a, wja) in row {
+                        // W's nonzeros only (ClosureWorkspace::w_row).
+                        for &(a, wja) in cws.w_row(j - 1) {
                             eta[a] += wja * t;
                         }
                         j = model.father[j];
