@@ -106,24 +106,51 @@ impl<S: Scalar> Force<S> {
             f: self.f - o.f,
         }
     }
-    /// [`Inertia::rotated_principal`]'s rotation applied to both parts.
+    /// The power pairing ⟨m, f⟩ (a joint torque is ⟨S, f⟩).
+    #[inline]
+    pub fn dot(&self, m: &Motion<S>) -> S {
+        self.n.dot(&m.w) + self.f.dot(&m.v)
+    }
+}
+
+/// What a frame change carries: an inertia or a force, turned and moved in closed form, so
+/// that one joint crossing (`Model::to_father`) serves both.
+pub trait Turn<S: Scalar>: Copy {
+    /// The same quantity about the same point, in axes turned by `r`.
+    fn rotated(&self, r: &M3<S>) -> Self;
+    /// [`Turn::rotated`] for a rotation about principal axis K (A = K+1, B = K+2 mod 3) by the
+    /// angle of cosine `c` and sine `s`.
+    fn rotated_about<const A: usize, const B: usize, const K: usize>(&self, c: S, s: S) -> Self;
+    /// The same quantity about a new origin from which the current one is at `p` (same axes).
+    fn translated(&self, p: &V3<S>) -> Self;
+
+    /// [`Turn::rotated_about`] for axis k = a − 1 (mod 3), as in [`AxisKind`] and [`FixedRot`]:
+    /// constant indices, so the turn compiles to straight-line code without bounds checks.
     #[inline(always)]
-    pub fn rotated_principal(&self, a: usize, b: usize, c: S, s: S) -> Force<S> {
-        let _ = b;
+    fn rotated_principal(&self, a: usize, c: S, s: S) -> Self {
         match a {
-            1 => self.rotated_about::<1, 2>(c, s),
-            2 => self.rotated_about::<2, 0>(c, s),
-            _ => self.rotated_about::<0, 1>(c, s),
+            1 => self.rotated_about::<1, 2, 0>(c, s),
+            2 => self.rotated_about::<2, 0, 1>(c, s),
+            _ => self.rotated_about::<0, 1, 2>(c, s),
+        }
+    }
+}
+
+impl<S: Scalar> Turn<S> for Force<S> {
+    #[inline(always)]
+    fn rotated(&self, r: &M3<S>) -> Force<S> {
+        Force {
+            n: r * self.n,
+            f: r * self.f,
         }
     }
 
     #[inline(always)]
-    fn rotated_about<const A: usize, const B: usize>(&self, c: S, s: S) -> Force<S> {
-        let (a, b) = (A, B);
+    fn rotated_about<const A: usize, const B: usize, const K: usize>(&self, c: S, s: S) -> Self {
         let turn = |v: &V3<S>| {
             let mut out = *v;
-            out[a] = v[a] * c - v[b] * s;
-            out[b] = v[a] * s + v[b] * c;
+            out[A] = v[A] * c - v[B] * s;
+            out[B] = v[A] * s + v[B] * c;
             out
         };
         Force {
@@ -132,19 +159,13 @@ impl<S: Scalar> Force<S> {
         }
     }
 
-    /// The same force about a point that sees the current origin at `p` (same axes).
+    /// n' = n + p × f.
     #[inline(always)]
-    pub fn translated(&self, p: &V3<S>) -> Force<S> {
+    fn translated(&self, p: &V3<S>) -> Force<S> {
         Force {
             n: self.n + p.cross(&self.f),
             f: self.f,
         }
-    }
-
-    /// The power pairing ⟨m, f⟩ (a joint torque is ⟨S, f⟩).
-    #[inline]
-    pub fn dot(&self, m: &Motion<S>) -> S {
-        self.n.dot(&m.w) + self.f.dot(&m.v)
     }
 }
 
@@ -269,10 +290,39 @@ impl<S: Scalar> Inertia<S> {
         self.rotated(&x.rot).translated(&x.pos)
     }
 
-    /// The same body about the same point, in axes turned by `r` (R Ī Rᵀ, R h): only the six
-    /// distinct entries of the symmetric result are computed.
+    /// `[m, hx, hy, hz, ixx, ixy, ixz, iyy, iyz, izz]`, the body's block of the regressor.
+    #[inline]
+    pub fn to_params(&self) -> [S; N_INERTIAL] {
+        let i = &self.i;
+        [
+            self.m,
+            self.h.x,
+            self.h.y,
+            self.h.z,
+            i[(0, 0)],
+            i[(0, 1)],
+            i[(0, 2)],
+            i[(1, 1)],
+            i[(1, 2)],
+            i[(2, 2)],
+        ]
+    }
+
+    #[inline]
+    pub fn from_params(p: &[S; N_INERTIAL]) -> Self {
+        let i = M3::new(p[4], p[5], p[6], p[5], p[7], p[8], p[6], p[8], p[9]);
+        Inertia {
+            m: p[0],
+            h: V3::new(p[1], p[2], p[3]),
+            i,
+        }
+    }
+}
+
+impl<S: Scalar> Turn<S> for Inertia<S> {
+    /// R Ī Rᵀ, R h: only the six distinct entries of the symmetric result are computed.
     #[inline(always)]
-    pub fn rotated(&self, r: &M3<S>) -> Inertia<S> {
+    fn rotated(&self, r: &M3<S>) -> Inertia<S> {
         let ri = r * self.i;
         let e = |a: usize, b: usize| {
             ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)]
@@ -285,20 +335,8 @@ impl<S: Scalar> Inertia<S> {
         }
     }
 
-    /// [`Inertia::rotated`] for a rotation about principal axis k = 3 − a − b by the angle of
-    /// cosine `c` and sine `s` (axes `a`, `b` as in [`AxisKind`]): the (a, b) block turns by the
-    /// double angle, the (a|b, k) entries by the angle, and the k k entry stays.
-    #[inline(always)]
-    pub fn rotated_principal(&self, a: usize, b: usize, c: S, s: S) -> Inertia<S> {
-        // Constant indices: the turn compiles to straight-line code without bounds checks.
-        let _ = b;
-        match a {
-            1 => self.rotated_about::<1, 2, 0>(c, s),
-            2 => self.rotated_about::<2, 0, 1>(c, s),
-            _ => self.rotated_about::<0, 1, 2>(c, s),
-        }
-    }
-
+    /// The (A, B) block turns by the double angle, the (A|B, K) entries by the angle, and the
+    /// K K entry stays.
     #[inline(always)]
     fn rotated_about<const A: usize, const B: usize, const K: usize>(&self, c: S, s: S) -> Self {
         let (a, b, k) = (A, B, K);
@@ -326,10 +364,10 @@ impl<S: Scalar> Inertia<S> {
         out
     }
 
-    /// The same body about a new origin from which the current one is at `p` (same axes). Ī' = Ī + m(|p|²1 − ppᵀ) + 2(p·h)1 − p hᵀ − h pᵀ:
-    /// entry (r, c) adds k δ_rc − p_r g_c − h_r p_c with g = m p + h, k = m|p|² + 2 p·h.
+    /// Ī' = Ī + m(|p|²1 − ppᵀ) + 2(p·h)1 − p hᵀ − h pᵀ: entry (r, c) adds k δ_rc − p_r g_c −
+    /// h_r p_c with g = m p + h, k = m|p|² + 2 p·h.
     #[inline(always)]
-    pub fn translated(&self, p: &V3<S>) -> Inertia<S> {
+    fn translated(&self, p: &V3<S>) -> Inertia<S> {
         let (h, m) = (&self.h, self.m);
         let g = p * m + h;
         let k = (p.dot(p) * m) + p.dot(h) * 2.0;
@@ -342,34 +380,6 @@ impl<S: Scalar> Inertia<S> {
             m,
             h: h + p * m,
             i: M3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz),
-        }
-    }
-
-    /// `[m, hx, hy, hz, ixx, ixy, ixz, iyy, iyz, izz]`, the body's block of the regressor.
-    #[inline]
-    pub fn to_params(&self) -> [S; N_INERTIAL] {
-        let i = &self.i;
-        [
-            self.m,
-            self.h.x,
-            self.h.y,
-            self.h.z,
-            i[(0, 0)],
-            i[(0, 1)],
-            i[(0, 2)],
-            i[(1, 1)],
-            i[(1, 2)],
-            i[(2, 2)],
-        ]
-    }
-
-    #[inline]
-    pub fn from_params(p: &[S; N_INERTIAL]) -> Self {
-        let i = M3::new(p[4], p[5], p[6], p[5], p[7], p[8], p[6], p[8], p[9]);
-        Inertia {
-            m: p[0],
-            h: V3::new(p[1], p[2], p[3]),
-            i,
         }
     }
 }
@@ -414,10 +424,9 @@ pub fn rodrigues<S: Scalar>(axis: &V3<S>, s: S, c: S) -> M3<S> {
 /// one of those only mixes two columns of the frame it turns (12 products instead of about 60).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum AxisKind {
-    /// About +e_k (`negative`: −e_k), turning columns `a = k+1` and `b = k+2` (mod 3).
+    /// About +e_k (`negative`: −e_k), turning columns `a = k+1` and `a + 1` (mod 3).
     Principal {
         a: usize,
-        b: usize,
         negative: bool,
     },
     General,
@@ -429,28 +438,23 @@ impl AxisKind {
             .find(|&k| axis[k].abs() == 1.0 && axis[(k + 1) % 3] == 0.0 && axis[(k + 2) % 3] == 0.0)
             .map_or(AxisKind::General, |k| AxisKind::Principal {
                 a: (k + 1) % 3,
-                b: (k + 2) % 3,
                 negative: axis[k] < 0.0,
             })
     }
 }
 
-/// `r · axis_angle(axis, q)`, `kind` being `AxisKind::of(axis)`.
+/// `r · axis_angle(axis, q)` from `(sin q, cos q)`, `kind` being `AxisKind::of(axis)`.
 #[inline(always)]
-pub fn rotate_about<S: Scalar>(r: &M3<S>, axis: &V3<S>, kind: AxisKind, q: S) -> M3<S> {
+pub fn rotate_about<S: Scalar>(r: &M3<S>, axis: &V3<S>, kind: AxisKind, (s, c): (S, S)) -> M3<S> {
     match kind {
-        AxisKind::General => r * axis_angle(axis, q),
-        AxisKind::Principal { a, b, negative } => {
-            let (s, c) = q.sin_cos();
-            turn_columns(r, a, b, c, if negative { -s } else { s })
-        }
+        AxisKind::General => r * rodrigues(axis, s, c),
+        AxisKind::Principal { a, negative } => turn_columns(r, a, c, if negative { -s } else { s }),
     }
 }
 
-/// `r · R` for R the rotation about principal axis k = 3 − a − b of cosine `c`, sine `s`.
+/// `r · R` for R the rotation about principal axis k = a − 1 (mod 3) of cosine `c`, sine `s`.
 #[inline(always)]
-pub fn turn_columns<S: Scalar>(r: &M3<S>, a: usize, b: usize, c: S, s: S) -> M3<S> {
-    let _ = b;
+pub fn turn_columns<S: Scalar>(r: &M3<S>, a: usize, c: S, s: S) -> M3<S> {
     match a {
         1 => turn_columns_of::<S, 1, 2>(r, c, s),
         2 => turn_columns_of::<S, 2, 0>(r, c, s),
@@ -475,11 +479,9 @@ fn turn_columns_of<S: Scalar, const A: usize, const B: usize>(r: &M3<S>, c: S, s
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum FixedRot<S: Scalar> {
     Identity,
-    /// About principal axis k = 3 − a − b (a = k+1, b = k+2 mod 3) by the angle of cosine `c`
-    /// and sine `s`.
+    /// About principal axis k = a − 1 (mod 3) by the angle of cosine `c` and sine `s`.
     Principal {
         a: usize,
-        b: usize,
         c: S,
         s: S,
     },
@@ -503,7 +505,7 @@ impl<S: Scalar> FixedRot<S> {
                 return if exact(c, 1.0) && exact(s, 0.0) {
                     FixedRot::Identity
                 } else {
-                    FixedRot::Principal { a, b, c, s }
+                    FixedRot::Principal { a, c, s }
                 };
             }
         }
@@ -545,7 +547,7 @@ mod tests {
         ] {
             assert_eq!(AxisKind::of(&axis) == AxisKind::General, axis.y == 0.6);
             let want = r * axis_angle(&axis, 0.83);
-            let got = rotate_about(&r, &axis, AxisKind::of(&axis), 0.83);
+            let got = rotate_about(&r, &axis, AxisKind::of(&axis), 0.83f64.sin_cos());
             assert!((got - want).norm() < 1e-15);
             // Rodrigues itself: the axis is fixed and the angle is right.
             let rot = axis_angle(&axis, 0.83);
@@ -580,17 +582,17 @@ mod tests {
             let identity = angles == [0.0; 3];
             match (form, principal) {
                 (FixedRot::Identity, None) => assert!(identity),
-                (FixedRot::Principal { a, b, c, s }, Some(k)) => {
-                    assert_eq!((a, b), ((k + 1) % 3, (k + 2) % 3));
+                (FixedRot::Principal { a, c, s }, Some(k)) => {
+                    assert_eq!(a, (k + 1) % 3);
                     let want = inertia.rotated(&r);
-                    let got = inertia.rotated_principal(a, b, c, s);
+                    let got = inertia.rotated_principal(a, c, s);
                     assert!((got.i - want.i).norm() < 1e-15 && (got.h - want.h).norm() < 1e-15);
-                    let got = force.rotated_principal(a, b, c, s);
+                    let got = force.rotated_principal(a, c, s);
                     assert!(
                         (got.n - r * force.n).norm() < 1e-15
                             && (got.f - r * force.f).norm() < 1e-15
                     );
-                    assert!((turn_columns(&r, a, b, c, s) - r * r).norm() < 1e-15);
+                    assert!((turn_columns(&r, a, c, s) - r * r).norm() < 1e-15);
                 }
                 (FixedRot::General, None) => assert!(!identity),
                 (form, _) => panic!("{angles:?} classified {form:?}"),
@@ -606,8 +608,8 @@ mod tests {
             };
             FixedRot::of(&rpy(a(0), a(1), a(2)))
         };
-        assert!(matches!(seeded(0), FixedRot::Principal { a: 1, b: 2, .. }));
-        assert!(matches!(seeded(2), FixedRot::Principal { a: 0, b: 1, .. }));
+        assert!(matches!(seeded(0), FixedRot::Principal { a: 1, .. }));
+        assert!(matches!(seeded(2), FixedRot::Principal { a: 0, .. }));
         let r = rpy(Dual::from_f64(0.7), Dual::seeded(0.0), Dual::from_f64(0.0));
         assert_eq!(FixedRot::of(&r), FixedRot::General);
     }

@@ -23,7 +23,7 @@ pub fn crba<S: Scalar>(model: &Model<S>, ws: &mut Workspace<S>, q: &[S], d: &mut
         d[(i - 1, i - 1)] = model.joint_power(i, &momentum);
         let mut j = i;
         while model.father[j] > 0 {
-            momentum = model.force_to_father(j, q[j - 1], ws.sin_cos[j], &momentum);
+            momentum = model.to_father(j, q[j - 1], ws.sin_cos[j], &momentum);
             j = model.father[j];
             let dij = model.joint_power(j, &momentum);
             d[(i - 1, j - 1)] = dij;
@@ -31,7 +31,7 @@ pub fn crba<S: Scalar>(model: &Model<S>, ws: &mut Workspace<S>, q: &[S], d: &mut
         }
         let f = model.father[i];
         if f > 0 {
-            let carried = model.inertia_to_father(i, q[i - 1], ws.sin_cos[i], &ws.ic[i]);
+            let carried = model.to_father(i, q[i - 1], ws.sin_cos[i], &ws.ic[i]);
             ws.ic[f] = ws.ic[f].add(&carried);
         }
     }

@@ -17,7 +17,6 @@ pub struct Workspace<S: Scalar = f64> {
     pub ic: Vec<Inertia<S>>,
     /// (sin q_i, cos q_i) of revolute joints (CRBA).
     pub sin_cos: Vec<(S, S)>,
-
     /// Joint `i`'s unit motion in base coordinates (regressor, CRBA, derivatives).
     pub s_world: Vec<Motion<S>>,
     /// Base-frame terms of the RNEA derivatives (see `derivatives.rs`): ṡ_i, u_i, w_i, and the
@@ -40,7 +39,6 @@ impl<S: Scalar> Workspace<S> {
             f: vec![Force::zero(); k],
             ic: vec![Inertia::zero(); k],
             sin_cos: vec![(S::zero(), S::one()); k],
-
             s_world: vec![Motion::zero(); k],
             s_dot: vec![Motion::zero(); k],
             u: vec![Motion::zero(); k],

@@ -6,7 +6,7 @@
 use super::{JointType, Model};
 use crate::scalar::Scalar;
 use crate::spatial::{
-    AxisKind, FixedRot, Force, Inertia, M3, Motion, Transform, V3, rodrigues, rotate_about,
+    AxisKind, FixedRot, Force, Inertia, Motion, Transform, Turn, V3, rodrigues, rotate_about,
     turn_columns,
 };
 
@@ -17,7 +17,7 @@ impl<S: Scalar> Model<S> {
         let x = &self.x_tree[i];
         match self.kind[i] {
             JointType::Revolute => Transform {
-                rot: rotate_about(&x.rot, &self.axis[i], self.axis_kind[i], q),
+                rot: rotate_about(&x.rot, &self.axis[i], self.axis_kind[i], q.sin_cos()),
                 pos: x.pos,
             },
             JointType::Prismatic => Transform {
@@ -39,18 +39,11 @@ impl<S: Scalar> Model<S> {
         }
         let r = match self.tree_rot[i] {
             FixedRot::Identity => xf.rot,
-            FixedRot::Principal { a, b, c, s } => turn_columns(&xf.rot, a, b, c, s),
+            FixedRot::Principal { a, c, s } => turn_columns(&xf.rot, a, c, s),
             FixedRot::General => xf.rot * x.rot,
         };
-        let (s, c) = sc;
-        let rot = match self.axis_kind[i] {
-            AxisKind::Principal { a, b, negative } => {
-                turn_columns(&r, a, b, c, if negative { -s } else { s })
-            }
-            AxisKind::General => r * rodrigues(&self.axis[i], s, c),
-        };
         Transform {
-            rot,
+            rot: rotate_about(&r, &self.axis[i], self.axis_kind[i], sc),
             pos: xf.pos + xf.rot * x.pos,
         }
     }
@@ -71,8 +64,8 @@ impl<S: Scalar> Model<S> {
         }
     }
 
-    /// `(sin q, cos q)` of a revolute joint (what [`Model::inertia_to_father`] and
-    /// [`Model::force_to_father`] take, computed once per sample); (0, 1) otherwise.
+    /// `(sin q, cos q)` of a revolute joint (what [`Model::to_father`] takes, computed once per
+    /// sample); (0, 1) otherwise.
     #[inline(always)]
     pub fn joint_sin_cos(&self, i: usize, q: S) -> (S, S) {
         match self.kind[i] {
@@ -81,55 +74,26 @@ impl<S: Scalar> Model<S> {
         }
     }
 
-    /// Link `i`'s inertia `ic` (its frame) in its father's frame; `sc` = joint_sin_cos(i, q).
+    /// An inertia or a force `x` of link `i` (its frame) in its father's frame:
+    /// X_J(q) turns or moves it, then x_tree[i]; `sc` = joint_sin_cos(i, q).
     #[inline(always)]
-    pub fn inertia_to_father(&self, i: usize, q: S, sc: (S, S), ic: &Inertia<S>) -> Inertia<S> {
+    pub fn to_father<T: Turn<S>>(&self, i: usize, q: S, sc: (S, S), x: &T) -> T {
         let (s, c) = sc;
         let in_joint = match (self.kind[i], self.axis_kind[i]) {
-            (JointType::Revolute, AxisKind::Principal { a, b, negative }) => {
-                ic.rotated_principal(a, b, c, if negative { -s } else { s })
+            (JointType::Revolute, AxisKind::Principal { a, negative }) => {
+                x.rotated_principal(a, c, if negative { -s } else { s })
             }
-            (JointType::Revolute, AxisKind::General) => ic.rotated(&self.joint_rotation(i, sc)),
-            (JointType::Prismatic, _) => ic.translated(&(self.axis[i] * q)),
-            (JointType::Fixed, _) => *ic,
+            (JointType::Revolute, AxisKind::General) => x.rotated(&rodrigues(&self.axis[i], s, c)),
+            (JointType::Prismatic, _) => x.translated(&(self.axis[i] * q)),
+            (JointType::Fixed, _) => *x,
         };
-        let x = &self.x_tree[i];
+        let tree = &self.x_tree[i];
         let turned = match self.tree_rot[i] {
             FixedRot::Identity => in_joint,
-            FixedRot::Principal { a, b, c, s } => in_joint.rotated_principal(a, b, c, s),
-            FixedRot::General => in_joint.rotated(&x.rot),
+            FixedRot::Principal { a, c, s } => in_joint.rotated_principal(a, c, s),
+            FixedRot::General => in_joint.rotated(&tree.rot),
         };
-        turned.translated(&x.pos)
-    }
-
-    /// [`Model::inertia_to_father`] for a force.
-    #[inline(always)]
-    pub fn force_to_father(&self, i: usize, q: S, sc: (S, S), f: &Force<S>) -> Force<S> {
-        let (s, c) = sc;
-        let in_joint = match (self.kind[i], self.axis_kind[i]) {
-            (JointType::Revolute, AxisKind::Principal { a, b, negative }) => {
-                f.rotated_principal(a, b, c, if negative { -s } else { s })
-            }
-            (JointType::Revolute, AxisKind::General) => {
-                let r = self.joint_rotation(i, sc);
-                Force {
-                    n: r * f.n,
-                    f: r * f.f,
-                }
-            }
-            (JointType::Prismatic, _) => f.translated(&(self.axis[i] * q)),
-            (JointType::Fixed, _) => *f,
-        };
-        let x = &self.x_tree[i];
-        let turned = match self.tree_rot[i] {
-            FixedRot::Identity => in_joint,
-            FixedRot::Principal { a, b, c, s } => in_joint.rotated_principal(a, b, c, s),
-            FixedRot::General => Force {
-                n: x.rot * in_joint.n,
-                f: x.rot * in_joint.f,
-            },
-        };
-        turned.translated(&x.pos)
+        turned.translated(&tree.pos)
     }
 
     /// `I S_i`, the momentum of link `i`'s inertia `ic` (its frame) moving with joint `i`'s
@@ -137,7 +101,7 @@ impl<S: Scalar> Model<S> {
     #[inline(always)]
     pub fn joint_momentum(&self, i: usize, ic: &Inertia<S>) -> Force<S> {
         match (self.kind[i], self.axis_kind[i]) {
-            (JointType::Revolute, AxisKind::Principal { a, negative, .. }) => {
+            (JointType::Revolute, AxisKind::Principal { a, negative }) => {
                 let sign = if negative { -S::one() } else { S::one() };
                 match a {
                     1 => principal_momentum::<S, 1, 2, 0>(ic, sign),
@@ -153,7 +117,7 @@ impl<S: Scalar> Model<S> {
     #[inline(always)]
     pub fn joint_power(&self, i: usize, f: &Force<S>) -> S {
         match (self.kind[i], self.axis_kind[i]) {
-            (JointType::Revolute, AxisKind::Principal { a, negative, .. }) => {
+            (JointType::Revolute, AxisKind::Principal { a, negative }) => {
                 let n = match a {
                     1 => f.n.x,
                     2 => f.n.y,
@@ -164,12 +128,6 @@ impl<S: Scalar> Model<S> {
             (JointType::Prismatic, _) => self.axis[i].dot(&f.f),
             _ => self.axis[i].dot(&f.n),
         }
-    }
-
-    /// X_J's rotation about a general axis from its precomputed sine and cosine.
-    #[inline(always)]
-    fn joint_rotation(&self, i: usize, (s, c): (S, S)) -> M3<S> {
-        rodrigues(&self.axis[i], s, c)
     }
 }
 
