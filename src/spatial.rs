@@ -123,17 +123,6 @@ pub trait Turn<S: Scalar>: Copy {
     fn rotated_about<const A: usize, const B: usize, const K: usize>(&self, c: S, s: S) -> Self;
     /// The same quantity about a new origin from which the current one is at `p` (same axes).
     fn translated(&self, p: &V3<S>) -> Self;
-
-    /// [`Turn::rotated_about`] for axis k = a − 1 (mod 3), as in [`AxisKind`] and [`FixedRot`]:
-    /// constant indices, so the turn compiles to straight-line code without bounds checks.
-    #[inline(always)]
-    fn rotated_principal(&self, a: usize, c: S, s: S) -> Self {
-        match a {
-            1 => self.rotated_about::<1, 2, 0>(c, s),
-            2 => self.rotated_about::<2, 0, 1>(c, s),
-            _ => self.rotated_about::<0, 1, 2>(c, s),
-        }
-    }
 }
 
 impl<S: Scalar> Turn<S> for Force<S> {
@@ -420,50 +409,10 @@ pub fn rodrigues<S: Scalar>(axis: &V3<S>, s: S, c: S) -> M3<S> {
     M3::identity() * c + skew(axis) * s + axis * axis.transpose() * (S::one() - c)
 }
 
-/// A joint axis classified once: URDF axes are nearly always ±x, ±y or ±z, and a rotation about
-/// one of those only mixes two columns of the frame it turns (12 products instead of about 60).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum AxisKind {
-    /// About +e_k (`negative`: −e_k), turning columns `a = k+1` and `a + 1` (mod 3).
-    Principal {
-        a: usize,
-        negative: bool,
-    },
-    General,
-}
-
-impl AxisKind {
-    pub fn of(axis: &Vector3<f64>) -> AxisKind {
-        (0..3)
-            .find(|&k| axis[k].abs() == 1.0 && axis[(k + 1) % 3] == 0.0 && axis[(k + 2) % 3] == 0.0)
-            .map_or(AxisKind::General, |k| AxisKind::Principal {
-                a: (k + 1) % 3,
-                negative: axis[k] < 0.0,
-            })
-    }
-}
-
-/// `r · axis_angle(axis, q)` from `(sin q, cos q)`, `kind` being `AxisKind::of(axis)`.
+/// `r · R` for R the rotation about principal axis K (A = K+1, B = K+2 mod 3) of cosine `c` and
+/// sine `s`: only two columns of `r` change.
 #[inline(always)]
-pub fn rotate_about<S: Scalar>(r: &M3<S>, axis: &V3<S>, kind: AxisKind, (s, c): (S, S)) -> M3<S> {
-    match kind {
-        AxisKind::General => r * rodrigues(axis, s, c),
-        AxisKind::Principal { a, negative } => turn_columns(r, a, c, if negative { -s } else { s }),
-    }
-}
-
-/// `r · R` for R the rotation about principal axis k = a − 1 (mod 3) of cosine `c`, sine `s`.
-#[inline(always)]
-pub fn turn_columns<S: Scalar>(r: &M3<S>, a: usize, c: S, s: S) -> M3<S> {
-    match a {
-        1 => turn_columns_of::<S, 1, 2>(r, c, s),
-        2 => turn_columns_of::<S, 2, 0>(r, c, s),
-        _ => turn_columns_of::<S, 0, 1>(r, c, s),
-    }
-}
-
-#[inline(always)]
-fn turn_columns_of<S: Scalar, const A: usize, const B: usize>(r: &M3<S>, c: S, s: S) -> M3<S> {
+pub fn turn_columns_of<S: Scalar, const A: usize, const B: usize>(r: &M3<S>, c: S, s: S) -> M3<S> {
     let (a, b) = (A, B);
     let mut out = *r;
     for row in 0..3 {
@@ -472,45 +421,6 @@ fn turn_columns_of<S: Scalar, const A: usize, const B: usize>(r: &M3<S>, c: S, s
         out[(row, b)] = rb * c - ra * s;
     }
     out
-}
-
-/// A constant rotation (a joint's origin rpy) classified once: URDF origins are nearly always
-/// unrotated or turned about one principal axis (rpy with one non-zero angle).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum FixedRot<S: Scalar> {
-    Identity,
-    /// About principal axis k = a − 1 (mod 3) by the angle of cosine `c` and sine `s`.
-    Principal {
-        a: usize,
-        c: S,
-        s: S,
-    },
-    General,
-}
-
-impl<S: Scalar> FixedRot<S> {
-    /// The form of `r`, judged on values and tangents alike: a tangent (a seeded rpy angle)
-    /// makes an exact zero or one variable, so it keeps only the forms it does not break.
-    pub fn of(r: &M3<S>) -> FixedRot<S> {
-        let exact = |x: S, v: f64| x.re() == v && x.tangent() == 0.0;
-        let same = |x: S, y: S| x.re() == y.re() && x.tangent() == y.tangent();
-        for k in 0..3 {
-            let (a, b) = ((k + 1) % 3, (k + 2) % 3);
-            let fixed_k = exact(r[(k, k)], 1.0)
-                && [(k, a), (k, b), (a, k), (b, k)]
-                    .iter()
-                    .all(|&e| exact(r[e], 0.0));
-            if fixed_k && same(r[(a, a)], r[(b, b)]) && same(r[(a, b)], -r[(b, a)]) {
-                let (c, s) = (r[(a, a)], r[(b, a)]);
-                return if exact(c, 1.0) && exact(s, 0.0) {
-                    FixedRot::Identity
-                } else {
-                    FixedRot::Principal { a, c, s }
-                };
-            }
-        }
-        FixedRot::General
-    }
 }
 
 #[cfg(test)]
@@ -534,84 +444,6 @@ mod tests {
         let moved = child.to_parent(&x);
         assert!((moved.i - direct.i).norm() < 1e-13);
         assert!((moved.h - direct.h).norm() < 1e-13);
-    }
-
-    #[test]
-    fn principal_axis_rotation_is_rodrigues() {
-        let r = rpy(0.3, -0.7, 1.1);
-        for axis in [
-            v3(1.0, 0.0, 0.0),
-            v3(0.0, -1.0, 0.0),
-            v3(0.0, 0.0, 1.0),
-            v3(0.0, 0.6, 0.8),
-        ] {
-            assert_eq!(AxisKind::of(&axis) == AxisKind::General, axis.y == 0.6);
-            let want = r * axis_angle(&axis, 0.83);
-            let got = rotate_about(&r, &axis, AxisKind::of(&axis), 0.83f64.sin_cos());
-            assert!((got - want).norm() < 1e-15);
-            // Rodrigues itself: the axis is fixed and the angle is right.
-            let rot = axis_angle(&axis, 0.83);
-            assert!((rot * axis - axis).norm() < 1e-15);
-            assert!((rot.trace() - (1.0 + 2.0 * 0.83f64.cos())).abs() < 1e-15);
-        }
-    }
-
-    /// FixedRot's forms and the shortcuts they select, against plain 3 × 3 products; a seeded
-    /// angle keeps the principal form only if it turns about that same axis.
-    #[test]
-    fn fixed_rotations_are_classified_and_applied_exactly() {
-        use crate::scalar::Dual;
-        let inertia = Inertia::from_com(
-            1.3,
-            &v3(0.1, -0.2, 0.3),
-            &M3::new(0.05, 0.004, -0.002, 0.004, 0.06, 0.003, -0.002, 0.003, 0.04),
-        );
-        let force = Force {
-            n: v3(0.3, -1.2, 0.7),
-            f: v3(2.0, 0.5, -0.4),
-        };
-        for (angles, principal) in [
-            ([0.0, 0.0, 0.0], None),
-            ([0.7, 0.0, 0.0], Some(0)),
-            ([0.0, -1.1, 0.0], Some(1)),
-            ([0.0, 0.0, std::f64::consts::FRAC_PI_2], Some(2)),
-            ([0.3, -0.4, 0.5], None),
-        ] {
-            let r = rpy(angles[0], angles[1], angles[2]);
-            let form = FixedRot::of(&r);
-            let identity = angles == [0.0; 3];
-            match (form, principal) {
-                (FixedRot::Identity, None) => assert!(identity),
-                (FixedRot::Principal { a, c, s }, Some(k)) => {
-                    assert_eq!(a, (k + 1) % 3);
-                    let want = inertia.rotated(&r);
-                    let got = inertia.rotated_principal(a, c, s);
-                    assert!((got.i - want.i).norm() < 1e-15 && (got.h - want.h).norm() < 1e-15);
-                    let got = force.rotated_principal(a, c, s);
-                    assert!(
-                        (got.n - r * force.n).norm() < 1e-15
-                            && (got.f - r * force.f).norm() < 1e-15
-                    );
-                    assert!((turn_columns(&r, a, c, s) - r * r).norm() < 1e-15);
-                }
-                (FixedRot::General, None) => assert!(!identity),
-                (form, _) => panic!("{angles:?} classified {form:?}"),
-            }
-        }
-        let seeded = |k: usize| {
-            let a = |j: usize| {
-                if j == k {
-                    Dual::seeded(0.0)
-                } else {
-                    Dual::from_f64(0.0)
-                }
-            };
-            FixedRot::of(&rpy(a(0), a(1), a(2)))
-        };
-        assert!(matches!(seeded(0), FixedRot::Principal { a: 1, .. }));
-        assert!(matches!(seeded(2), FixedRot::Principal { a: 0, .. }));
-        let r = rpy(Dual::from_f64(0.7), Dual::seeded(0.0), Dual::from_f64(0.0));
-        assert_eq!(FixedRot::of(&r), FixedRot::General);
     }
 
     #[test]

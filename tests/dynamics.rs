@@ -8,7 +8,9 @@
 mod common;
 
 use common::{Rng, description};
-use loopdyn::dynamics::{RneaDerivatives, Workspace, crba, rnea, rnea_derivatives};
+use loopdyn::dynamics::{
+    Convention, RneaDerivatives, Workspace, crba, crba_in, rnea, rnea_derivatives,
+};
 use loopdyn::model::{DEFAULT_GRAVITY, Description, Model};
 use loopdyn::scalar::Dual;
 use nalgebra::DMatrix;
@@ -48,15 +50,18 @@ fn crba_columns_are_rnea_of_unit_accelerations() {
         let (zero, no_gravity) = (vec![0.0; n], Vector3::zeros());
         for _ in 0..4 {
             let q = rng.vec(n, -3.0, 3.0);
-            let mut dm = DMatrix::zeros(n, n);
-            crba(&m, &mut ws, &q, &mut dm);
-            let mut col = vec![0.0; n];
-            for j in 0..n {
-                let mut e = zero.clone();
-                e[j] = 1.0;
-                rnea(&m, &mut ws, &q, &zero, &e, &no_gravity, &mut col);
-                for i in 0..n {
-                    close(dm[(i, j)], col[i], &format!("{name}: D[{i},{j}]"));
+            for convention in [Convention::Local, Convention::World] {
+                let mut dm = DMatrix::zeros(n, n);
+                crba_in(convention, &m, &mut ws, &q, &mut dm);
+                let mut col = vec![0.0; n];
+                for j in 0..n {
+                    let mut e = zero.clone();
+                    e[j] = 1.0;
+                    rnea(&m, &mut ws, &q, &zero, &e, &no_gravity, &mut col);
+                    for i in 0..n {
+                        let what = format!("{name} ({convention:?}): D[{i},{j}]");
+                        close(dm[(i, j)], col[i], &what);
+                    }
                 }
             }
         }

@@ -8,7 +8,7 @@ pub mod regressor;
 pub mod rnea;
 pub(crate) mod workspace;
 
-pub use crba::crba;
+pub use crba::{Convention, crba, crba_in};
 pub use derivatives::{RneaDerivatives, rnea_derivatives};
 pub use forward::{ForwardError, ForwardWorkspace, closed_mass_matrix};
 pub use regressor::{inertia_change_torques, regressor};

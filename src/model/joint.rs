@@ -1,31 +1,133 @@
 //! How joint `i` places link `i` in its father's frame, X = x_tree[i] ∘ X_J(q), and what crosses
 //! it (poses, inertias, forces), each in its cheapest form: a joint axis along ±x, ±y or ±z and
 //! an origin rotated about at most one principal axis (nearly every URDF joint) turn two
-//! coordinates, not three.
+//! coordinates, not three. The form is decided once at load ([`JointForm`]) and every crossing
+//! dispatches on it once, into straight-line code with constant indices (runtime axis indices
+//! made the CRBA 2× slower; three nested matches per crossing cost a quarter of it).
+
+use nalgebra::Vector3;
 
 use super::{JointType, Model};
 use crate::scalar::Scalar;
-use crate::spatial::{
-    AxisKind, FixedRot, Force, Inertia, Motion, Transform, Turn, V3, rodrigues, rotate_about,
-    turn_columns,
-};
+use crate::spatial::{Force, Inertia, M3, Motion, Transform, Turn, V3, rodrigues, turn_columns_of};
+
+/// Joint `i`'s form as one index 5·J + O. J = k ∈ {0, 1, 2}: revolute about ±e_k; 3: revolute
+/// about another axis; 4: prismatic; 5: fixed (the base's entry). O = k ∈ {0, 1, 2}: origin
+/// rotation about e_k; 3: any other rotation; 4: none.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct JointForm(u8);
+
+impl JointForm {
+    pub const BASE: JointForm = JointForm(5 * 5 + 4);
+
+    /// The form of a joint of type `kind` about the unit vector `axis` whose origin is rotated
+    /// by `origin`. The origin is judged on values and tangents alike: a tangent (a seeded rpy
+    /// angle) makes an exact zero or one variable, so it keeps only the forms it does not break.
+    pub fn of<S: Scalar>(kind: JointType, axis: &Vector3<f64>, origin: &M3<S>) -> JointForm {
+        let j = match kind {
+            JointType::Revolute => principal_axis(axis).unwrap_or(3),
+            JointType::Prismatic => 4,
+            JointType::Fixed => 5,
+        };
+        JointForm((5 * j + origin_form(origin)) as u8)
+    }
+
+    /// The J part: `Some(k)` for a revolute joint about ±e_k.
+    pub fn principal_axis(self) -> Option<usize> {
+        let j = self.0 / 5;
+        (j < 3).then_some(j as usize)
+    }
+
+    /// The O part: `Some(k)` for an origin rotated about e_k, `Some(3)` for one not rotated.
+    pub fn origin_axis(self) -> Option<usize> {
+        let o = self.0 % 5;
+        (o != 3).then_some(o as usize)
+    }
+}
+
+fn principal_axis(axis: &Vector3<f64>) -> Option<usize> {
+    (0..3).find(|&k| axis[k].abs() == 1.0 && axis[(k + 1) % 3] == 0.0 && axis[(k + 2) % 3] == 0.0)
+}
+
+fn origin_form<S: Scalar>(r: &M3<S>) -> usize {
+    let exact = |x: S, v: f64| x.re() == v && x.tangent() == 0.0;
+    let same = |x: S, y: S| x.re() == y.re() && x.tangent() == y.tangent();
+    for k in 0..3 {
+        let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+        let fixed_k = exact(r[(k, k)], 1.0)
+            && [(k, a), (k, b), (a, k), (b, k)]
+                .iter()
+                .all(|&e| exact(r[e], 0.0));
+        if fixed_k && same(r[(a, a)], r[(b, b)]) && same(r[(a, b)], -r[(b, a)]) {
+            let identity = exact(r[(a, a)], 1.0) && exact(r[(b, a)], 0.0);
+            return if identity { 4 } else { k };
+        }
+    }
+    3
+}
+
+/// `$f::<$t.., J, O>($arg..)` for the (J, O) of form `$form`: one jump into 30 straight-line
+/// bodies.
+macro_rules! by_form {
+    ($form:expr, $f:ident::<$($t:ty),*>($($arg:expr),*)) => {
+        match $form.0 {
+            0 => $f::<$($t,)* 0, 0>($($arg),*),
+            1 => $f::<$($t,)* 0, 1>($($arg),*),
+            2 => $f::<$($t,)* 0, 2>($($arg),*),
+            3 => $f::<$($t,)* 0, 3>($($arg),*),
+            4 => $f::<$($t,)* 0, 4>($($arg),*),
+            5 => $f::<$($t,)* 1, 0>($($arg),*),
+            6 => $f::<$($t,)* 1, 1>($($arg),*),
+            7 => $f::<$($t,)* 1, 2>($($arg),*),
+            8 => $f::<$($t,)* 1, 3>($($arg),*),
+            9 => $f::<$($t,)* 1, 4>($($arg),*),
+            10 => $f::<$($t,)* 2, 0>($($arg),*),
+            11 => $f::<$($t,)* 2, 1>($($arg),*),
+            12 => $f::<$($t,)* 2, 2>($($arg),*),
+            13 => $f::<$($t,)* 2, 3>($($arg),*),
+            14 => $f::<$($t,)* 2, 4>($($arg),*),
+            15 => $f::<$($t,)* 3, 0>($($arg),*),
+            16 => $f::<$($t,)* 3, 1>($($arg),*),
+            17 => $f::<$($t,)* 3, 2>($($arg),*),
+            18 => $f::<$($t,)* 3, 3>($($arg),*),
+            19 => $f::<$($t,)* 3, 4>($($arg),*),
+            20 => $f::<$($t,)* 4, 0>($($arg),*),
+            21 => $f::<$($t,)* 4, 1>($($arg),*),
+            22 => $f::<$($t,)* 4, 2>($($arg),*),
+            23 => $f::<$($t,)* 4, 3>($($arg),*),
+            24 => $f::<$($t,)* 4, 4>($($arg),*),
+            25 => $f::<$($t,)* 5, 0>($($arg),*),
+            26 => $f::<$($t,)* 5, 1>($($arg),*),
+            27 => $f::<$($t,)* 5, 2>($($arg),*),
+            28 => $f::<$($t,)* 5, 3>($($arg),*),
+            _ => $f::<$($t,)* 5, 4>($($arg),*),
+        }
+    };
+}
 
 impl<S: Scalar> Model<S> {
+    /// `(sin, cos)` of joint `i`'s turn at position `q`, what the crossings below take (computed
+    /// once per sample): about +e_k for an axis ±e_k (a turn by q about −e_k is one by −q about
+    /// e_k), about the axis otherwise; (0, 1) for a joint that does not turn.
+    #[inline(always)]
+    pub fn joint_sin_cos(&self, i: usize, q: S) -> (S, S) {
+        match self.kind[i] {
+            JointType::Revolute => {
+                let (s, c) = q.sin_cos();
+                match self.form[i].principal_axis() {
+                    Some(k) => (s * self.axis[i][k], c),
+                    None => (s, c),
+                }
+            }
+            _ => (S::zero(), S::one()),
+        }
+    }
+
     /// Pose of link `i`'s frame in its father's frame at joint position `q`.
     #[inline(always)]
     pub fn joint_transform(&self, i: usize, q: S) -> Transform<S> {
-        let x = &self.x_tree[i];
-        match self.kind[i] {
-            JointType::Revolute => Transform {
-                rot: rotate_about(&x.rot, &self.axis[i], self.axis_kind[i], q.sin_cos()),
-                pos: x.pos,
-            },
-            JointType::Prismatic => Transform {
-                rot: x.rot,
-                pos: x.pos + x.rot * (self.axis[i] * q),
-            },
-            JointType::Fixed => *x,
-        }
+        let sc = self.joint_sin_cos(i, q);
+        by_form!(self.form[i], joint_transform_of::<S>(self, i, q, sc))
     }
 
     /// Pose of link `i` in the base frame at joint position `q`, its father's pose being `xf`:
@@ -33,19 +135,21 @@ impl<S: Scalar> Model<S> {
     /// `sc` = joint_sin_cos(i, q).
     #[inline(always)]
     pub fn world_pose(&self, xf: &Transform<S>, i: usize, q: S, sc: (S, S)) -> Transform<S> {
-        let x = &self.x_tree[i];
-        if self.kind[i] != JointType::Revolute {
-            return xf.compose(&self.joint_transform(i, q));
-        }
-        let r = match self.tree_rot[i] {
-            FixedRot::Identity => xf.rot,
-            FixedRot::Principal { a, c, s } => turn_columns(&xf.rot, a, c, s),
-            FixedRot::General => xf.rot * x.rot,
-        };
-        Transform {
-            rot: rotate_about(&r, &self.axis[i], self.axis_kind[i], sc),
-            pos: xf.pos + xf.rot * x.pos,
-        }
+        by_form!(self.form[i], world_pose_of::<S>(self, xf, i, q, sc))
+    }
+
+    /// An inertia or a force `x` of link `i` (its frame) in its father's frame:
+    /// X_J(q) turns or moves it, then x_tree[i]; `sc` = joint_sin_cos(i, q).
+    #[inline(always)]
+    pub fn to_father<T: Turn<S>>(&self, i: usize, q: S, sc: (S, S), x: &T) -> T {
+        by_form!(self.form[i], to_father_of::<S, T>(self, i, q, sc, x))
+    }
+
+    /// `(⟨S_i, f⟩, f in the father's frame)`: a step of a force climbing the tree (the CRBA's
+    /// columns), with one dispatch.
+    #[inline(always)]
+    pub fn power_to_father(&self, i: usize, q: S, sc: (S, S), f: &Force<S>) -> (S, Force<S>) {
+        by_form!(self.form[i], power_to_father_of::<S>(self, i, q, sc, f))
     }
 
     /// Motion subspace of joint `i` in its link's frame, times `qd`.
@@ -64,75 +168,159 @@ impl<S: Scalar> Model<S> {
         }
     }
 
-    /// `(sin q, cos q)` of a revolute joint (what [`Model::to_father`] takes, computed once per
-    /// sample); (0, 1) otherwise.
-    #[inline(always)]
-    pub fn joint_sin_cos(&self, i: usize, q: S) -> (S, S) {
-        match self.kind[i] {
-            JointType::Revolute => q.sin_cos(),
-            _ => (S::zero(), S::one()),
-        }
-    }
-
-    /// An inertia or a force `x` of link `i` (its frame) in its father's frame:
-    /// X_J(q) turns or moves it, then x_tree[i]; `sc` = joint_sin_cos(i, q).
-    #[inline(always)]
-    pub fn to_father<T: Turn<S>>(&self, i: usize, q: S, sc: (S, S), x: &T) -> T {
-        let (s, c) = sc;
-        let in_joint = match (self.kind[i], self.axis_kind[i]) {
-            (JointType::Revolute, AxisKind::Principal { a, negative }) => {
-                x.rotated_principal(a, c, if negative { -s } else { s })
-            }
-            (JointType::Revolute, AxisKind::General) => x.rotated(&rodrigues(&self.axis[i], s, c)),
-            (JointType::Prismatic, _) => x.translated(&(self.axis[i] * q)),
-            (JointType::Fixed, _) => *x,
-        };
-        let tree = &self.x_tree[i];
-        let turned = match self.tree_rot[i] {
-            FixedRot::Identity => in_joint,
-            FixedRot::Principal { a, c, s } => in_joint.rotated_principal(a, c, s),
-            FixedRot::General => in_joint.rotated(&tree.rot),
-        };
-        turned.translated(&tree.pos)
-    }
-
     /// `I S_i`, the momentum of link `i`'s inertia `ic` (its frame) moving with joint `i`'s
-    /// unit velocity.
+    /// unit velocity, and ⟨S_i, I S_i⟩.
     #[inline(always)]
-    pub fn joint_momentum(&self, i: usize, ic: &Inertia<S>) -> Force<S> {
-        match (self.kind[i], self.axis_kind[i]) {
-            (JointType::Revolute, AxisKind::Principal { a, negative }) => {
-                let sign = if negative { -S::one() } else { S::one() };
-                match a {
-                    1 => principal_momentum::<S, 1, 2, 0>(ic, sign),
-                    2 => principal_momentum::<S, 2, 0, 1>(ic, sign),
-                    _ => principal_momentum::<S, 0, 1, 2>(ic, sign),
-                }
-            }
-            _ => ic.mul_motion(&self.joint_motion(i, S::one())),
-        }
+    pub fn joint_momentum(&self, i: usize, ic: &Inertia<S>) -> (S, Force<S>) {
+        let momentum = match self.form[i].principal_axis() {
+            Some(0) => principal_momentum::<S, 1, 2, 0>(ic, self.axis[i][0]),
+            Some(1) => principal_momentum::<S, 2, 0, 1>(ic, self.axis[i][1]),
+            Some(_) => principal_momentum::<S, 0, 1, 2>(ic, self.axis[i][2]),
+            None => ic.mul_motion(&self.joint_motion(i, S::one())),
+        };
+        (self.joint_power(i, &momentum), momentum)
     }
 
     /// ⟨S_i, f⟩, the torque (or force) joint `i` transmits of a force `f` in link `i`'s frame.
     #[inline(always)]
     pub fn joint_power(&self, i: usize, f: &Force<S>) -> S {
-        match (self.kind[i], self.axis_kind[i]) {
-            (JointType::Revolute, AxisKind::Principal { a, negative }) => {
-                let n = match a {
-                    1 => f.n.x,
-                    2 => f.n.y,
-                    _ => f.n.z,
-                };
-                if negative { -n } else { n }
-            }
-            (JointType::Prismatic, _) => self.axis[i].dot(&f.f),
+        match self.kind[i] {
+            JointType::Prismatic => self.axis[i].dot(&f.f),
             _ => self.axis[i].dot(&f.n),
         }
     }
 }
 
-/// `ic · (±e_K)` for a revolute joint about principal axis K (A = K+1, B = K+2 mod 3):
-/// n = ±Ī e_K, f = ∓h × e_K = ∓(h_B e_A − h_A e_B).
+/// `x` turned by joint `i`'s motion X_J (form J).
+#[inline(always)]
+fn joint_turned<S: Scalar, T: Turn<S>, const J: u8>(
+    m: &Model<S>,
+    i: usize,
+    q: S,
+    (s, c): (S, S),
+    x: &T,
+) -> T {
+    match J {
+        0 => x.rotated_about::<1, 2, 0>(c, s),
+        1 => x.rotated_about::<2, 0, 1>(c, s),
+        2 => x.rotated_about::<0, 1, 2>(c, s),
+        3 => x.rotated(&rodrigues(&m.axis[i], s, c)),
+        4 => x.translated(&(m.axis[i] * q)),
+        _ => *x,
+    }
+}
+
+/// `x` turned by the rotation `r` of form O; the (cos, sin) of a principal turn are entries of
+/// `r` (about e_k: cos = r_aa, sin = r_ba with a = k+1, b = k+2 mod 3).
+#[inline(always)]
+fn origin_turned<S: Scalar, T: Turn<S>, const O: u8>(r: &M3<S>, x: &T) -> T {
+    match O {
+        0 => x.rotated_about::<1, 2, 0>(r[(1, 1)], r[(2, 1)]),
+        1 => x.rotated_about::<2, 0, 1>(r[(2, 2)], r[(0, 2)]),
+        2 => x.rotated_about::<0, 1, 2>(r[(0, 0)], r[(1, 0)]),
+        3 => x.rotated(r),
+        _ => *x,
+    }
+}
+
+/// `r · R` for R of form O (the columns of `r` turned), `rr` being R itself.
+#[inline(always)]
+fn times_origin<S: Scalar, const O: u8>(r: &M3<S>, rr: &M3<S>) -> M3<S> {
+    match O {
+        0 => turn_columns_of::<S, 1, 2>(r, rr[(1, 1)], rr[(2, 1)]),
+        1 => turn_columns_of::<S, 2, 0>(r, rr[(2, 2)], rr[(0, 2)]),
+        2 => turn_columns_of::<S, 0, 1>(r, rr[(0, 0)], rr[(1, 0)]),
+        3 => r * rr,
+        _ => *r,
+    }
+}
+
+/// `r · R_J(q)` for a turning joint of form J.
+#[inline(always)]
+fn times_joint<S: Scalar, const J: u8>(r: &M3<S>, axis: &V3<S>, (s, c): (S, S)) -> M3<S> {
+    match J {
+        0 => turn_columns_of::<S, 1, 2>(r, c, s),
+        1 => turn_columns_of::<S, 2, 0>(r, c, s),
+        2 => turn_columns_of::<S, 0, 1>(r, c, s),
+        3 => r * rodrigues(axis, s, c),
+        _ => *r,
+    }
+}
+
+#[inline(always)]
+fn joint_transform_of<S: Scalar, const J: u8, const O: u8>(
+    m: &Model<S>,
+    i: usize,
+    q: S,
+    sc: (S, S),
+) -> Transform<S> {
+    let x = &m.x_tree[i];
+    match J {
+        4 => Transform {
+            rot: x.rot,
+            pos: x.pos + x.rot * (m.axis[i] * q),
+        },
+        _ => Transform {
+            rot: times_joint::<S, J>(&x.rot, &m.axis[i], sc),
+            pos: x.pos,
+        },
+    }
+}
+
+#[inline(always)]
+fn world_pose_of<S: Scalar, const J: u8, const O: u8>(
+    m: &Model<S>,
+    xf: &Transform<S>,
+    i: usize,
+    q: S,
+    sc: (S, S),
+) -> Transform<S> {
+    let x = &m.x_tree[i];
+    let r = times_origin::<S, O>(&xf.rot, &x.rot);
+    let pos = xf.pos + xf.rot * x.pos;
+    match J {
+        4 => Transform {
+            rot: r,
+            pos: pos + r * (m.axis[i] * q),
+        },
+        _ => Transform {
+            rot: times_joint::<S, J>(&r, &m.axis[i], sc),
+            pos,
+        },
+    }
+}
+
+#[inline(always)]
+fn to_father_of<S: Scalar, T: Turn<S>, const J: u8, const O: u8>(
+    m: &Model<S>,
+    i: usize,
+    q: S,
+    sc: (S, S),
+    x: &T,
+) -> T {
+    let tree = &m.x_tree[i];
+    let turned = origin_turned::<S, T, O>(&tree.rot, &joint_turned::<S, T, J>(m, i, q, sc, x));
+    turned.translated(&tree.pos)
+}
+
+#[inline(always)]
+fn power_to_father_of<S: Scalar, const J: u8, const O: u8>(
+    m: &Model<S>,
+    i: usize,
+    q: S,
+    sc: (S, S),
+    f: &Force<S>,
+) -> (S, Force<S>) {
+    let power = match J {
+        0..=2 => m.axis[i][J as usize] * f.n[J as usize],
+        4 => m.axis[i].dot(&f.f),
+        _ => m.axis[i].dot(&f.n),
+    };
+    (power, to_father_of::<S, Force<S>, J, O>(m, i, q, sc, f))
+}
+
+/// `ic · (±e_K)` for a revolute joint about principal axis K (A = K+1, B = K+2 mod 3), `sign`
+/// the axis's K component: n = ±Ī e_K, f = ∓h × e_K = ∓(h_B e_A − h_A e_B).
 #[inline(always)]
 fn principal_momentum<S: Scalar, const A: usize, const B: usize, const K: usize>(
     ic: &Inertia<S>,
@@ -143,4 +331,119 @@ fn principal_momentum<S: Scalar, const A: usize, const B: usize, const K: usize>
     f.f[A] = -(ic.h[B] * sign);
     f.f[B] = ic.h[A] * sign;
     f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Description;
+    use crate::scalar::Dual;
+    use crate::spatial::{axis_angle, rpy, v3};
+
+    /// Every (J, O) body against plain 3 × 3 products: each joint form, with each origin form,
+    /// put in place of a joint of a loaded model.
+    #[test]
+    fn every_form_matches_plain_products() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/mixed_joints.urdf");
+        let d = Description::from_file(std::path::Path::new(path)).unwrap();
+        let mut m = Model::new(&d).unwrap();
+        let i = 2;
+        let xf = Transform {
+            rot: rpy(0.2, -0.6, 0.9),
+            pos: v3(0.3, -0.1, 0.5),
+        };
+        let ic = Inertia::from_com(
+            1.3,
+            &v3(0.1, -0.2, 0.3),
+            &M3::new(0.05, 0.004, -0.002, 0.004, 0.06, 0.003, -0.002, 0.003, 0.04),
+        );
+        let f = Force {
+            n: v3(0.3, -1.2, 0.7),
+            f: v3(2.0, 0.5, -0.4),
+        };
+        let close = |a: &M3<f64>, b: &M3<f64>| (a - b).norm() < 1e-14;
+        let near = |a: &V3<f64>, b: &V3<f64>| (a - b).norm() < 1e-14;
+        let joints = [
+            (JointType::Revolute, v3(1.0, 0.0, 0.0), Some(0)),
+            (JointType::Revolute, v3(0.0, -1.0, 0.0), Some(1)),
+            (JointType::Revolute, v3(0.0, 0.0, 1.0), Some(2)),
+            (JointType::Revolute, v3(0.0, 0.6, -0.8), None),
+            (JointType::Prismatic, v3(0.0, 0.0, -1.0), None),
+            (JointType::Prismatic, v3(0.48, 0.6, 0.64), None),
+        ];
+        let origins = [
+            ([0.7, 0.0, 0.0], Some(0)),
+            ([0.0, -1.1, 0.0], Some(1)),
+            ([0.0, 0.0, std::f64::consts::FRAC_PI_2], Some(2)),
+            ([0.3, -0.4, 0.5], None),
+            ([0.0, 0.0, 0.0], Some(4)),
+        ];
+        for (kind, axis, principal) in joints {
+            for (angles, origin) in origins {
+                let x_tree = Transform {
+                    rot: rpy(angles[0], angles[1], angles[2]),
+                    pos: v3(0.2, -0.3, 0.4),
+                };
+                let form = JointForm::of(kind, &axis, &x_tree.rot);
+                assert_eq!(form.principal_axis(), principal, "{kind:?} {axis:?}");
+                assert_eq!(form.origin_axis(), origin, "{angles:?}");
+                (m.kind[i], m.axis[i], m.x_tree[i], m.form[i]) = (kind, axis, x_tree, form);
+                let q = 0.83;
+                let plain = x_tree.compose(&match kind {
+                    JointType::Revolute => Transform {
+                        rot: axis_angle(&axis, q),
+                        pos: V3::zeros(),
+                    },
+                    _ => Transform {
+                        rot: M3::identity(),
+                        pos: axis * q,
+                    },
+                });
+                let what = format!("{kind:?} about {axis:?}, origin rpy {angles:?}");
+                let x = m.joint_transform(i, q);
+                assert!(
+                    close(&x.rot, &plain.rot) && near(&x.pos, &plain.pos),
+                    "{what}"
+                );
+                let sc = m.joint_sin_cos(i, q);
+                let w = m.world_pose(&xf, i, q, sc);
+                let want = xf.compose(&plain);
+                assert!(
+                    close(&w.rot, &want.rot) && near(&w.pos, &want.pos),
+                    "{what}"
+                );
+                let got = m.to_father(i, q, sc, &ic);
+                let want = ic.to_parent(&plain);
+                assert!(close(&got.i, &want.i) && near(&got.h, &want.h), "{what}");
+                assert!((got.m - want.m).abs() < 1e-15, "{what}");
+                let (power, up) = m.power_to_father(i, q, sc, &f);
+                let want = plain.force_to_parent(&f);
+                assert!(near(&up.n, &want.n) && near(&up.f, &want.f), "{what}");
+                let s = m.joint_motion(i, 1.0);
+                assert!((power - f.dot(&s)).abs() < 1e-15, "{what}");
+                let (dii, momentum) = m.joint_momentum(i, &ic);
+                let want = ic.mul_motion(&s);
+                assert!(
+                    near(&momentum.n, &want.n) && near(&momentum.f, &want.f),
+                    "{what}"
+                );
+                assert!((dii - want.dot(&s)).abs() < 1e-15, "{what}");
+            }
+        }
+    }
+
+    /// A seeded rpy angle keeps an origin's principal form only if it turns about that same
+    /// axis (a tangent breaks exact zeros and ones).
+    #[test]
+    fn seeded_origins_keep_only_the_forms_they_do_not_break() {
+        let origin = |angles: [Dual; 3]| {
+            let r = rpy(angles[0], angles[1], angles[2]);
+            JointForm::of(JointType::Revolute, &Vector3::z(), &r).origin_axis()
+        };
+        let (zero, seeded) = (Dual::from_f64(0.0), Dual::seeded(0.0));
+        assert_eq!(origin([seeded, zero, zero]), Some(0));
+        assert_eq!(origin([zero, zero, seeded]), Some(2));
+        assert_eq!(origin([zero, zero, zero]), Some(4));
+        assert_eq!(origin([Dual::from_f64(0.7), seeded, zero]), None);
+    }
 }

@@ -10,7 +10,8 @@ use std::fmt;
 
 use crate::closure::ClosureModel;
 use crate::scalar::Scalar;
-use crate::spatial::{AxisKind, FixedRot, Inertia, M3, Transform, V3, lift3, rpy};
+use crate::spatial::{Inertia, M3, Transform, V3, lift3, rpy};
+pub use joint::JointForm;
 pub use parameters::ParamId;
 pub use topology::Topology;
 pub use urdf::{Description, JointType};
@@ -57,11 +58,11 @@ pub struct Model<S: Scalar = f64> {
     pub kind: Vec<JointType>,
     /// Joint axis, a unit vector in the joint's (= its link's) frame.
     pub axis: Vec<V3<S>>,
-    pub axis_kind: Vec<AxisKind>,
     /// Pose of joint `i`'s frame in link `father[i]`'s frame at q = 0.
     pub x_tree: Vec<Transform<S>>,
-    /// The form of `x_tree[i]`'s rotation, for the shortcuts of `joint.rs`.
-    pub tree_rot: Vec<FixedRot<S>>,
+    /// The form of joint `i` (its axis and `x_tree[i]`'s rotation), for the shortcuts of
+    /// `joint.rs`.
+    pub form: Vec<JointForm>,
     /// Inertia of link `i` with everything fixed to it folded in, in its own frame.
     pub inertia: Vec<Inertia<S>>,
     /// For every URDF link: the numbered link it rides on and its pose in that link's frame.
@@ -117,16 +118,16 @@ impl<S: Scalar> Model<S> {
 
         let mut kind = vec![JointType::Fixed];
         let mut axis = vec![V3::zeros()];
-        let mut axis_kind = vec![AxisKind::General];
         let mut x_tree = vec![Transform::identity()];
+        let mut form = vec![JointForm::BASE];
         let mut joint_names = vec![String::new()];
         for i in 1..=n {
             let ji = topology.joint[i];
             let j = &d.joints[ji];
             kind.push(j.kind);
             axis.push(lift3(&j.axis.into()));
-            axis_kind.push(AxisKind::of(&j.axis.into()));
             x_tree.push(link_frame[j.parent].1.compose(&origin(ji)));
+            form.push(JointForm::of(j.kind, &j.axis.into(), &x_tree[i].rot));
             joint_names.push(j.name.clone());
         }
 
@@ -159,8 +160,7 @@ impl<S: Scalar> Model<S> {
             topology,
             kind,
             axis,
-            axis_kind,
-            tree_rot: x_tree.iter().map(|x| FixedRot::of(&x.rot)).collect(),
+            form,
             x_tree,
             inertia,
             link_frame,

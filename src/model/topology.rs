@@ -20,6 +20,9 @@ pub struct Topology {
     /// For every URDF link: the numbered link it belongs to and the fixed joints, from that
     /// link's own frame down to it, whose origins place it there.
     pub link_body: Vec<(usize, Vec<usize>)>,
+    /// Number of (link, proper ancestor) pairs: D(q)'s structural nonzeros in one triangle
+    /// off the diagonal.
+    pub ancestor_pairs: usize,
 }
 
 impl Topology {
@@ -32,8 +35,12 @@ impl Topology {
             father: vec![0],
             joint: vec![usize::MAX],
             link_body: vec![(0, Vec::new()); d.links.len()],
+            ancestor_pairs: 0,
         };
         t.walk(d, root, 0, Vec::new());
+        t.ancestor_pairs = (1..=t.n())
+            .map(|i| (1..i).filter(|&j| t.supports(j, i)).count())
+            .sum();
         t
     }
 
