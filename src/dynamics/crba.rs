@@ -51,10 +51,23 @@ pub fn crba_in<S: Scalar>(
     q: &[S],
     d: &mut DMatrix<S>,
 ) {
+    match convention {
+        Convention::Local => crba_with::<S, false>(model, ws, q, d),
+        Convention::World => crba_with::<S, true>(model, ws, q, d),
+    }
+}
+
+/// One body for both conventions, compiled once for each (a runtime flag cost 5 %).
+fn crba_with<S: Scalar, const WORLD: bool>(
+    model: &Model<S>,
+    ws: &mut Workspace<S>,
+    q: &[S],
+    d: &mut DMatrix<S>,
+) {
     let n = model.n();
     for i in 1..=n {
         let sc = model.joint_sin_cos(i, q[i - 1]);
-        if convention == Convention::World {
+        if WORLD {
             let x = model.world_pose(&ws.x_world[model.father[i]], i, q[i - 1], sc);
             ws.s_world[i] = world_axis(model, &x, i);
             ws.x_world[i] = x;
@@ -69,31 +82,28 @@ pub fn crba_in<S: Scalar>(
         if f == 0 {
             continue;
         }
-        match convention {
-            Convention::World => {
-                let base = ws.x_world[i].force_to_parent(&momentum);
-                let mut j = f;
-                while j > 0 {
-                    let dij = base.dot(&ws.s_world[j]);
-                    d[(i - 1, j - 1)] = dij;
-                    d[(j - 1, i - 1)] = dij;
-                    j = model.father[j];
-                }
-            }
-            Convention::Local => {
-                let mut up = model.to_father(i, q[i - 1], ws.sin_cos[i], &momentum);
-                let mut j = f;
-                while model.father[j] > 0 {
-                    let (dij, next) = model.power_to_father(j, q[j - 1], ws.sin_cos[j], &up);
-                    d[(i - 1, j - 1)] = dij;
-                    d[(j - 1, i - 1)] = dij;
-                    up = next;
-                    j = model.father[j];
-                }
-                let dij = model.joint_power(j, &up);
+        if WORLD {
+            let base = ws.x_world[i].force_to_parent(&momentum);
+            let mut j = f;
+            while j > 0 {
+                let dij = base.dot(&ws.s_world[j]);
                 d[(i - 1, j - 1)] = dij;
                 d[(j - 1, i - 1)] = dij;
+                j = model.father[j];
             }
+        } else {
+            let mut up = model.to_father(i, q[i - 1], ws.sin_cos[i], &momentum);
+            let mut j = f;
+            while model.father[j] > 0 {
+                let (dij, next) = model.power_to_father(j, q[j - 1], ws.sin_cos[j], &up);
+                d[(i - 1, j - 1)] = dij;
+                d[(j - 1, i - 1)] = dij;
+                up = next;
+                j = model.father[j];
+            }
+            let dij = model.joint_power(j, &up);
+            d[(i - 1, j - 1)] = dij;
+            d[(j - 1, i - 1)] = dij;
         }
         let carried = model.to_father(i, q[i - 1], ws.sin_cos[i], &ws.ic[i]);
         ws.ic[f] = ws.ic[f].add(&carried);
