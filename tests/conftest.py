@@ -36,11 +36,11 @@ def bags(tmp_path_factory):
 
 
 class RunningNode:
-    def __init__(self, args, domain, log):
+    def __init__(self, args, domain, log, exe=NODE):
         self.domain = domain
         self.log = log
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-        self.proc = subprocess.Popen([NODE, "--ros-args", *args], stdout=open(log, "w"), stderr=subprocess.STDOUT, env=env)
+        self.proc = subprocess.Popen([exe, "--ros-args", *args], stdout=open(log, "w"), stderr=subprocess.STDOUT, env=env)
 
     def stop(self, sig=signal.SIGINT, timeout=5.0):
         if self.proc.poll() is None:
@@ -67,8 +67,8 @@ def start_node(tmp_path, domain):
         pytest.fail("DDS tests must run in a private network namespace: use tests/run")
     nodes = []
 
-    def start(*args):
-        n = RunningNode(list(args), domain, tmp_path / f"node{len(nodes)}.log")
+    def start(*args, exe=NODE):
+        n = RunningNode(list(args), domain, tmp_path / f"node{len(nodes)}.log", exe)
         nodes.append(n)
         return n
 

@@ -377,3 +377,39 @@ def test_bag_tool_gives_what_the_live_node_gave(bags, start_node, replay, tmp_pa
                 np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(a).max(initial=0)), err_msg=f"{topic} {field} at {key}")
     final = {kv.key: kv.value for kv in offline["/diagnostics"][-1].status[0].values}
     assert final["messages_published"] == "1999" and final["messages_rejected"] == "0"
+
+
+def test_colcon_builds_an_ament_package_whose_node_runs(bags, start_node, replay, tmp_path):
+    """package.xml (build type ament_cargo) and Cargo.toml's [package.metadata.ros] under
+    colcon-ros-cargo, as in a ROS 2 workspace: `colcon build` installs the node where
+    `ros2 run loopdyn loopdyn_node` looks (lib/loopdyn), the URDFs and message config under
+    share/loopdyn, the ament index entry; the installed node loads its URDF from there and
+    answers a bag. Offline: the crates are the ones the main build fetched."""
+    import os
+    import pathlib
+    import shutil
+    import subprocess
+    import sys
+
+    from conftest import REPO
+
+    src = tmp_path / "ws" / "src" / "loopdyn"
+    files = subprocess.run(["git", "-C", str(REPO), "ls-files"], capture_output=True, text=True, check=True).stdout.split()
+    for f in files:
+        (src / f).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(REPO / f, src / f)
+    venv_bin = pathlib.Path(sys.executable).parent
+    env = dict(os.environ, PATH=f"{venv_bin}:{os.environ['PATH']}", CARGO_NET_OFFLINE="true")
+    p = subprocess.run([str(venv_bin / "colcon"), "build"], cwd=tmp_path / "ws", env=env, capture_output=True, text=True, timeout=1500)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    install = tmp_path / "ws" / "install" / "loopdyn"
+    for f in ["lib/loopdyn/loopdyn_node", "lib/loopdyn/loopdyn", "share/loopdyn/package.xml", "share/loopdyn/urdf/five_link.urdf",
+              "share/loopdyn/msg_config/loopdyn.yaml", "share/ament_index/resource_index/packages/loopdyn"]:
+        assert (install / f).is_file(), f"colcon did not install {f}"
+    node = start_node(exe=str(install / "lib" / "loopdyn" / "loopdyn_node"))
+    deadline = time.monotonic() + 10
+    while "loaded from" not in node.output() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert f"loaded from {install / 'share/loopdyn/urdf/five_link.urdf'}:" in node.output(), node.output()
+    summary, rec = replay(bags / "traj17_actuated")
+    check_stream(bags, "traj17_actuated", rec, summary, backward)

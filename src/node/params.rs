@@ -32,22 +32,18 @@ pub struct Settings {
 pub const STARTUP_ONLY: [&str; 2] = ["joint_states_reliability", "joint_states_depth"];
 
 pub fn bundled_urdf() -> String {
-    // A cargo build knows its source tree; an installed package (colcon, ament_cargo) has
-    // share/loopdyn/urdf next to lib/loopdyn.
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/five_link.urdf");
-    if src.exists() {
-        return src.display().to_string();
-    }
-    std::env::current_exe()
-        .ok()
-        .and_then(|exe| {
-            exe.parent()?
-                .parent()?
-                .parent()
-                .map(|p| p.join("share/loopdyn/urdf/five_link.urdf"))
-        })
-        .filter(|p| p.exists())
-        .map_or_else(|| src.display().to_string(), |p| p.display().to_string())
+    // An installed package (colcon, ament_cargo) has share/loopdyn/urdf next to lib/loopdyn,
+    // and uses it even if the tree it was built from is still there; a cargo build knows its
+    // source tree.
+    let installed = std::env::current_exe().ok().and_then(|exe| {
+        let prefix = exe.parent()?.parent()?.parent()?;
+        let urdf = prefix.join("share/loopdyn/urdf/five_link.urdf");
+        (exe.parent()?.ends_with("lib/loopdyn") && urdf.exists()).then_some(urdf)
+    });
+    installed
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/five_link.urdf"))
+        .display()
+        .to_string()
 }
 
 impl Default for Settings {

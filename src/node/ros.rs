@@ -440,8 +440,9 @@ fn run(argv: Vec<String>) -> Result<(), String> {
     let mut stats = Stats::default();
     if let Some(d) = &description {
         log.log(Some(&node), LogLevel::Info, &format!(
-            "robot '{}' loaded: {} actuated joints; subscribed to {js_name}; publishing {}/torques",
+            "robot '{}' loaded from {}: {} actuated joints; subscribed to {js_name}; publishing {}/torques",
             d.name,
+            d.source,
             processor.as_ref().map_or(0, |p| p.torques.name.len()),
             names.fully_qualified()
         ));
