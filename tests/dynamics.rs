@@ -11,7 +11,7 @@ use common::{Rng, description};
 use loopdyn::dynamics::{
     Convention, RneaDerivatives, Workspace, crba, crba_in, rnea, rnea_derivatives,
 };
-use loopdyn::model::{DEFAULT_GRAVITY, Description, Model};
+use loopdyn::model::{DEFAULT_GRAVITY, Model};
 use loopdyn::scalar::Dual;
 use nalgebra::DMatrix;
 use nalgebra::Vector3;
@@ -31,19 +31,10 @@ const ROBOTS: [&str; 5] = [
     "mixed_joints.urdf",
 ];
 
-fn load(name: &str) -> Description {
-    if name == "mixed_joints.urdf" {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mixed_joints.urdf");
-        Description::from_file(&path).unwrap()
-    } else {
-        description(name)
-    }
-}
-
 #[test]
 fn crba_columns_are_rnea_of_unit_accelerations() {
     for name in ROBOTS {
-        let m = Model::new(&load(name)).unwrap();
+        let m = Model::new(&description(name)).unwrap();
         let n = m.n();
         let mut ws = Workspace::new(&m);
         let mut rng = Rng::new(5);
@@ -71,7 +62,7 @@ fn crba_columns_are_rnea_of_unit_accelerations() {
 #[test]
 fn rnea_derivatives_match_dual_numbers_and_crba() {
     for name in ROBOTS {
-        let d = load(name);
+        let d = description(name);
         let m = Model::new(&d).unwrap();
         let md: Model<Dual> = Model::build(&d, DEFAULT_GRAVITY, None).unwrap();
         let n = m.n();

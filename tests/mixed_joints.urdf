@@ -1,7 +1,9 @@
 <?xml version="1.0"?>
 <!-- Test robot for the joint shortcuts of src/model/joint.rs: principal, negative and general
      axes, revolute, continuous and prismatic joints, origins unrotated, turned about one axis
-     and fully rotated, a branch, and a fixed joint folding a link into its father. -->
+     and fully rotated, origins turned about the joint's own axis (j1, and j4 about a negative
+     axis), a branch, and a fixed joint folding a link into its
+     father. -->
 <robot name="mixed_joints">
   <link name="base_link"/>
   <link name="link1">
@@ -63,7 +65,7 @@
   <joint name="j1" type="revolute">
     <parent link="base_link"/>
     <child link="link1"/>
-    <origin xyz="0.0 0.0 0.2" rpy="0.0 0.0 0.0"/>
+    <origin xyz="0.0 0.0 0.2" rpy="0.0 0.0 0.4"/>
     <axis xyz="0.0 0.0 1.0"/>
     <limit lower="-3" upper="3" effort="100" velocity="10"/>
   </joint>
@@ -85,7 +87,7 @@
     <parent link="link3"/>
     <child link="link4"/>
     <origin xyz="0.3 0.0 0.0" rpy="0.0 0.7 0.0"/>
-    <axis xyz="-1.0 0.0 0.0"/>
+    <axis xyz="0.0 -1.0 0.0"/>
     <limit lower="-3" upper="3" effort="100" velocity="10"/>
   </joint>
   <joint name="j5" type="continuous">

@@ -63,6 +63,18 @@ fn two_link_all_parameters() {
     );
 }
 
+/// Every joint form of `src/model/joint.rs` (a seeded origin angle keeps only the forms it does
+/// not break).
+#[test]
+fn mixed_joints_all_parameters() {
+    let qa = [0.4, -0.9, 0.12, 1.3, -0.7, 0.05, 2.0];
+    let (n, rejected) = check_robot("mixed_joints.urdf", &qa, 16);
+    assert_eq!(
+        (n, rejected.len()),
+        (ParamId::all(&description("mixed_joints.urdf")).len(), 0)
+    );
+}
+
 #[test]
 fn five_link_explicit_all_parameters() {
     let (n, rejected) = check_robot("five_link_explicit.urdf", &[0.3, 2.1, 0.4], 12);

@@ -38,7 +38,8 @@ impl JointForm {
         (j < 3).then_some(j as usize)
     }
 
-    /// The O part: `Some(k)` for an origin rotated about e_k, `Some(3)` for one not rotated.
+    /// The O part: `Some(k)` for an origin rotated about e_k, `Some(4)` for one not rotated,
+    /// `None` for any other rotation.
     pub fn origin_axis(self) -> Option<usize> {
         let o = self.0 % 5;
         (o != 3).then_some(o as usize)

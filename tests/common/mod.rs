@@ -9,10 +9,15 @@ use loopdyn::pipeline::Pipeline;
 
 pub const G: f64 = 9.81;
 
+/// A bundled robot (urdf/) or a test robot (tests/).
 pub fn urdf(name: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("urdf")
-        .join(name)
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let bundled = root.join("urdf").join(name);
+    if bundled.exists() {
+        bundled
+    } else {
+        root.join("tests").join(name)
+    }
 }
 
 pub fn description(name: &str) -> Description {
