@@ -3,7 +3,7 @@
 //! an origin rotated about at most one principal axis (nearly every URDF joint) turn two
 //! coordinates, not three. The form is decided once at load ([`JointForm`]) and every crossing
 //! dispatches on it once, into straight-line code with constant indices (runtime axis indices
-//! made the CRBA 2× slower; three nested matches per crossing cost a quarter of it).
+//! made the CRBA 2× slower; three nested matches per crossing cost 5–8 % of its instructions).
 
 use nalgebra::Vector3;
 
