@@ -65,14 +65,13 @@ fn crba_with<S: Scalar, const WORLD: bool>(
     d: &mut DMatrix<S>,
 ) {
     let n = model.n();
+    model.joint_sin_cos_all(q, &mut ws.sin_cos);
     for i in 1..=n {
-        let sc = model.joint_sin_cos(i, q[i - 1]);
         if WORLD {
-            let x = model.world_pose(&ws.x_world[model.father[i]], i, q[i - 1], sc);
+            let x = model.world_pose(&ws.x_world[model.father[i]], i, q[i - 1], ws.sin_cos[i]);
             ws.s_world[i] = world_axis(model, &x, i);
             ws.x_world[i] = x;
         }
-        ws.sin_cos[i] = sc;
         ws.ic[i] = model.inertia[i];
     }
     for i in (1..=n).rev() {

@@ -113,14 +113,30 @@ impl<S: Scalar> Model<S> {
     #[inline(always)]
     pub fn joint_sin_cos(&self, i: usize, q: S) -> (S, S) {
         match self.kind[i] {
-            JointType::Revolute => {
-                let (s, c) = q.sin_cos();
-                match self.form[i].principal_axis() {
-                    Some(k) => (s * self.axis[i][k], c),
-                    None => (s, c),
-                }
-            }
+            JointType::Revolute => self.signed_turn(i, q.sin_cos()),
             _ => (S::zero(), S::one()),
+        }
+    }
+
+    /// [`Model::joint_sin_cos`] of every joint into `out[1..=n]`, the sines and cosines taken
+    /// all at once ([`Scalar::sin_cos_each`]).
+    pub fn joint_sin_cos_all(&self, q: &[S], out: &mut [(S, S)]) {
+        let n = self.n();
+        S::sin_cos_each(&q[..n], &mut out[1..=n]);
+        for i in 1..=n {
+            out[i] = match self.kind[i] {
+                JointType::Revolute => self.signed_turn(i, out[i]),
+                _ => (S::zero(), S::one()),
+            };
+        }
+    }
+
+    /// `(sin q, cos q)` of a revolute joint as its turn about +e_k for an axis ±e_k.
+    #[inline(always)]
+    fn signed_turn(&self, i: usize, (s, c): (S, S)) -> (S, S) {
+        match self.form[i].principal_axis() {
+            Some(k) => (s * self.axis[i][k], c),
+            None => (s, c),
         }
     }
 
