@@ -65,12 +65,19 @@ fn crba_with<S: Scalar, const WORLD: bool>(
     d: &mut DMatrix<S>,
 ) {
     let n = model.n();
-    model.joint_sin_cos_all(q, &mut ws.sin_cos);
+    // All angles at once where nothing else is done per link in this pass; in World, each one
+    // next to its pose, whose work hides the call's latency (measured: the batch first was 6 %
+    // slower on Panda).
+    if !WORLD {
+        model.joint_sin_cos_all(q, &mut ws.sin_cos);
+    }
     for i in 1..=n {
         if WORLD {
-            let x = model.world_pose(&ws.x_world[model.father[i]], i, q[i - 1], ws.sin_cos[i]);
+            let sc = model.joint_sin_cos(i, q[i - 1]);
+            let x = model.world_pose(&ws.x_world[model.father[i]], i, q[i - 1], sc);
             ws.s_world[i] = world_axis(model, &x, i);
             ws.x_world[i] = x;
+            ws.sin_cos[i] = sc;
         }
         ws.ic[i] = model.inertia[i];
     }
