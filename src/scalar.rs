@@ -46,9 +46,7 @@ pub trait Scalar:
     /// [`Scalar::sin_cos`] of every element of `x` into `out` (same length): all of a sample's
     /// joint angles at once (the CRBA's first pass).
     fn sin_cos_each(x: &[Self], out: &mut [(Self, Self)]) {
-        for (x, o) in x.iter().zip(out) {
-            *o = x.sin_cos();
-        }
+        sin_cos_one_by_one(x, out);
     }
     fn sqrt(self) -> Self;
     fn abs(self) -> Self {
@@ -88,13 +86,19 @@ impl Scalar for f64 {
                 *o = sin_cos_kernel(*x);
             }
         } else {
-            for (x, o) in x.iter().zip(out) {
-                *o = x.sin_cos();
-            }
+            sin_cos_one_by_one(x, out);
         }
     }
     fn sqrt(self) -> Self {
         f64::sqrt(self)
+    }
+}
+
+/// [`Scalar::sin_cos`] element by element (the default of [`Scalar::sin_cos_each`], and f64's
+/// path for an out-of-range batch).
+fn sin_cos_one_by_one<S: Scalar>(x: &[S], out: &mut [(S, S)]) {
+    for (x, o) in x.iter().zip(out) {
+        *o = x.sin_cos();
     }
 }
 

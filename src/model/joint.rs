@@ -328,6 +328,8 @@ fn power_to_father_of<S: Scalar, const J: u8, const O: u8>(
     sc: (S, S),
     f: &Force<S>,
 ) -> (S, Force<S>) {
+    // Model::joint_power with J known: calling it (a runtime match on the joint kind) or
+    // dispatching it on the form cost the CRBA 2–5 % of its instructions (callgrind).
     let power = match J {
         0..=2 => m.axis[i][J as usize] * f.n[J as usize],
         4 => m.axis[i].dot(&f.f),
