@@ -121,6 +121,9 @@ pub trait Turn<S: Scalar>: Copy {
     /// [`Turn::rotated`] for a rotation about principal axis K (A = K+1, B = K+2 mod 3) by the
     /// angle of cosine `c` and sine `s`.
     fn rotated_about<const A: usize, const B: usize, const K: usize>(&self, c: S, s: S) -> Self;
+    /// [`Turn::rotated_about`] by a quarter turn, cosine 0 and sine `s` = ±1: entries only move
+    /// and change sign.
+    fn quarter_about<const A: usize, const B: usize, const K: usize>(&self, s: S) -> Self;
     /// The same quantity about a new origin from which the current one is at `p` (same axes).
     fn translated(&self, p: &V3<S>) -> Self;
 }
@@ -140,6 +143,20 @@ impl<S: Scalar> Turn<S> for Force<S> {
             let mut out = *v;
             out[A] = v[A] * c - v[B] * s;
             out[B] = v[A] * s + v[B] * c;
+            out
+        };
+        Force {
+            n: turn(&self.n),
+            f: turn(&self.f),
+        }
+    }
+
+    #[inline(always)]
+    fn quarter_about<const A: usize, const B: usize, const K: usize>(&self, s: S) -> Self {
+        let turn = |v: &V3<S>| {
+            let mut out = *v;
+            out[A] = -(v[B] * s);
+            out[B] = v[A] * s;
             out
         };
         Force {
@@ -353,6 +370,26 @@ impl<S: Scalar> Turn<S> for Inertia<S> {
         out
     }
 
+    /// The A A and B B entries swap, A B changes sign.
+    #[inline(always)]
+    fn quarter_about<const A: usize, const B: usize, const K: usize>(&self, s: S) -> Self {
+        let (a, b, k) = (A, B, K);
+        let i = &self.i;
+        let mut out = *self;
+        out.i[(a, a)] = i[(b, b)];
+        out.i[(b, b)] = i[(a, a)];
+        out.i[(a, b)] = -i[(a, b)];
+        out.i[(b, a)] = -i[(a, b)];
+        let (ak, bk) = (-(i[(b, k)] * s), i[(a, k)] * s);
+        out.i[(a, k)] = ak;
+        out.i[(k, a)] = ak;
+        out.i[(b, k)] = bk;
+        out.i[(k, b)] = bk;
+        out.h[a] = -(self.h[b] * s);
+        out.h[b] = self.h[a] * s;
+        out
+    }
+
     /// Ī' = Ī + m(|p|²1 − ppᵀ) + 2(p·h)1 − p hᵀ − h pᵀ: entry (r, c) adds k δ_rc − p_r g_c −
     /// h_r p_c with g = m p + h, k = m|p|² + 2 p·h.
     #[inline(always)]
@@ -373,10 +410,14 @@ impl<S: Scalar> Turn<S> for Inertia<S> {
     }
 }
 
-/// URDF's roll-pitch-yaw: R = Rz(yaw)·Ry(pitch)·Rx(roll).
+/// URDF's roll-pitch-yaw: R = Rz(yaw)·Ry(pitch)·Rx(roll). A sine or cosine within 1e-15 of 0
+/// or ±1 is made exact: a quarter turn can only be written to 17 digits (cos 1.5707963267948966
+/// = 6e-17), and exact entries let the joint crossings recognise the signed permutation it
+/// stands for (`JointForm`).
 #[inline]
 pub fn rpy<S: Scalar>(r: S, p: S, y: S) -> M3<S> {
-    let (sr, cr, sp, cp, sy, cy) = (r.sin(), r.cos(), p.sin(), p.cos(), y.sin(), y.cos());
+    let sc = |x: S| (snapped(x.sin()), snapped(x.cos()));
+    let ((sr, cr), (sp, cp), (sy, cy)) = (sc(r), sc(p), sc(y));
     M3::new(
         cy * cp,
         cy * sp * sr - sy * cr,
@@ -388,6 +429,19 @@ pub fn rpy<S: Scalar>(r: S, p: S, y: S) -> M3<S> {
         cp * sr,
         cp * cr,
     )
+}
+
+fn snapped<S: Scalar>(x: S) -> S {
+    let v = x.re();
+    if x.tangent() != 0.0 {
+        x
+    } else if v.abs() < 1e-15 {
+        S::zero()
+    } else if (v.abs() - 1.0).abs() < 1e-15 {
+        S::from_f64(v.signum())
+    } else {
+        x
+    }
 }
 
 #[inline]
@@ -419,6 +473,17 @@ pub fn turn_columns_of<S: Scalar, const A: usize, const B: usize>(r: &M3<S>, c: 
         let (ra, rb) = (r[(row, a)], r[(row, b)]);
         out[(row, a)] = ra * c + rb * s;
         out[(row, b)] = rb * c - ra * s;
+    }
+    out
+}
+
+/// [`turn_columns_of`] for a quarter turn, cosine 0 and sine `s` = ±1.
+#[inline(always)]
+pub fn quarter_columns_of<S: Scalar, const A: usize, const B: usize>(r: &M3<S>, s: S) -> M3<S> {
+    let mut out = *r;
+    for row in 0..3 {
+        out[(row, A)] = r[(row, B)] * s;
+        out[(row, B)] = -(r[(row, A)] * s);
     }
     out
 }

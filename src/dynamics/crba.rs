@@ -58,6 +58,10 @@ pub fn crba_in<S: Scalar>(
 }
 
 /// One body for both conventions, compiled once for each (a runtime flag cost 5 %).
+#[cfg_attr(
+    not(feature = "portable"),
+    multiversion::multiversion(targets("x86_64+avx2+fma"))
+)]
 fn crba_with<S: Scalar, const WORLD: bool>(
     model: &Model<S>,
     ws: &mut Workspace<S>,

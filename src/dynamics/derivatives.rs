@@ -67,6 +67,10 @@ fn inertia_rate<S: Scalar>(i: &Inertia<S>, v: &Motion<S>) -> Inertia<S> {
 }
 
 /// Fills `out` for the state (q, q̇, q̈) and gravity `g` (base coordinates).
+#[cfg_attr(
+    not(feature = "portable"),
+    multiversion::multiversion(targets("x86_64+avx2+fma"))
+)]
 pub fn rnea_derivatives<S: Scalar>(
     model: &Model<S>,
     ws: &mut Workspace<S>,

@@ -72,6 +72,10 @@ fn inertia_column<S: Scalar, const R: usize, const C: usize>(
 
 /// Fills `y` (n × 10n; columns `10(i−1)..10i` belong to link `i`). Entries of links that are
 /// not ancestor-related are zero and never written: pass a matrix created zero for this model.
+#[cfg_attr(
+    not(feature = "portable"),
+    multiversion::multiversion(targets("x86_64+avx2+fma"))
+)]
 pub fn regressor<S: Scalar>(
     model: &Model<S>,
     ws: &mut Workspace<S>,

@@ -22,6 +22,10 @@ pub fn rnea<S: Scalar>(
 }
 
 /// [`rnea`] with the poses of its `q` already in `ws` (as [`crate::closure::solve`] leaves them).
+#[cfg_attr(
+    not(feature = "portable"),
+    multiversion::multiversion(targets("x86_64+avx2+fma"))
+)]
 pub fn rnea_at_poses<S: Scalar>(
     model: &Model<S>,
     ws: &mut Workspace<S>,

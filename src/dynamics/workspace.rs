@@ -59,6 +59,10 @@ impl<S: Scalar> Workspace<S> {
 }
 
 /// Fills `x_up` and `x_world` for joint positions `q`.
+#[cfg_attr(
+    not(feature = "portable"),
+    multiversion::multiversion(targets("x86_64+avx2+fma"))
+)]
 pub fn forward_kinematics<S: Scalar>(model: &Model<S>, ws: &mut Workspace<S>, q: &[S]) {
     for i in 1..=model.n() {
         ws.x_up[i] = model.joint_transform(i, q[i - 1]);
@@ -81,6 +85,10 @@ pub fn forward_motion<S: Scalar>(
 }
 
 /// [`forward_motion`] with the poses already in `ws` (as the closure solver leaves them).
+#[cfg_attr(
+    not(feature = "portable"),
+    multiversion::multiversion(targets("x86_64+avx2+fma"))
+)]
 pub fn motion_at_poses<S: Scalar>(
     model: &Model<S>,
     ws: &mut Workspace<S>,

@@ -9,16 +9,19 @@ use nalgebra::Vector3;
 
 use super::{JointType, Model};
 use crate::scalar::Scalar;
-use crate::spatial::{Force, Inertia, M3, Motion, Transform, Turn, V3, rodrigues, turn_columns_of};
+use crate::spatial::{
+    Force, Inertia, M3, Motion, Transform, Turn, V3, quarter_columns_of, rodrigues, turn_columns_of,
+};
 
-/// Joint `i`'s form as one index 5·J + O. J = k ∈ {0, 1, 2}: revolute about ±e_k; 3: revolute
+/// Joint `i`'s form as one index 8·J + O. J = k ∈ {0, 1, 2}: revolute about ±e_k; 3: revolute
 /// about another axis; 4: prismatic; 5: fixed (the base's entry). O = k ∈ {0, 1, 2}: origin
-/// rotation about e_k; 3: any other rotation; 4: none.
+/// rotation about e_k; 3: any other rotation; 4: none; 5 + k: a quarter turn about e_k (a
+/// signed permutation, nearly every rotated URDF origin: entries only move).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct JointForm(u8);
 
 impl JointForm {
-    pub const BASE: JointForm = JointForm(5 * 5 + 4);
+    pub const BASE: JointForm = JointForm(8 * 5 + 4);
 
     /// The form of a joint of type `kind` about the unit vector `axis` whose origin is rotated
     /// by `origin`. The origin is judged on values and tangents alike: a tangent (a seeded rpy
@@ -29,20 +32,18 @@ impl JointForm {
             JointType::Prismatic => 4,
             JointType::Fixed => 5,
         };
-        JointForm((5 * j + origin_form(origin)) as u8)
+        JointForm((8 * j + origin_form(origin)) as u8)
     }
 
     /// The J part: `Some(k)` for a revolute joint about ±e_k.
     pub fn principal_axis(self) -> Option<usize> {
-        let j = self.0 / 5;
+        let j = self.0 / 8;
         (j < 3).then_some(j as usize)
     }
 
-    /// The O part: `Some(k)` for an origin rotated about e_k, `Some(4)` for one not rotated,
-    /// `None` for any other rotation.
-    pub fn origin_axis(self) -> Option<usize> {
-        let o = self.0 % 5;
-        (o != 3).then_some(o as usize)
+    /// The O part, as documented on the type.
+    pub fn origin(self) -> u8 {
+        self.0 % 8
     }
 }
 
@@ -61,13 +62,20 @@ fn origin_form<S: Scalar>(r: &M3<S>) -> usize {
                 .all(|&e| exact(r[e], 0.0));
         if fixed_k && same(r[(a, a)], r[(b, b)]) && same(r[(a, b)], -r[(b, a)]) {
             let identity = exact(r[(a, a)], 1.0) && exact(r[(b, a)], 0.0);
-            return if identity { 4 } else { k };
+            let quarter = exact(r[(a, a)], 0.0) && exact(r[(b, a)].abs(), 1.0);
+            return if identity {
+                4
+            } else if quarter {
+                5 + k
+            } else {
+                k
+            };
         }
     }
     3
 }
 
-/// `$f::<$t.., J, O>($arg..)` for the (J, O) of form `$form`: one jump into 30 straight-line
+/// `$f::<$t.., J, O>($arg..)` for the (J, O) of form `$form`: one jump into 48 straight-line
 /// bodies.
 macro_rules! by_form {
     ($form:expr, $f:ident::<$($t:ty),*>($($arg:expr),*)) => {
@@ -77,31 +85,49 @@ macro_rules! by_form {
             2 => $f::<$($t,)* 0, 2>($($arg),*),
             3 => $f::<$($t,)* 0, 3>($($arg),*),
             4 => $f::<$($t,)* 0, 4>($($arg),*),
-            5 => $f::<$($t,)* 1, 0>($($arg),*),
-            6 => $f::<$($t,)* 1, 1>($($arg),*),
-            7 => $f::<$($t,)* 1, 2>($($arg),*),
-            8 => $f::<$($t,)* 1, 3>($($arg),*),
-            9 => $f::<$($t,)* 1, 4>($($arg),*),
-            10 => $f::<$($t,)* 2, 0>($($arg),*),
-            11 => $f::<$($t,)* 2, 1>($($arg),*),
-            12 => $f::<$($t,)* 2, 2>($($arg),*),
-            13 => $f::<$($t,)* 2, 3>($($arg),*),
-            14 => $f::<$($t,)* 2, 4>($($arg),*),
-            15 => $f::<$($t,)* 3, 0>($($arg),*),
-            16 => $f::<$($t,)* 3, 1>($($arg),*),
-            17 => $f::<$($t,)* 3, 2>($($arg),*),
-            18 => $f::<$($t,)* 3, 3>($($arg),*),
-            19 => $f::<$($t,)* 3, 4>($($arg),*),
-            20 => $f::<$($t,)* 4, 0>($($arg),*),
-            21 => $f::<$($t,)* 4, 1>($($arg),*),
-            22 => $f::<$($t,)* 4, 2>($($arg),*),
-            23 => $f::<$($t,)* 4, 3>($($arg),*),
-            24 => $f::<$($t,)* 4, 4>($($arg),*),
-            25 => $f::<$($t,)* 5, 0>($($arg),*),
-            26 => $f::<$($t,)* 5, 1>($($arg),*),
-            27 => $f::<$($t,)* 5, 2>($($arg),*),
-            28 => $f::<$($t,)* 5, 3>($($arg),*),
-            _ => $f::<$($t,)* 5, 4>($($arg),*),
+            5 => $f::<$($t,)* 0, 5>($($arg),*),
+            6 => $f::<$($t,)* 0, 6>($($arg),*),
+            7 => $f::<$($t,)* 0, 7>($($arg),*),
+            8 => $f::<$($t,)* 1, 0>($($arg),*),
+            9 => $f::<$($t,)* 1, 1>($($arg),*),
+            10 => $f::<$($t,)* 1, 2>($($arg),*),
+            11 => $f::<$($t,)* 1, 3>($($arg),*),
+            12 => $f::<$($t,)* 1, 4>($($arg),*),
+            13 => $f::<$($t,)* 1, 5>($($arg),*),
+            14 => $f::<$($t,)* 1, 6>($($arg),*),
+            15 => $f::<$($t,)* 1, 7>($($arg),*),
+            16 => $f::<$($t,)* 2, 0>($($arg),*),
+            17 => $f::<$($t,)* 2, 1>($($arg),*),
+            18 => $f::<$($t,)* 2, 2>($($arg),*),
+            19 => $f::<$($t,)* 2, 3>($($arg),*),
+            20 => $f::<$($t,)* 2, 4>($($arg),*),
+            21 => $f::<$($t,)* 2, 5>($($arg),*),
+            22 => $f::<$($t,)* 2, 6>($($arg),*),
+            23 => $f::<$($t,)* 2, 7>($($arg),*),
+            24 => $f::<$($t,)* 3, 0>($($arg),*),
+            25 => $f::<$($t,)* 3, 1>($($arg),*),
+            26 => $f::<$($t,)* 3, 2>($($arg),*),
+            27 => $f::<$($t,)* 3, 3>($($arg),*),
+            28 => $f::<$($t,)* 3, 4>($($arg),*),
+            29 => $f::<$($t,)* 3, 5>($($arg),*),
+            30 => $f::<$($t,)* 3, 6>($($arg),*),
+            31 => $f::<$($t,)* 3, 7>($($arg),*),
+            32 => $f::<$($t,)* 4, 0>($($arg),*),
+            33 => $f::<$($t,)* 4, 1>($($arg),*),
+            34 => $f::<$($t,)* 4, 2>($($arg),*),
+            35 => $f::<$($t,)* 4, 3>($($arg),*),
+            36 => $f::<$($t,)* 4, 4>($($arg),*),
+            37 => $f::<$($t,)* 4, 5>($($arg),*),
+            38 => $f::<$($t,)* 4, 6>($($arg),*),
+            39 => $f::<$($t,)* 4, 7>($($arg),*),
+            40 => $f::<$($t,)* 5, 0>($($arg),*),
+            41 => $f::<$($t,)* 5, 1>($($arg),*),
+            42 => $f::<$($t,)* 5, 2>($($arg),*),
+            43 => $f::<$($t,)* 5, 3>($($arg),*),
+            44 => $f::<$($t,)* 5, 4>($($arg),*),
+            45 => $f::<$($t,)* 5, 5>($($arg),*),
+            46 => $f::<$($t,)* 5, 6>($($arg),*),
+            _ => $f::<$($t,)* 5, 7>($($arg),*),
         }
     };
 }
@@ -236,6 +262,9 @@ fn origin_turned<S: Scalar, T: Turn<S>, const O: u8>(r: &M3<S>, x: &T) -> T {
         1 => x.rotated_about::<2, 0, 1>(r[(2, 2)], r[(0, 2)]),
         2 => x.rotated_about::<0, 1, 2>(r[(0, 0)], r[(1, 0)]),
         3 => x.rotated(r),
+        5 => x.quarter_about::<1, 2, 0>(r[(2, 1)]),
+        6 => x.quarter_about::<2, 0, 1>(r[(0, 2)]),
+        7 => x.quarter_about::<0, 1, 2>(r[(1, 0)]),
         _ => *x,
     }
 }
@@ -248,6 +277,9 @@ fn times_origin<S: Scalar, const O: u8>(r: &M3<S>, rr: &M3<S>) -> M3<S> {
         1 => turn_columns_of::<S, 2, 0>(r, rr[(2, 2)], rr[(0, 2)]),
         2 => turn_columns_of::<S, 0, 1>(r, rr[(0, 0)], rr[(1, 0)]),
         3 => r * rr,
+        5 => quarter_columns_of::<S, 1, 2>(r, rr[(2, 1)]),
+        6 => quarter_columns_of::<S, 2, 0>(r, rr[(0, 2)]),
+        7 => quarter_columns_of::<S, 0, 1>(r, rr[(1, 0)]),
         _ => *r,
     }
 }
@@ -390,12 +422,18 @@ mod tests {
             (JointType::Prismatic, v3(0.0, 0.0, -1.0), None),
             (JointType::Prismatic, v3(0.48, 0.6, 0.64), None),
         ];
+        let (quarter, half) = (std::f64::consts::FRAC_PI_2, std::f64::consts::PI);
         let origins = [
-            ([0.7, 0.0, 0.0], Some(0)),
-            ([0.0, -1.1, 0.0], Some(1)),
-            ([0.0, 0.0, std::f64::consts::FRAC_PI_2], Some(2)),
-            ([0.3, -0.4, 0.5], None),
-            ([0.0, 0.0, 0.0], Some(4)),
+            ([0.7, 0.0, 0.0], 0),
+            ([0.0, -1.1, 0.0], 1),
+            ([0.0, 0.0, 0.9], 2),
+            ([0.0, 0.0, half], 2),
+            ([0.3, -0.4, 0.5], 3),
+            ([0.0, 0.0, 0.0], 4),
+            ([quarter, 0.0, 0.0], 5),
+            ([-quarter, 0.0, 0.0], 5),
+            ([0.0, quarter, 0.0], 6),
+            ([0.0, 0.0, -quarter], 7),
         ];
         for (kind, axis, principal) in joints {
             for (angles, origin) in origins {
@@ -405,7 +443,7 @@ mod tests {
                 };
                 let form = JointForm::of(kind, &axis, &x_tree.rot);
                 assert_eq!(form.principal_axis(), principal, "{kind:?} {axis:?}");
-                assert_eq!(form.origin_axis(), origin, "{angles:?}");
+                assert_eq!(form.origin(), origin, "{angles:?}");
                 (m.kind[i], m.axis[i], m.x_tree[i], m.form[i]) = (kind, axis, x_tree, form);
                 let q = 0.83;
                 let plain = x_tree.compose(&match kind {
@@ -457,12 +495,16 @@ mod tests {
     fn seeded_origins_keep_only_the_forms_they_do_not_break() {
         let origin = |angles: [Dual; 3]| {
             let r = rpy(angles[0], angles[1], angles[2]);
-            JointForm::of(JointType::Revolute, &Vector3::z(), &r).origin_axis()
+            JointForm::of(JointType::Revolute, &Vector3::z(), &r).origin()
         };
         let (zero, seeded) = (Dual::from_f64(0.0), Dual::seeded(0.0));
-        assert_eq!(origin([seeded, zero, zero]), Some(0));
-        assert_eq!(origin([zero, zero, seeded]), Some(2));
-        assert_eq!(origin([zero, zero, zero]), Some(4));
-        assert_eq!(origin([Dual::from_f64(0.7), seeded, zero]), None);
+        let quarter = std::f64::consts::FRAC_PI_2;
+        assert_eq!(origin([seeded, zero, zero]), 0);
+        assert_eq!(origin([zero, zero, seeded]), 2);
+        assert_eq!(origin([zero, zero, zero]), 4);
+        assert_eq!(origin([Dual::from_f64(0.7), seeded, zero]), 3);
+        assert_eq!(origin([Dual::from_f64(quarter), zero, zero]), 5);
+        assert_eq!(origin([Dual::seeded(quarter), zero, zero]), 0);
+        assert_eq!(origin([Dual::from_f64(quarter), seeded, zero]), 3);
     }
 }
