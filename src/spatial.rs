@@ -126,6 +126,8 @@ pub trait Turn<S: Scalar>: Copy {
     fn quarter_about<const A: usize, const B: usize, const K: usize>(&self, s: S) -> Self;
     /// The same quantity about a new origin from which the current one is at `p` (same axes).
     fn translated(&self, p: &V3<S>) -> Self;
+    /// [`Turn::translated`] for `p` = d e_K (A = K+1, B = K+2 mod 3).
+    fn translated_along<const A: usize, const B: usize, const K: usize>(&self, d: S) -> Self;
 }
 
 impl<S: Scalar> Turn<S> for Force<S> {
@@ -172,6 +174,15 @@ impl<S: Scalar> Turn<S> for Force<S> {
             n: self.n + p.cross(&self.f),
             f: self.f,
         }
+    }
+
+    /// d e_K × f = d (f_A e_B − f_B e_A).
+    #[inline(always)]
+    fn translated_along<const A: usize, const B: usize, const K: usize>(&self, d: S) -> Self {
+        let mut out = *self;
+        out.n[A] = self.n[A] - d * self.f[B];
+        out.n[B] = self.n[B] + d * self.f[A];
+        out
     }
 }
 
@@ -407,6 +418,25 @@ impl<S: Scalar> Turn<S> for Inertia<S> {
             h: h + p * m,
             i: M3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz),
         }
+    }
+
+    /// [`Turn::translated`]'s entries for p = d e_K: k = d(m d + 2 h_K) on the A A and B B
+    /// entries, −d h_A and −d h_B on K A and K B; K K and A B stay.
+    #[inline(always)]
+    fn translated_along<const A: usize, const B: usize, const K: usize>(&self, d: S) -> Self {
+        let (a, b, k) = (A, B, K);
+        let h = &self.h;
+        let kk = d * (self.m * d + h[k] * 2.0);
+        let mut out = *self;
+        out.i[(a, a)] = self.i[(a, a)] + kk;
+        out.i[(b, b)] = self.i[(b, b)] + kk;
+        let (ka, kb) = (self.i[(k, a)] - d * h[a], self.i[(k, b)] - d * h[b]);
+        out.i[(k, a)] = ka;
+        out.i[(a, k)] = ka;
+        out.i[(k, b)] = kb;
+        out.i[(b, k)] = kb;
+        out.h[k] = h[k] + self.m * d;
+        out
     }
 }
 

@@ -16,34 +16,65 @@ use crate::spatial::{
 /// Joint `i`'s form as one index 8·J + O. J = k ∈ {0, 1, 2}: revolute about ±e_k; 3: revolute
 /// about another axis; 4: prismatic; 5: fixed (the base's entry). O = k ∈ {0, 1, 2}: origin
 /// rotation about e_k; 3: any other rotation; 4: none; 5 + k: a quarter turn about e_k (a
-/// signed permutation, nearly every rotated URDF origin: entries only move).
+/// signed permutation, nearly every rotated URDF origin: entries only move). Apart from these,
+/// the offset P of the origin: k ∈ {0, 1, 2}: along e_k only; 3: any other; 4: none (DH-like
+/// URDFs, where crossing an offset along one axis costs a fifth of a general one).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct JointForm(u8);
+pub struct JointForm {
+    code: u8,
+    offset: u8,
+}
 
 impl JointForm {
-    pub const BASE: JointForm = JointForm(8 * 5 + 4);
+    pub const BASE: JointForm = JointForm {
+        code: 8 * 5 + 4,
+        offset: 4,
+    };
 
-    /// The form of a joint of type `kind` about the unit vector `axis` whose origin is rotated
-    /// by `origin`. The origin is judged on values and tangents alike: a tangent (a seeded rpy
-    /// angle) makes an exact zero or one variable, so it keeps only the forms it does not break.
-    pub fn of<S: Scalar>(kind: JointType, axis: &Vector3<f64>, origin: &M3<S>) -> JointForm {
+    /// The form of a joint of type `kind` about the unit vector `axis` whose origin (in its
+    /// father's frame) is `origin`. The origin is judged on values and tangents alike: a tangent
+    /// (a seeded rpy angle or xyz offset) makes an exact zero or one variable, so it keeps only
+    /// the forms it does not break.
+    pub fn of<S: Scalar>(kind: JointType, axis: &Vector3<f64>, origin: &Transform<S>) -> Self {
         let j = match kind {
             JointType::Revolute => principal_axis(axis).unwrap_or(3),
             JointType::Prismatic => 4,
             JointType::Fixed => 5,
         };
-        JointForm((8 * j + origin_form(origin)) as u8)
+        JointForm {
+            code: (8 * j + origin_form(&origin.rot)) as u8,
+            offset: offset_form(&origin.pos) as u8,
+        }
     }
 
     /// The J part: `Some(k)` for a revolute joint about ±e_k.
     pub fn principal_axis(self) -> Option<usize> {
-        let j = self.0 / 8;
+        let j = self.code / 8;
         (j < 3).then_some(j as usize)
     }
 
     /// The O part, as documented on the type.
     pub fn origin(self) -> u8 {
-        self.0 % 8
+        self.code % 8
+    }
+
+    /// The P part, as documented on the type.
+    pub fn offset(self) -> u8 {
+        self.offset
+    }
+}
+
+fn is_zero<S: Scalar>(x: S) -> bool {
+    x.re() == 0.0 && x.tangent() == 0.0
+}
+
+fn offset_form<S: Scalar>(p: &V3<S>) -> usize {
+    match [0, 1, 2].map(|k| is_zero(p[k])) {
+        [true, true, true] => 4,
+        [false, true, true] => 0,
+        [true, false, true] => 1,
+        [true, true, false] => 2,
+        _ => 3,
     }
 }
 
@@ -52,7 +83,7 @@ fn principal_axis(axis: &Vector3<f64>) -> Option<usize> {
 }
 
 fn origin_form<S: Scalar>(r: &M3<S>) -> usize {
-    let exact = |x: S, v: f64| x.re() == v && x.tangent() == 0.0;
+    let exact = |x: S, v: f64| is_zero(x - S::from_f64(v));
     let same = |x: S, y: S| x.re() == y.re() && x.tangent() == y.tangent();
     for k in 0..3 {
         let (a, b) = ((k + 1) % 3, (k + 2) % 3);
@@ -79,7 +110,7 @@ fn origin_form<S: Scalar>(r: &M3<S>) -> usize {
 /// bodies.
 macro_rules! by_form {
     ($form:expr, $f:ident::<$($t:ty),*>($($arg:expr),*)) => {
-        match $form.0 {
+        match $form.code {
             0 => $f::<$($t,)* 0, 0>($($arg),*),
             1 => $f::<$($t,)* 0, 1>($($arg),*),
             2 => $f::<$($t,)* 0, 2>($($arg),*),
@@ -326,7 +357,7 @@ fn world_pose_of<S: Scalar, const J: u8, const O: u8>(
 ) -> Transform<S> {
     let x = &m.x_tree[i];
     let r = times_origin::<S, O>(&xf.rot, &x.rot);
-    let pos = xf.pos + xf.rot * x.pos;
+    let pos = offset_point(m.form[i], xf, &x.pos);
     match J {
         4 => Transform {
             rot: r,
@@ -349,7 +380,30 @@ fn to_father_of<S: Scalar, T: Turn<S>, const J: u8, const O: u8>(
 ) -> T {
     let tree = &m.x_tree[i];
     let turned = origin_turned::<S, T, O>(&tree.rot, &joint_turned::<S, T, J>(m, i, q, sc, x));
-    turned.translated(&tree.pos)
+    offset_moved(m.form[i], &tree.pos, &turned)
+}
+
+/// `x` moved by the offset `p` of form P (a second, well-predicted branch: folding P into the
+/// (J, O) jump would make 240 bodies).
+#[inline(always)]
+fn offset_moved<S: Scalar, T: Turn<S>>(form: JointForm, p: &V3<S>, x: &T) -> T {
+    match form.offset {
+        0 => x.translated_along::<1, 2, 0>(p[0]),
+        1 => x.translated_along::<2, 0, 1>(p[1]),
+        2 => x.translated_along::<0, 1, 2>(p[2]),
+        3 => x.translated(p),
+        _ => *x,
+    }
+}
+
+/// `xf.pos + xf.rot · p` for the offset `p` of form P.
+#[inline(always)]
+fn offset_point<S: Scalar>(form: JointForm, xf: &Transform<S>, p: &V3<S>) -> V3<S> {
+    match form.offset {
+        k @ 0..=2 => xf.pos + xf.rot.column(k as usize) * p[k as usize],
+        3 => xf.pos + xf.rot * p,
+        _ => xf.pos,
+    }
 }
 
 #[inline(always)]
@@ -435,57 +489,69 @@ mod tests {
             ([0.0, quarter, 0.0], 6),
             ([0.0, 0.0, -quarter], 7),
         ];
-        for (kind, axis, principal) in joints {
-            for (angles, origin) in origins {
-                let x_tree = Transform {
-                    rot: rpy(angles[0], angles[1], angles[2]),
-                    pos: v3(0.2, -0.3, 0.4),
-                };
-                let form = JointForm::of(kind, &axis, &x_tree.rot);
-                assert_eq!(form.principal_axis(), principal, "{kind:?} {axis:?}");
-                assert_eq!(form.origin(), origin, "{angles:?}");
-                (m.kind[i], m.axis[i], m.x_tree[i], m.form[i]) = (kind, axis, x_tree, form);
-                let q = 0.83;
-                let plain = x_tree.compose(&match kind {
-                    JointType::Revolute => Transform {
-                        rot: axis_angle(&axis, q),
-                        pos: V3::zeros(),
-                    },
-                    _ => Transform {
-                        rot: M3::identity(),
-                        pos: axis * q,
-                    },
-                });
-                let what = format!("{kind:?} about {axis:?}, origin rpy {angles:?}");
-                let x = m.joint_transform(i, q);
-                assert!(
-                    close(&x.rot, &plain.rot) && near(&x.pos, &plain.pos),
-                    "{what}"
-                );
-                let sc = m.joint_sin_cos(i, q);
-                let w = m.world_pose(&xf, i, q, sc);
-                let want = xf.compose(&plain);
-                assert!(
-                    close(&w.rot, &want.rot) && near(&w.pos, &want.pos),
-                    "{what}"
-                );
-                let got = m.to_father(i, q, sc, &ic);
-                let want = ic.to_parent(&plain);
-                assert!(close(&got.i, &want.i) && near(&got.h, &want.h), "{what}");
-                assert!((got.m - want.m).abs() < 1e-15, "{what}");
-                let (power, up) = m.power_to_father(i, q, sc, &f);
-                let want = plain.force_to_parent(&f);
-                assert!(near(&up.n, &want.n) && near(&up.f, &want.f), "{what}");
-                let s = m.joint_motion(i, 1.0);
-                assert!((power - f.dot(&s)).abs() < 1e-15, "{what}");
-                let (dii, momentum) = m.joint_momentum(i, &ic);
-                let want = ic.mul_motion(&s);
-                assert!(
-                    near(&momentum.n, &want.n) && near(&momentum.f, &want.f),
-                    "{what}"
-                );
-                assert!((dii - want.dot(&s)).abs() < 1e-15, "{what}");
+        let offsets = [
+            (v3(0.2, -0.3, 0.4), 3),
+            (v3(0.3, 0.0, 0.0), 0),
+            (v3(0.0, -0.2, 0.0), 1),
+            (v3(0.0, 0.0, 0.5), 2),
+            (V3::zeros(), 4),
+        ];
+        let mut cases = vec![];
+        for j in joints {
+            for o in origins {
+                cases.extend(offsets.map(|p| (j, o, p)));
             }
+        }
+        for ((kind, axis, principal), (angles, origin), (pos, offset)) in cases {
+            let x_tree = Transform {
+                rot: rpy(angles[0], angles[1], angles[2]),
+                pos,
+            };
+            let form = JointForm::of(kind, &axis, &x_tree);
+            assert_eq!(form.principal_axis(), principal, "{kind:?} {axis:?}");
+            assert_eq!(form.origin(), origin, "{angles:?}");
+            assert_eq!(form.offset(), offset, "{pos:?}");
+            (m.kind[i], m.axis[i], m.x_tree[i], m.form[i]) = (kind, axis, x_tree, form);
+            let q = 0.83;
+            let plain = x_tree.compose(&match kind {
+                JointType::Revolute => Transform {
+                    rot: axis_angle(&axis, q),
+                    pos: V3::zeros(),
+                },
+                _ => Transform {
+                    rot: M3::identity(),
+                    pos: axis * q,
+                },
+            });
+            let what = format!("{kind:?} about {axis:?}, origin rpy {angles:?} xyz {pos:?}");
+            let x = m.joint_transform(i, q);
+            assert!(
+                close(&x.rot, &plain.rot) && near(&x.pos, &plain.pos),
+                "{what}"
+            );
+            let sc = m.joint_sin_cos(i, q);
+            let w = m.world_pose(&xf, i, q, sc);
+            let want = xf.compose(&plain);
+            assert!(
+                close(&w.rot, &want.rot) && near(&w.pos, &want.pos),
+                "{what}"
+            );
+            let got = m.to_father(i, q, sc, &ic);
+            let want = ic.to_parent(&plain);
+            assert!(close(&got.i, &want.i) && near(&got.h, &want.h), "{what}");
+            assert!((got.m - want.m).abs() < 1e-15, "{what}");
+            let (power, up) = m.power_to_father(i, q, sc, &f);
+            let want = plain.force_to_parent(&f);
+            assert!(near(&up.n, &want.n) && near(&up.f, &want.f), "{what}");
+            let s = m.joint_motion(i, 1.0);
+            assert!((power - f.dot(&s)).abs() < 1e-15, "{what}");
+            let (dii, momentum) = m.joint_momentum(i, &ic);
+            let want = ic.mul_motion(&s);
+            assert!(
+                near(&momentum.n, &want.n) && near(&momentum.f, &want.f),
+                "{what}"
+            );
+            assert!((dii - want.dot(&s)).abs() < 1e-15, "{what}");
         }
     }
 
@@ -495,7 +561,11 @@ mod tests {
     fn seeded_origins_keep_only_the_forms_they_do_not_break() {
         let origin = |angles: [Dual; 3]| {
             let r = rpy(angles[0], angles[1], angles[2]);
-            JointForm::of(JointType::Revolute, &Vector3::z(), &r).origin()
+            let x = Transform {
+                rot: r,
+                pos: V3::zeros(),
+            };
+            JointForm::of(JointType::Revolute, &Vector3::z(), &x).origin()
         };
         let (zero, seeded) = (Dual::from_f64(0.0), Dual::seeded(0.0));
         let quarter = std::f64::consts::FRAC_PI_2;

@@ -127,7 +127,7 @@ impl<S: Scalar> Model<S> {
             kind.push(j.kind);
             axis.push(lift3(&j.axis.into()));
             x_tree.push(link_frame[j.parent].1.compose(&origin(ji)));
-            form.push(JointForm::of(j.kind, &j.axis.into(), &x_tree[i].rot));
+            form.push(JointForm::of(j.kind, &j.axis.into(), &x_tree[i]));
             joint_names.push(j.name.clone());
         }
 
