@@ -23,12 +23,14 @@ pub enum Convention {
 }
 
 impl Convention {
-    /// World once the entries off the diagonal outnumber the links 3 : 1. Measured side by side
-    /// (callgrind and time): Local is 26 % faster on the five-link robot (1.2 entries per link),
-    /// 16 % on the palletizer (1.9), level on UR5 (2.5); World is 23 % faster on Panda (3.9)
-    /// and 12 % on Talos (5.4).
+    /// World once the entries off the diagonal outnumber the links 6 : 1. Measured side by side
+    /// (time, x86-64-v3 build), Local is faster by 29 % on the palletizer (1.9 entries per
+    /// link), 22 % on UR5 (2.5), 16 % on Panda (3.9) and 10 % on Talos (5.4); the two are level
+    /// on a 12-link serial chain (5.5); World is faster by 25 % on a 30-link chain (14.5) and by
+    /// 40 % on a 60-link one (29.5). (Before the quarter-turn and one-axis-offset crossings
+    /// made Local's per-entry step cheap, World won from 3 : 1.)
     pub fn for_model<S: Scalar>(model: &Model<S>) -> Convention {
-        if model.topology.ancestor_pairs >= 3 * model.n() {
+        if model.topology.ancestor_pairs >= 6 * model.n() {
             Convention::World
         } else {
             Convention::Local
