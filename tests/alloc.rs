@@ -1,11 +1,12 @@
-//! The hot path — one JointState in, every output message's values out, the live trajectory
-//! sensitivity included — allocates nothing after start-up: a counting global allocator, per
-//! thread, proves it.
+//! The hot path — one JointState in, every output message's values out and handed to its
+//! publisher, the live trajectory sensitivity included — allocates nothing after start-up
+//! (DDS's own serialization buffer aside): a counting global allocator, per thread, proves it.
 
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
+use std::sync::Arc;
 
 use loopdyn::model::ParamId;
 use loopdyn::node::estimator::AccelerationSource;
@@ -97,6 +98,16 @@ fn check_with(
     for m in &msgs[200..] {
         if p.process(m).unwrap() == Outcome::Published {
             published += 1;
+            // What the node hands each publisher: a clone of the Arc, which DDS drops once it
+            // has serialized the message; the next sample then writes in place.
+            let traj = p.trajectory.iter().flat_map(|t| &t.messages);
+            for out in [&p.torques, &p.tree]
+                .into_iter()
+                .chain(&p.sensitivity)
+                .chain(traj)
+            {
+                drop(std::hint::black_box(Arc::clone(out)));
+            }
         }
     }
     let during = allocations() - before;

@@ -1,5 +1,7 @@
 //! Trajectory sensitivity σ integrated along the incoming stream (eq. 13, live).
 
+use std::sync::Arc;
+
 use super::messages::{Header, JointState};
 use crate::dynamics::{ForwardWorkspace, closed_mass_matrix};
 use crate::model::ModelError;
@@ -24,8 +26,9 @@ pub struct LiveTrajectory {
     prev: Option<f64>,
     there: Vec<[f64; 3]>,
     here: Vec<[f64; 3]>,
-    /// One message per parameter: `position` = σ, `velocity` = σ̇.
-    pub messages: Vec<JointState>,
+    /// One message per parameter: `position` = σ, `velocity` = σ̇ (behind an `Arc`, as the
+    /// processor's outputs).
+    pub messages: Vec<Arc<JointState>>,
     /// Why σ is not being integrated now (a singular D_c), if so.
     pub suspended: Option<String>,
     /// Samples for which nothing was published because of a suspension.
@@ -55,7 +58,9 @@ impl LiveTrajectory {
             prev: None,
             there: vec![[0.0; 3]; na],
             here: vec![[0.0; 3]; na],
-            messages: vec![template; p.sensitivity.params.len()],
+            messages: (0..p.sensitivity.params.len())
+                .map(|_| Arc::new(template.clone()))
+                .collect(),
             suspended: None,
             suspended_samples: 0,
         })
@@ -109,6 +114,7 @@ impl LiveTrajectory {
                 self.prev = Some(t);
                 self.there.copy_from_slice(&self.here);
                 for (k, m) in self.messages.iter_mut().enumerate() {
+                    let m = Arc::make_mut(m);
                     m.header.stamp = header.stamp;
                     m.header.frame_id.clone_from(&header.frame_id);
                     for a in 0..m.position.len() {

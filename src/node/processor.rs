@@ -2,6 +2,7 @@
 //! tool run exactly the same code. Messages are preallocated and refilled in place.
 
 use std::collections::HashMap;
+use std::sync::Arc;
 
 use super::estimator::{AccelerationSource, Estimator, Step};
 use super::live_trajectory::LiveTrajectory;
@@ -72,10 +73,13 @@ pub struct Processor {
     /// Passive positions given with the last two messages (tree order, NaN = not given).
     passive_given: [Vec<f64>; 2],
     headers: [Header; 2],
-    pub torques: JointState,
-    pub tree: JointState,
+    /// The output messages, each behind an `Arc`: publishing hands DDS a clone of the pointer,
+    /// not of the message (RustDDS serializes it and drops that handle before `publish`
+    /// returns), so the next sample's `Arc::make_mut` writes in place without allocating.
+    pub torques: Arc<JointState>,
+    pub tree: Arc<JointState>,
     /// One message per sensitivity parameter, in `pipeline.sensitivity.params` order.
-    pub sensitivity: Vec<JointState>,
+    pub sensitivity: Vec<Arc<JointState>>,
     /// Largest distance of a given passive position from the solution, last published sample.
     pub passive_deviation: f64,
     /// The reason of the last [`Reject::LoopNotClosed`].
@@ -116,8 +120,8 @@ impl Processor {
             qda: vec![0.0; na],
             passive_given: [vec![f64::NAN; n], vec![f64::NAN; n]],
             headers: [Header::default(), Header::default()],
-            torques,
-            tree,
+            torques: Arc::new(torques),
+            tree: Arc::new(tree),
             sensitivity: Vec::new(),
             passive_deviation: 0.0,
             last_error: String::new(),
@@ -137,7 +141,9 @@ impl Processor {
             effort: vec![0.0; na],
             ..Default::default()
         };
-        self.sensitivity = vec![template; self.pipeline.sensitivity.params.len()];
+        self.sensitivity = (0..self.pipeline.sensitivity.params.len())
+            .map(|_| Arc::new(template.clone()))
+            .collect();
     }
 
     /// Changes the torque-sensitivity parameters (at run time: allocates, once).
@@ -256,17 +262,20 @@ impl Processor {
             .chain(std::iter::once(&mut self.tree))
             .chain(self.sensitivity.iter_mut())
         {
+            let m = Arc::make_mut(m);
             m.header.stamp = header.stamp;
             m.header.frame_id.clone_from(&header.frame_id);
         }
-        self.torques.position.copy_from_slice(&e.q);
-        self.torques.velocity.copy_from_slice(&e.qd);
-        self.torques.effort.copy_from_slice(&p.tau_c);
-        self.tree.position.copy_from_slice(&p.cws.q);
-        self.tree.velocity.copy_from_slice(&p.cws.qd);
-        self.tree.effort.copy_from_slice(&p.tau_tree);
+        let torques = Arc::make_mut(&mut self.torques);
+        torques.position.copy_from_slice(&e.q);
+        torques.velocity.copy_from_slice(&e.qd);
+        torques.effort.copy_from_slice(&p.tau_c);
+        let tree = Arc::make_mut(&mut self.tree);
+        tree.position.copy_from_slice(&p.cws.q);
+        tree.velocity.copy_from_slice(&p.cws.qd);
+        tree.effort.copy_from_slice(&p.tau_tree);
         for (k, m) in self.sensitivity.iter_mut().enumerate() {
-            for (a, v) in m.effort.iter_mut().enumerate() {
+            for (a, v) in Arc::make_mut(m).effort.iter_mut().enumerate() {
                 *v = p.sensitivity.eta[(a, k)];
             }
         }

@@ -145,10 +145,10 @@ pub fn qos(reliable: bool, depth: usize, latched: bool) -> QosProfile {
 }
 
 struct Outputs {
-    torques: Publisher<JointState>,
-    tree: Publisher<JointState>,
-    sensitivity: Vec<(String, Publisher<JointState>)>,
-    trajectory: Vec<(String, Publisher<JointState>)>,
+    torques: Publisher<Arc<JointState>>,
+    tree: Publisher<Arc<JointState>>,
+    sensitivity: Vec<(String, Publisher<Arc<JointState>>)>,
+    trajectory: Vec<(String, Publisher<Arc<JointState>>)>,
 }
 
 impl Outputs {
@@ -205,9 +205,9 @@ fn sensitivity_publishers(
     d: &Description,
     proc: &Processor,
     prefix: &str,
-    mut old: Vec<(String, Publisher<JointState>)>,
+    mut old: Vec<(String, Publisher<Arc<JointState>>)>,
     q: &QosProfile,
-) -> Result<Vec<(String, Publisher<JointState>)>, String> {
+) -> Result<Vec<(String, Publisher<Arc<JointState>>)>, String> {
     let mut out = Vec::new();
     for p in &proc.pipeline.sensitivity.params {
         let topic = sensitivity_topic(prefix, d, p);
@@ -469,9 +469,11 @@ fn run(argv: Vec<String>) -> Result<(), String> {
                         Ok(Outcome::Published) => {
                             // The outputs are volatile: a sample no subscriber is matched to is
                             // never seen by anyone, so it is not even serialized.
-                            let send = |p: &Publisher<JointState>, m: &JointState| {
+                            // A clone of the Arc, not of the message: nothing is allocated
+                            // here (the Processor's fields say why).
+                            let send = |p: &Publisher<Arc<JointState>>, m: &Arc<JointState>| {
                                 if p.get_subscription_count(&node) > 0 {
-                                    let _ = p.publish(m.clone());
+                                    let _ = p.publish(Arc::clone(m));
                                 }
                             };
                             send(&outputs.torques, &proc.torques);
