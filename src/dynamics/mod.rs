@@ -5,9 +5,9 @@
 //! twice, for baseline x86-64 and for x86-64-v3 (AVX2, FMA: every x86 CPU since 2013), and each
 //! call runs the build this CPU supports (detected once, cached). The v3 build's three-operand
 //! instructions drop most of the register copies that two-operand SSE2 code spends on the small
-//! 3 × 3 products: measured 5–15 % faster per algorithm. Rust never fuses a multiply and an add
-//! on its own, so both builds round alike. Other architectures, and the `portable` feature, get
-//! the one baseline build.
+//! 3 × 3 products: measured 0–15 % faster per algorithm, never slower. Rust never fuses a
+//! multiply and an add on its own, so both builds round alike. Other architectures, and the
+//! `portable` feature, get the one baseline build.
 
 pub mod crba;
 pub mod derivatives;
