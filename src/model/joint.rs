@@ -401,7 +401,7 @@ fn offset_moved<S: Scalar, T: Turn<S>>(form: JointForm, p: &V3<S>, x: &T) -> T {
 fn offset_point<S: Scalar>(form: JointForm, xf: &Transform<S>, p: &V3<S>) -> V3<S> {
     match form.offset {
         k @ 0..=2 => xf.pos + xf.rot.column(k as usize) * p[k as usize],
-        3 => xf.pos + xf.rot * p,
+        3 => xf.apply_point(p),
         _ => xf.pos,
     }
 }
