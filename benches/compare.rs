@@ -11,7 +11,7 @@ use std::time::Instant;
 use nalgebra::DMatrix;
 
 use loopdyn::dynamics::{RneaDerivatives, Workspace, crba, regressor, rnea, rnea_derivatives};
-use loopdyn::model::{DEFAULT_GRAVITY, Description, Model, ParamId};
+use loopdyn::model::{Description, Model, ParamId};
 use loopdyn::pipeline::Pipeline;
 
 mod support;
@@ -51,7 +51,7 @@ fn main() {
         let mut tau = vec![0.0; n];
         println!(
             "{name} rnea {:.1}",
-            time_ns(|| rnea(&m, &mut ws, black_box(&q), &v, &a, &m.gravity, &mut tau))
+            time_ns(|| rnea(&m, &mut ws, black_box(&q), &v, &a, m.gravity(), &mut tau))
         );
         let mut dm = DMatrix::zeros(n, n);
         println!(
@@ -61,12 +61,12 @@ fn main() {
         let mut y = DMatrix::zeros(n, 10 * n);
         println!(
             "{name} regressor {:.1}",
-            time_ns(|| regressor(&m, &mut ws, black_box(&q), &v, &a, &m.gravity, &mut y))
+            time_ns(|| regressor(&m, &mut ws, black_box(&q), &v, &a, m.gravity(), &mut y))
         );
-        if m.closure.n_actuated() < n {
-            let mut p = Pipeline::new(d.clone(), DEFAULT_GRAVITY, &ParamId::masses(&d))
-                .unwrap_or_else(|e| panic!("{e}"));
-            let na = p.model.closure.n_actuated();
+        if m.n_actuated() < n {
+            let mut p =
+                Pipeline::new(m.clone(), &ParamId::masses(&d)).unwrap_or_else(|e| panic!("{e}"));
+            let na = p.model().n_actuated();
             let states: Vec<_> = (0..1000).map(|k| support::stream_state(na, k)).collect();
             let mut k = 0;
             println!(
@@ -81,7 +81,7 @@ fn main() {
         let mut der = RneaDerivatives::new(n);
         println!(
             "{name} rnea_derivatives {:.1}",
-            time_ns(|| rnea_derivatives(&m, &mut ws, black_box(&q), &v, &a, &m.gravity, &mut der))
+            time_ns(|| rnea_derivatives(&m, &mut ws, black_box(&q), &v, &a, m.gravity(), &mut der))
         );
     }
 }

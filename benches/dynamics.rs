@@ -10,11 +10,9 @@ use nalgebra::DMatrix;
 
 use loopdyn::dynamics::{RneaDerivatives, Workspace, crba, regressor, rnea, rnea_derivatives};
 use loopdyn::model::{Description, Model, ParamId};
-use loopdyn::node::estimator::AccelerationSource;
 use loopdyn::node::messages::{Header, JointState, Time};
-use loopdyn::node::processor::Processor;
+use loopdyn::node::{AccelerationSource, Processor};
 use loopdyn::pipeline::Pipeline;
-use loopdyn::sensitivity::TrajectorySensitivity;
 
 mod support;
 use support::stream_state;
@@ -69,7 +67,7 @@ fn tree(c: &mut Criterion) {
         let mut ws = Workspace::new(&m);
         let mut tau = vec![0.0; n];
         c.bench_function(&format!("{name}/rnea"), |b| {
-            b.iter(|| rnea(&m, &mut ws, black_box(&q), &v, &a, &m.gravity, &mut tau))
+            b.iter(|| rnea(&m, &mut ws, black_box(&q), &v, &a, m.gravity(), &mut tau))
         });
         let mut dm = DMatrix::zeros(n, n);
         c.bench_function(&format!("{name}/crba"), |b| {
@@ -77,19 +75,19 @@ fn tree(c: &mut Criterion) {
         });
         let mut y = DMatrix::zeros(n, 10 * n);
         c.bench_function(&format!("{name}/regressor"), |b| {
-            b.iter(|| regressor(&m, &mut ws, black_box(&q), &v, &a, &m.gravity, &mut y))
+            b.iter(|| regressor(&m, &mut ws, black_box(&q), &v, &a, m.gravity(), &mut y))
         });
         let mut der = RneaDerivatives::new(n);
         c.bench_function(&format!("{name}/rnea_derivatives"), |b| {
-            b.iter(|| rnea_derivatives(&m, &mut ws, black_box(&q), &v, &a, &m.gravity, &mut der))
+            b.iter(|| rnea_derivatives(&m, &mut ws, black_box(&q), &v, &a, m.gravity(), &mut der))
         });
         // τ and η for every inertial parameter of every link (the regressor path).
         let inertial: Vec<ParamId> = ParamId::all(&d)
             .into_iter()
             .filter(|p| p.is_inertial())
             .collect();
-        let mut p = Pipeline::new(d.clone(), loopdyn::model::DEFAULT_GRAVITY, &inertial).unwrap();
-        let na = p.model.closure.n_actuated();
+        let mut p = Pipeline::new(m.clone(), &inertial).unwrap();
+        let na = p.model().n_actuated();
         let (qa, va, aa) = (state(na, 1.0), state(na, 2.0), state(na, 3.0));
         c.bench_function(
             &format!("{name}/all_inertial_eta ({})", inertial.len()),
@@ -106,8 +104,9 @@ fn closed(c: &mut Criterion) {
         ("palletizer", "palletizer.urdf"),
     ] {
         let d = Description::from_file(&own.join(file)).unwrap();
-        let mut p = Pipeline::new(d.clone(), loopdyn::model::DEFAULT_GRAVITY, &[]).unwrap();
-        let na = p.model.closure.n_actuated();
+        let m = Model::new(&d).unwrap();
+        let mut p = Pipeline::new(m.clone(), &[]).unwrap();
+        let na = p.model().n_actuated();
         let states: Vec<_> = (0..1000).map(|k| stream_state(na, k)).collect();
         let mut k = 0;
         c.bench_function(&format!("{name}/tau_c_stream"), |b| {
@@ -122,7 +121,7 @@ fn closed(c: &mut Criterion) {
             .into_iter()
             .filter(|p| p.is_inertial())
             .collect();
-        let mut p = Pipeline::new(d.clone(), loopdyn::model::DEFAULT_GRAVITY, &inertial).unwrap();
+        let mut p = Pipeline::new(m.clone(), &inertial).unwrap();
         c.bench_function(
             &format!("{name}/tau_c_and_all_inertial_eta ({})", inertial.len()),
             |b| {
@@ -134,13 +133,7 @@ fn closed(c: &mut Criterion) {
             },
         );
         // One node step: JointState in, all topics' values out (default: link masses).
-        let names: Vec<String> = p
-            .model
-            .closure
-            .actuated
-            .iter()
-            .map(|&i| p.model.joint_names[i].clone())
-            .collect();
+        let names: Vec<String> = p.model().actuated_names();
         let msgs: Vec<JointState> = states
             .iter()
             .enumerate()
@@ -156,12 +149,7 @@ fn closed(c: &mut Criterion) {
             })
             .collect();
         let mut proc = Processor::new(
-            Pipeline::new(
-                d.clone(),
-                loopdyn::model::DEFAULT_GRAVITY,
-                &ParamId::masses(&d),
-            )
-            .unwrap(),
+            Pipeline::new(m.clone(), &ParamId::masses(&d)).unwrap(),
             AccelerationSource::Backward,
         );
         let mut t_ns = 2_000_000_000i64;
@@ -175,13 +163,8 @@ fn closed(c: &mut Criterion) {
             })
         });
         // One 1-ms step of the trajectory sensitivity for the link masses.
-        let mut p = Pipeline::new(
-            d.clone(),
-            loopdyn::model::DEFAULT_GRAVITY,
-            &ParamId::masses(&d),
-        )
-        .unwrap();
-        let mut ts = TrajectorySensitivity::new(&p).unwrap();
+        let p = Pipeline::new(m.clone(), &ParamId::masses(&d)).unwrap();
+        let mut ts = p.trajectory_sensitivity().unwrap();
         let mut t0 = 0.0;
         c.bench_function(&format!("{name}/trajectory_sensitivity_step"), |b| {
             b.iter(|| {
@@ -192,7 +175,7 @@ fn closed(c: &mut Criterion) {
                     v.copy_from_slice(&vv);
                     a.copy_from_slice(&aa);
                 };
-                let _ = ts.advance(&mut p, &mut nominal, t0, t0 + 1e-3);
+                let _ = ts.advance(&mut nominal, t0, t0 + 1e-3);
                 t0 += 1e-3;
                 if t0 > 0.5 {
                     ts.reset();

@@ -10,11 +10,10 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use futures::FutureExt;
-use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions};
+use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
 
-use loopdyn::node::args::RosEnv;
 use loopdyn::node::messages::{Header, JointState, Time};
-use loopdyn::node::ros::{participant, qos};
+use loopdyn::node::ros::{context_from_env, qos};
 
 fn now_ns() -> i64 {
     SystemTime::now()
@@ -79,8 +78,7 @@ fn main() {
     let (rate, count) = (opt("--rate", 1000.0), opt("--count", 5000.0) as usize);
     let rss_every = opt("--rss-every", count as f64) as usize;
 
-    let env = RosEnv::from_vars(|k| std::env::var(k).ok()).unwrap();
-    let context = Context::from_domain_participant(participant(&env).unwrap()).unwrap();
+    let context = context_from_env().unwrap();
     let mut node = context
         .new_node(
             NodeName::new("/", "latency_probe").unwrap(),

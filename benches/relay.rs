@@ -2,15 +2,13 @@
 //! /joint_states on /relay/torques unchanged, with the node's QoS and participant. Runs until
 //! SIGINT/SIGTERM. usage: cargo bench --bench relay
 use futures::FutureExt;
-use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions};
+use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
 
-use loopdyn::node::args::RosEnv;
 use loopdyn::node::messages::JointState;
-use loopdyn::node::ros::{participant, qos};
+use loopdyn::node::ros::{context_from_env, qos};
 
 fn main() {
-    let env = RosEnv::from_vars(|k| std::env::var(k).ok()).unwrap();
-    let context = Context::from_domain_participant(participant(&env).unwrap()).unwrap();
+    let context = context_from_env().unwrap();
     let mut node = context
         .new_node(NodeName::new("/", "relay").unwrap(), NodeOptions::new())
         .unwrap();

@@ -1,95 +1,222 @@
 //! One sample through the whole library: closure → tree RNEA → τ_c = Wᵀτ → η. The CLI, the node
 //! and the bag tool all call [`Pipeline::step`], so they compute the same numbers.
 
-use crate::closure::{ClosureError, ClosureWorkspace, Guess, closed_chain_torques};
-use crate::dynamics::{ForwardError, ForwardWorkspace, Workspace, closed_mass_matrix};
-use crate::linalg::cholesky_solve_in_place;
-use crate::model::{Description, JointType, Model, ModelError, ParamId};
-use crate::sensitivity::TorqueSensitivity;
+use std::fmt;
 
+use nalgebra::DMatrix;
+
+use crate::closed_chain::{ClosedChain, ForwardError, ForwardWorkspace};
+use crate::closure::{AssemblyError, ClosureError, Guess};
+use crate::model::{Description, JointType, Model, ModelError, ParamId, ParameterError};
+use crate::ode::Tolerances;
+use crate::sensitivity::{
+    StreamingTrajectory, TorqueSensitivity, TrajectorySensitivity, UnusableParameter,
+};
+
+/// Why a pipeline could not be set up.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SetupError {
+    Model(ModelError),
+    /// A parameter name that names nothing.
+    Parameter(ParameterError),
+    /// The loops cannot be assembled as described.
+    Assembly(AssemblyError),
+    /// A parameter without a torque sensitivity (one that opens a loop).
+    Unusable(UnusableParameter),
+}
+
+impl fmt::Display for SetupError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SetupError::Model(e) => write!(f, "{e}"),
+            SetupError::Parameter(e) => write!(f, "{e}"),
+            SetupError::Assembly(e) => write!(f, "{e}"),
+            SetupError::Unusable(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for SetupError {}
+
+impl From<ModelError> for SetupError {
+    fn from(e: ModelError) -> Self {
+        SetupError::Model(e)
+    }
+}
+impl From<ParameterError> for SetupError {
+    fn from(e: ParameterError) -> Self {
+        SetupError::Parameter(e)
+    }
+}
+impl From<AssemblyError> for SetupError {
+    fn from(e: AssemblyError) -> Self {
+        SetupError::Assembly(e)
+    }
+}
+impl From<UnusableParameter> for SetupError {
+    fn from(e: UnusableParameter) -> Self {
+        SetupError::Unusable(e)
+    }
+}
+
+/// A closed-chain robot ready for a stream of samples: its loops checked once, its torque
+/// sensitivities set up for a list of parameters, every buffer sized.
 pub struct Pipeline {
-    pub description: Description,
-    pub model: Model,
-    pub ws: Workspace,
-    pub cws: ClosureWorkspace,
-    /// The virtual open tree's torques (every tree joint, tree order).
-    pub tau_tree: Vec<f64>,
-    /// τ_c of the actuated joints (URDF order).
-    pub tau_c: Vec<f64>,
-    pub sensitivity: TorqueSensitivity,
+    chain: ClosedChain,
+    sensitivity: TorqueSensitivity,
 }
 
 impl Pipeline {
-    pub fn new(
-        description: Description,
-        gravity: [f64; 3],
-        params: &[ParamId],
-    ) -> Result<Pipeline, ModelError> {
-        let model = Model::with_gravity(&description, gravity)?;
-        let sensitivity = TorqueSensitivity::new(&description, &model, params)?;
-        Ok(Pipeline {
-            ws: Workspace::new(&model),
-            cws: ClosureWorkspace::new(&model),
-            tau_tree: vec![0.0; model.n()],
-            tau_c: vec![0.0; model.closure.n_actuated()],
-            sensitivity,
-            model,
-            description,
-        })
+    /// Checks `model`'s loops and sets up η for `params` (named in `model`'s description).
+    pub fn new(model: Model, params: &[ParamId]) -> Result<Pipeline, SetupError> {
+        let chain = ClosedChain::check(model)?;
+        let sensitivity = TorqueSensitivity::new(&chain.model, &chain.assembly, params)?;
+        Ok(Pipeline { chain, sensitivity })
     }
 
-    /// Solves one sample of a stream (warm-started from the previous one).
+    /// Reads a URDF file (with its loop annotation), default gravity, and sets up η for the
+    /// parameters named (e.g. `link2/mass`, `joint3/origin_x`).
+    pub fn from_urdf_file(
+        path: impl AsRef<std::path::Path>,
+        params: &[&str],
+    ) -> Result<Pipeline, SetupError> {
+        let model = Model::from_urdf_file(path)?;
+        let ids = ParamId::parse_list(model.description(), params)?;
+        Pipeline::new(model, &ids)
+    }
+
+    /// Solves one sample of a stream (warm-started from the previous one): q_a, q̇_a, q̈_a of the
+    /// actuated joints, in [`Model::actuated`] order.
     pub fn step(&mut self, qa: &[f64], qda: &[f64], qdda: &[f64]) -> Result<(), ClosureError> {
-        closed_chain_torques(
-            &self.model,
-            &mut self.cws,
-            &mut self.ws,
-            (qa, qda, qdda),
-            Guess::Stream,
-            &mut self.tau_tree,
-            &mut self.tau_c,
-        )?;
-        self.sensitivity
-            .compute(&self.model, &self.ws, &self.cws, qa, qda, qdda)
+        self.chain
+            .inverse_dynamics((qa, qda, qdda), Guess::Stream)?;
+        self.sensitivity.compute(&self.chain, (qa, qda, qdda))
     }
 
-    /// Closed-chain forward dynamics: q̈_a from q_a, q̇_a and the actuated torques τ_c, by
-    /// D_c q̈_a = τ_c − h_c (D_c = WᵀDW; h_c = τ_c at q̈_a = 0, whose closure supplies Ẇq̇_a).
-    pub fn forward_dynamics(
-        &mut self,
-        fws: &mut ForwardWorkspace,
-        qa: &[f64],
-        qda: &[f64],
-        tau_c: &[f64],
-        qdda: &mut [f64],
-    ) -> Result<(), ForwardError> {
-        closed_chain_torques(
-            &self.model,
-            &mut self.cws,
-            &mut self.ws,
-            (qa, qda, &fws.zeros),
-            Guess::Stream,
-            &mut fws.tau_tree,
-            &mut fws.h_c,
-        )
-        .map_err(ForwardError::Closure)?;
-        closed_mass_matrix(&self.model, &mut self.ws, &self.cws, fws)?;
-        for ((x, t), h) in qdda.iter_mut().zip(tau_c).zip(&fws.h_c) {
-            *x = t - h;
-        }
-        cholesky_solve_in_place(&fws.chol, qdda);
+    /// Forgets the stream: the next sample is reached from the reference configuration.
+    pub fn restart(&mut self) {
+        self.chain.cws.reset();
+    }
+
+    /// Sets up η for another list of parameters.
+    pub fn set_parameters(&mut self, params: &[ParamId]) -> Result<(), UnusableParameter> {
+        self.sensitivity = TorqueSensitivity::new(&self.chain.model, &self.chain.assembly, params)?;
         Ok(())
     }
 
-    /// How far a given position of tree joint `i` is from the solved one (angles modulo 2π).
+    pub fn model(&self) -> &Model {
+        &self.chain.model
+    }
+
+    pub fn description(&self) -> &Description {
+        self.chain.model.description()
+    }
+
+    /// The parameters of η's columns.
+    pub fn parameters(&self) -> &[ParamId] {
+        &self.sensitivity.params
+    }
+
+    /// τ_c of the actuated joints at the last sample (N·m or N).
+    pub fn tau_c(&self) -> &[f64] {
+        &self.chain.tau_c
+    }
+
+    /// The virtual open tree's torques at the last sample (every tree joint, tree order).
+    pub fn tau_tree(&self) -> &[f64] {
+        &self.chain.tau_tree
+    }
+
+    /// Every tree joint's position at the last sample (the solved passive ones included).
+    pub fn q(&self) -> &[f64] {
+        &self.chain.cws.q
+    }
+
+    pub fn qd(&self) -> &[f64] {
+        &self.chain.cws.qd
+    }
+
+    pub fn qdd(&self) -> &[f64] {
+        &self.chain.cws.qdd
+    }
+
+    /// W = ∂q/∂q_a (n × n_a) at the last sample.
+    pub fn w(&self) -> &DMatrix<f64> {
+        &self.chain.cws.w
+    }
+
+    /// η = ∂τ_c/∂p at the last sample (n_a × parameters).
+    pub fn eta(&self) -> &DMatrix<f64> {
+        &self.sensitivity.eta
+    }
+
+    /// ∂τ_tree/∂p (n × parameters).
+    pub fn eta_tree(&self) -> &DMatrix<f64> {
+        &self.sensitivity.eta_tree
+    }
+
+    /// ‖loop-closure residual‖∞ at the last sample (m or rad).
+    pub fn residual(&self) -> f64 {
+        self.chain.cws.residual
+    }
+
+    /// Newton iterations the last sample took (0 on the affine shortcut).
+    pub fn iterations(&self) -> usize {
+        self.chain.cws.iterations
+    }
+
+    /// Whether the loops' solution is affine in the actuated joints (samples skip Newton).
+    pub fn is_affine(&self) -> bool {
+        self.chain.assembly.is_affine()
+    }
+
+    /// Solves every sample by Newton's method even where the closure is affine (the shortcut
+    /// gives the same numbers; this is for comparing them).
+    pub fn disable_affine_closure(&mut self) {
+        self.chain.assembly = self.chain.assembly.without_affine();
+    }
+
+    /// How far a given position of tree joint `i` (1-based) is from the solved one (angles
+    /// modulo 2π).
     pub fn deviation(&self, i: usize, value: f64) -> f64 {
-        let d = value - self.cws.q[i - 1];
-        match self.model.kind[i] {
+        let d = value - self.chain.cws.q[i - 1];
+        match self.chain.model.kind[i] {
             JointType::Revolute => {
                 let tau = std::f64::consts::TAU;
                 (d - tau * (d / tau).round()).abs()
             }
             _ => d.abs(),
         }
+    }
+
+    /// The trajectory sensitivity σ of this pipeline's parameters, along a nominal function of
+    /// time.
+    pub fn trajectory_sensitivity(&self) -> Result<TrajectorySensitivity, UnusableParameter> {
+        TrajectorySensitivity::new(&self.chain.model, &self.chain.assembly, self.parameters())
+    }
+
+    /// The trajectory sensitivity σ of this pipeline's parameters along a stream of samples,
+    /// integrated to `tolerances` (default: relative 1e-10, absolute 1e-12).
+    pub fn streaming_trajectory(
+        &self,
+        tolerances: Option<Tolerances>,
+    ) -> Result<StreamingTrajectory, UnusableParameter> {
+        StreamingTrajectory::new(
+            &self.chain.model,
+            &self.chain.assembly,
+            self.parameters(),
+            tolerances,
+        )
+    }
+
+    /// Closed-chain forward dynamics at a stream's next state: q̈_a from q_a, q̇_a and τ_c.
+    pub(crate) fn forward_dynamics(
+        &mut self,
+        fws: &mut ForwardWorkspace,
+        (qa, qda): (&[f64], &[f64]),
+        tau_c: &[f64],
+        qdda: &mut [f64],
+    ) -> Result<(), ForwardError> {
+        self.chain.forward_dynamics(fws, (qa, qda), tau_c, qdda)
     }
 }

@@ -1,6 +1,6 @@
 //! Integrating the closed chain's forward dynamics under given actuated torques.
 
-use crate::dynamics::{ForwardError, ForwardWorkspace};
+use crate::closed_chain::{ForwardError, ForwardWorkspace, IntegrationError};
 use crate::ode::{Dopri5, OdeError, Tolerances};
 use crate::pipeline::Pipeline;
 
@@ -14,21 +14,21 @@ pub fn simulate(
     qda0: &[f64],
     times: &[f64],
     tol: &Tolerances,
-) -> (Vec<Vec<f64>>, Result<(), String>) {
+) -> (Vec<Vec<f64>>, Result<(), IntegrationError>) {
     let na = qa0.len();
-    let mut fws = ForwardWorkspace::new(&pipeline.model);
+    let mut fws = ForwardWorkspace::new(pipeline.model());
     let mut y: Vec<f64> = qa0.iter().chain(qda0).copied().collect();
     let mut tau = vec![0.0; na];
     let mut out = vec![y.clone()];
     let mut h = 1e-3;
     let mut ode = Dopri5::new(2 * na);
-    pipeline.cws.reset();
+    pipeline.restart();
     for w in times.windows(2) {
         let mut f = |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), ForwardError> {
             torque(t, &mut tau);
             dy[..na].copy_from_slice(&y[na..]);
             let (q, v) = y.split_at(na);
-            pipeline.forward_dynamics(&mut fws, q, v, &tau, &mut dy[na..])
+            pipeline.forward_dynamics(&mut fws, (q, v), &tau, &mut dy[na..])
         };
         match ode.integrate(&mut f, w[0], w[1], &mut y, &mut h, tol) {
             Ok(()) => {}
@@ -37,21 +37,14 @@ pub fn simulate(
                 let (q, v) = y.split_at(na);
                 let mut qdd = vec![0.0; na];
                 torque(t, &mut tau);
-                let why = match pipeline.forward_dynamics(&mut fws, q, v, &tau, &mut qdd) {
-                    Err(e) => e.to_string(),
-                    Ok(()) => format!(
-                        "the closed chain's mass matrix D_c has eigenvalue ratio {:.2e} there",
-                        fws.ratio
-                    ),
-                };
-                return (
-                    out,
-                    Err(format!(
-                        "at t = {t:.6}: the step size fell to {h:.1e}: {why}"
-                    )),
-                );
+                let there = pipeline
+                    .forward_dynamics(&mut fws, (q, v), &tau, &mut qdd)
+                    .map(|()| fws.ratio);
+                return (out, Err(IntegrationError::StepTooSmall { t, h, there }));
             }
-            Err(e) => return (out, Err(e.to_string())),
+            Err(OdeError::Rhs { t, error }) => {
+                return (out, Err(IntegrationError::At { t, error }));
+            }
         }
         out.push(y.clone());
     }

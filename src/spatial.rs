@@ -22,7 +22,7 @@ pub struct Force<S: Scalar> {
     pub f: V3<S>,
 }
 
-#[inline]
+#[cfg(test)]
 pub fn v3<S: Scalar>(x: f64, y: f64, z: f64) -> V3<S> {
     V3::new(S::from_f64(x), S::from_f64(y), S::from_f64(z))
 }
@@ -76,11 +76,6 @@ impl<S: Scalar> Motion<S> {
             n: self.w.cross(&f.n) + self.v.cross(&f.f),
             f: self.w.cross(&f.f),
         }
-    }
-    /// Velocity of the point `p` (same coordinates) of a body moving with this spatial velocity.
-    #[inline]
-    pub fn point_velocity(&self, p: &V3<S>) -> V3<S> {
-        self.v + self.w.cross(p)
     }
 }
 
@@ -211,14 +206,6 @@ impl<S: Scalar> Transform<S> {
         }
     }
     #[inline]
-    pub fn inverse(&self) -> Transform<S> {
-        let rt = self.rot.transpose();
-        Transform {
-            rot: rt,
-            pos: -(rt * self.pos),
-        }
-    }
-    #[inline]
     pub fn apply_point(&self, p: &V3<S>) -> V3<S> {
         self.rot * p + self.pos
     }
@@ -232,7 +219,7 @@ impl<S: Scalar> Transform<S> {
         }
     }
     /// A child-coordinates motion expressed in the parent frame.
-    #[inline]
+    #[cfg(test)]
     pub fn motion_to_parent(&self, m: &Motion<S>) -> Motion<S> {
         let w = self.rot * m.w;
         Motion {
@@ -481,13 +468,13 @@ pub fn skew<S: Scalar>(a: &V3<S>) -> M3<S> {
 }
 
 /// Rotation by angle `q` about the unit vector `axis` (Rodrigues: c·1 + s·[a×] + (1 − c)·aaᵀ).
-#[inline]
+#[cfg(test)]
 pub fn axis_angle<S: Scalar>(axis: &V3<S>, q: S) -> M3<S> {
     let (s, c) = q.sin_cos();
     rodrigues(axis, s, c)
 }
 
-/// [`axis_angle`] from the angle's sine and cosine.
+/// Rotation about the unit vector `axis` by the angle of sine `s` and cosine `c` (Rodrigues).
 #[inline]
 pub fn rodrigues<S: Scalar>(axis: &V3<S>, s: S, c: S) -> M3<S> {
     M3::identity() * c + skew(axis) * s + axis * axis.transpose() * (S::one() - c)

@@ -8,10 +8,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::Arc;
 
-use loopdyn::model::ParamId;
-use loopdyn::node::estimator::AccelerationSource;
+use loopdyn::model::{Model, ParamId};
+use loopdyn::node::AccelerationSource;
 use loopdyn::node::messages::{Header, JointState, Time};
-use loopdyn::node::processor::{Outcome, Processor};
+use loopdyn::node::{Outcome, Processor};
 use loopdyn::pipeline::Pipeline;
 
 struct Counting;
@@ -78,7 +78,8 @@ fn check_with(
         &params.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
     )
     .unwrap();
-    let mut p = Processor::new(Pipeline::new(d, [0.0, 0.0, -9.81], &ids).unwrap(), source);
+    let model = Model::with_gravity(&d, [0.0, 0.0, -9.81]).unwrap();
+    let mut p = Processor::new(Pipeline::new(model, &ids).unwrap(), source);
     p.set_trajectory_sensitivity(trajectory).unwrap();
     let msgs = if trajectory {
         // Away from the five-link robot's flat fold (q2 = q4), where σ is suspended.
@@ -100,10 +101,10 @@ fn check_with(
             published += 1;
             // What the node hands each publisher: a clone of the Arc, which DDS drops once it
             // has serialized the message; the next sample then writes in place.
-            let traj = p.trajectory.iter().flat_map(|t| &t.messages);
-            for out in [&p.torques, &p.tree]
+            let traj = p.trajectory_sensitivity().into_iter().flatten();
+            for out in [p.torques(), p.tree_joint_states()]
                 .into_iter()
-                .chain(&p.sensitivity)
+                .chain(p.torque_sensitivity())
                 .chain(traj)
             {
                 drop(std::hint::black_box(Arc::clone(out)));
@@ -112,9 +113,16 @@ fn check_with(
     }
     let during = allocations() - before;
     assert_eq!(published, 1000);
-    if let Some(t) = &p.trajectory {
-        assert!(p.trajectory_ready, "{file}: σ is published");
-        assert_eq!(t.suspended_samples, 0, "{file}: σ was suspended");
+    if trajectory {
+        assert!(
+            p.trajectory_sensitivity().is_some(),
+            "{file}: σ is published"
+        );
+        assert_eq!(
+            p.trajectory_suspended_samples(),
+            0,
+            "{file}: σ was suspended"
+        );
     }
     assert_eq!(during, 0, "{file}: {during} allocations in 1000 samples");
 }

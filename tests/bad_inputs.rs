@@ -3,6 +3,7 @@
 mod common;
 
 use loopdyn::model::{Description, Model, ParamId};
+use loopdyn::{Pipeline, SetupError};
 use std::process::Command;
 
 fn five_link() -> String {
@@ -11,7 +12,11 @@ fn five_link() -> String {
 
 /// Loads `text` and returns the error message (the test fails if it loads).
 fn model_error(text: &str) -> String {
-    match Description::from_str(text, "bad.urdf").and_then(|d| Model::new(&d)) {
+    let checked = Description::from_str(text, "bad.urdf")
+        .and_then(|d| Model::new(&d))
+        .map_err(SetupError::from)
+        .and_then(|m| Pipeline::new(m, &[]));
+    match checked {
         Ok(_) => panic!("loaded, but should have been rejected"),
         Err(e) => e.to_string(),
     }
@@ -259,26 +264,31 @@ fn parameter_names() {
     assert!(
         ParamId::parse(&d, "link9/mass")
             .unwrap_err()
+            .to_string()
             .contains("no link named 'link9'")
     );
     assert!(
         ParamId::parse(&d, "link2/weight")
             .unwrap_err()
+            .to_string()
             .contains("unknown kind 'weight'")
     );
     assert!(
         ParamId::parse(&d, "joint2/origin_q")
             .unwrap_err()
+            .to_string()
             .contains("unknown kind")
     );
     assert!(
         ParamId::parse(&d, "mass")
             .unwrap_err()
+            .to_string()
             .contains("not of the form")
     );
     assert!(
         ParamId::parse(&d, "base_link/mass")
             .unwrap_err()
+            .to_string()
             .contains("has no <inertial>")
     );
     assert_eq!(

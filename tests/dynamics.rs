@@ -11,7 +11,7 @@ use common::{Rng, description};
 use loopdyn::dynamics::{
     Convention, RneaDerivatives, Workspace, crba, crba_in, rnea, rnea_derivatives,
 };
-use loopdyn::model::{DEFAULT_GRAVITY, Model};
+use loopdyn::model::Model;
 use loopdyn::scalar::Dual;
 use nalgebra::DMatrix;
 use nalgebra::Vector3;
@@ -64,7 +64,7 @@ fn rnea_derivatives_match_dual_numbers_and_crba() {
     for name in ROBOTS {
         let d = description(name);
         let m = Model::new(&d).unwrap();
-        let md: Model<Dual> = Model::build(&d, DEFAULT_GRAVITY, None).unwrap();
+        let md: Model<Dual> = m.cast();
         let n = m.n();
         let mut ws = Workspace::new(&m);
         let mut wsd = Workspace::new(&md);
@@ -76,9 +76,9 @@ fn rnea_derivatives_match_dual_numbers_and_crba() {
                 rng.vec(n, -2.0, 2.0),
                 rng.vec(n, -3.0, 3.0),
             );
-            rnea_derivatives(&m, &mut ws, &q, &v, &a, &m.gravity, &mut out);
+            rnea_derivatives(&m, &mut ws, &q, &v, &a, m.gravity(), &mut out);
             let mut tau = vec![0.0; n];
-            rnea(&m, &mut ws, &q, &v, &a, &m.gravity, &mut tau);
+            rnea(&m, &mut ws, &q, &v, &a, m.gravity(), &mut tau);
             let mut dm = DMatrix::zeros(n, n);
             crba(&m, &mut ws, &q, &mut dm);
             for i in 0..n {
@@ -96,7 +96,7 @@ fn rnea_derivatives_match_dual_numbers_and_crba() {
                     };
                     let (qd, vd, ad) = (seed(0, &q, which), seed(1, &v, which), seed(2, &a, which));
                     let mut td = vec![Dual::default(); n];
-                    rnea(&md, &mut wsd, &qd, &vd, &ad, &md.gravity, &mut td);
+                    rnea(&md, &mut wsd, &qd, &vd, &ad, md.gravity(), &mut td);
                     for i in 0..n {
                         close(
                             got[(i, j)],

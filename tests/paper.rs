@@ -22,13 +22,13 @@ fn two_link_matches_eq3_and_eq16() {
         for k in 0..2 {
             assert_close(
                 "tau (eq. 3)",
-                p.tau_c[k],
+                p.tau_c()[k],
                 want[k],
                 1e-12 * want[k].abs().max(1.0),
             );
             assert_close(
                 "d tau / d m2 (eq. 16)",
-                p.sensitivity.eta[(k, 0)],
+                p.eta()[(k, 0)],
                 eta[k],
                 1e-12 * eta[k].abs().max(1.0),
             );
@@ -36,7 +36,7 @@ fn two_link_matches_eq3_and_eq16() {
             let d_m1 = eq3(&q, &dq, &ddq, 1.0, 0.0)[k];
             assert_close(
                 "d tau / d m1",
-                p.sensitivity.eta[(k, 1)],
+                p.eta()[(k, 1)],
                 d_m1,
                 1e-12 * d_m1.abs().max(1.0),
             );
@@ -74,7 +74,7 @@ fn five_link_w_is_eq9() {
                 for k in 0..3 {
                     assert_close(
                         &format!("{file}: W[{i}][{k}]"),
-                        p.cws.w[(i, k)],
+                        p.w()[(i, k)],
                         want[i][k],
                         1e-12,
                     );
@@ -94,7 +94,7 @@ fn five_link_tau4_is_the_appendix_t4() {
             let want = t4(&s.q, &s.dq, &s.ddq, &M, &L);
             assert_close(
                 &format!("{file}: tau4c vs T[4]"),
-                p.tau_c[2],
+                p.tau_c()[2],
                 want,
                 1e-12 * want.abs().max(1.0),
             );
@@ -102,16 +102,16 @@ fn five_link_tau4_is_the_appendix_t4() {
             let d_m3 = t4(&s.q, &s.dq, &s.ddq, &[0.0, 0.0, 0.0, 1.0, 0.0, 0.0], &L);
             assert_close(
                 "d tau4c / d m3",
-                p.sensitivity.eta[(2, 0)],
+                p.eta()[(2, 0)],
                 d_m3,
                 1e-12 * d_m3.abs().max(1.0),
             );
-            assert_close("d tau4c / d m2", p.sensitivity.eta[(2, 1)], 0.0, 1e-12);
+            assert_close("d tau4c / d m2", p.eta()[(2, 1)], 0.0, 1e-12);
             // The solved passive joints are eq. 8 (the reference puts q3 on its branch).
             for (i, name) in [(3, "q3"), (5, "q5")] {
-                assert_close(name, p.cws.q[i - 1], s.q[i], 1e-10);
-                assert_close(&format!("d{name}"), p.cws.qd[i - 1], s.dq[i], 1e-10);
-                assert_close(&format!("dd{name}"), p.cws.qdd[i - 1], s.ddq[i], 1e-10);
+                assert_close(name, p.q()[i - 1], s.q[i], 1e-10);
+                assert_close(&format!("d{name}"), p.qd()[i - 1], s.dq[i], 1e-10);
+                assert_close(&format!("dd{name}"), p.qdd()[i - 1], s.ddq[i], 1e-10);
             }
         }
     }
@@ -134,53 +134,38 @@ fn trajectory_17_geometric_and_explicit_closures_agree() {
         let fold = (qa[1] - qa[2]).sin().abs();
         let tol = 1e-10 * (0.1 / fold).powi(3).max(1.0);
         for a in 0..3 {
-            let scale = exp.tau_c[a].abs().max(1.0);
+            let scale = exp.tau_c()[a].abs().max(1.0);
             assert_close(
                 &format!("t = {t}: tau_c[{a}]"),
-                geo.tau_c[a],
-                exp.tau_c[a],
+                geo.tau_c()[a],
+                exp.tau_c()[a],
                 tol * scale,
             );
             for s in 0..2 {
-                assert_close(
-                    "eta",
-                    geo.sensitivity.eta[(a, s)],
-                    exp.sensitivity.eta[(a, s)],
-                    tol * scale,
-                );
+                assert_close("eta", geo.eta()[(a, s)], exp.eta()[(a, s)], tol * scale);
             }
         }
         for i in 0..5 {
-            assert_close(
-                &format!("t = {t}: q[{i}]"),
-                geo.cws.q[i],
-                exp.cws.q[i],
-                1e-10,
-            );
-            assert_close(
-                &format!("t = {t}: dq[{i}]"),
-                geo.cws.qd[i],
-                exp.cws.qd[i],
-                tol,
-            );
+            assert_close(&format!("t = {t}: q[{i}]"), geo.q()[i], exp.q()[i], 1e-10);
+            assert_close(&format!("t = {t}: dq[{i}]"), geo.qd()[i], exp.qd()[i], tol);
         }
         // Trajectory 17 has no acceleration of the actuated joints, and τ4c = T[4] still holds.
         let s = eq8(qa, dqa, ddqa);
         let want = t4(&s.q, &s.dq, &s.ddq, &M, &L);
         assert_close(
             "tau4c vs T[4]",
-            geo.tau_c[2],
+            geo.tau_c()[2],
             want,
             tol * want.abs().max(1.0),
         );
         assert_close(
             "explicit tau4c vs T[4]",
-            exp.tau_c[2],
+            exp.tau_c()[2],
             want,
             1e-12 * want.abs().max(1.0),
         );
         // Fig. 4: torque 4 is independent of m2.
-        assert_close("eta m2 on tau4", geo.sensitivity.eta[(2, 0)], 0.0, 1e-12);
+        assert_close("eta m2 on tau4", geo.eta()[(2, 0)], 0.0, 1e-12);
     }
 }
 
@@ -210,7 +195,7 @@ fn power_balance(
         let t = 0.05 * k as f64;
         let (qa, dqa, ddqa) = traj(t);
         p.step(&qa, &dqa, &ddqa).unwrap();
-        let power: f64 = p.tau_c.iter().zip(&dqa).map(|(a, b)| a * b).sum();
+        let power: f64 = p.tau_c().iter().zip(&dqa).map(|(a, b)| a * b).sum();
         let de = derivative(&mut |s| vec![energy(s)], t, 1e-3)[0];
         assert_close(
             &format!("{file} t = {t}: power vs dE/dt"),
@@ -332,23 +317,23 @@ fn affine_closures_are_found_and_agree_with_newton() {
         ("four_bar.urdf", false),
     ] {
         let p = pipeline(file, &[]);
-        assert_eq!(p.model.closure.affine.is_some(), affine, "{file}");
+        assert_eq!(p.is_affine(), affine, "{file}");
     }
     // Every sample through the affine shortcut equals Newton's solution of the loops.
     let mut fast = pipeline("five_link.urdf", &["link2/mass", "link3/mass"]);
     let mut newton = pipeline("five_link.urdf", &["link2/mass", "link3/mass"]);
-    newton.model.closure.affine = None;
+    newton.disable_affine_closure();
     for (q, dq, ddq) in random_states(200, 5) {
         fast.step(&q, &dq, &ddq).unwrap();
         newton.step(&q, &dq, &ddq).unwrap();
         for k in 0..3 {
-            let scale = newton.tau_c[k].abs().max(1.0);
-            assert_close("tau_c", fast.tau_c[k], newton.tau_c[k], 1e-10 * scale);
+            let scale = newton.tau_c()[k].abs().max(1.0);
+            assert_close("tau_c", fast.tau_c()[k], newton.tau_c()[k], 1e-10 * scale);
             for p in 0..2 {
-                let (a, b) = (fast.sensitivity.eta[(k, p)], newton.sensitivity.eta[(k, p)]);
+                let (a, b) = (fast.eta()[(k, p)], newton.eta()[(k, p)]);
                 assert_close("eta", a, b, 1e-10 * b.abs().max(1.0));
             }
         }
-        assert_eq!(fast.cws.iterations, 0);
+        assert_eq!(fast.iterations(), 0);
     }
 }

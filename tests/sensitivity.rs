@@ -4,14 +4,14 @@
 mod common;
 
 use common::*;
-use loopdyn::model::{Description, ParamId};
+use loopdyn::model::{Description, Model, ParamId};
 use loopdyn::pipeline::Pipeline;
 
 /// τ_c at (qa, dqa, ddqa) for a description, reached by continuation from the reference.
 fn tau_c(d: &Description, qa: &[f64], dqa: &[f64], ddqa: &[f64]) -> Vec<f64> {
-    let mut p = Pipeline::new(d.clone(), [0.0, 0.0, -G], &[]).unwrap();
+    let mut p = Pipeline::new(Model::with_gravity(d, [0.0, 0.0, -G]).unwrap(), &[]).unwrap();
     p.step(qa, dqa, ddqa).unwrap();
-    p.tau_c.clone()
+    p.tau_c().to_vec()
 }
 
 fn check_robot(file: &str, qa: &[f64], seed: u64) -> (usize, Vec<String>) {
@@ -23,11 +23,15 @@ fn check_robot(file: &str, qa: &[f64], seed: u64) -> (usize, Vec<String>) {
     let mut rejected = Vec::new();
     for p in ParamId::all(&d) {
         let name = p.name(&d);
-        let mut pipe = match Pipeline::new(d.clone(), [0.0, 0.0, -G], &[p]) {
+        let model = Model::with_gravity(&d, [0.0, 0.0, -G]).unwrap();
+        let mut pipe = match Pipeline::new(model, &[p]) {
             Ok(pipe) => pipe,
             Err(e) => {
                 // Only a parameter that opens a loop may be refused, and it must say so.
-                assert!(e.message.contains("opens a loop"), "{file}: {name}: {e}");
+                assert!(
+                    e.to_string().contains("opens a loop"),
+                    "{file}: {name}: {e}"
+                );
                 rejected.push(name);
                 continue;
             }
@@ -39,12 +43,12 @@ fn check_robot(file: &str, qa: &[f64], seed: u64) -> (usize, Vec<String>) {
         let scale = fd.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-3);
         // The difference quotient carries the rounding of τ_c (the closure is solved to a
         // residual of ~1e-15): about 100 ε ‖τ‖ / h.
-        let tau = pipe.tau_c.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        let tau = pipe.tau_c().iter().fold(0.0f64, |a, b| a.max(b.abs()));
         let noise = 100.0 * f64::EPSILON * tau / h;
         for (a, want) in fd.iter().enumerate() {
             assert_close(
                 &format!("{file}: d tau_c[{a}] / d {name}"),
-                pipe.sensitivity.eta[(a, 0)],
+                pipe.eta()[(a, 0)],
                 *want,
                 1e-6 * scale + noise,
             );

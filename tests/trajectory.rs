@@ -4,10 +4,9 @@
 mod common;
 
 use common::*;
-use loopdyn::model::{Description, ParamId};
+use loopdyn::model::{Description, Model, ParamId};
 use loopdyn::ode::Tolerances;
 use loopdyn::pipeline::Pipeline;
-use loopdyn::sensitivity::TrajectorySensitivity;
 use loopdyn::simulation::simulate;
 
 type Traj = fn(f64, &mut [f64], &mut [f64], &mut [f64]);
@@ -42,6 +41,10 @@ fn palletizer_traj(t: f64, q: &mut [f64], v: &mut [f64], a: &mut [f64]) {
     }
 }
 
+fn pipeline_of(d: &Description, params: &[ParamId]) -> Pipeline {
+    Pipeline::new(Model::with_gravity(d, [0.0, 0.0, -G]).unwrap(), params).unwrap()
+}
+
 const TIGHT: Tolerances = Tolerances {
     rtol: 1e-12,
     atol: 1e-13,
@@ -50,20 +53,20 @@ const TIGHT: Tolerances = Tolerances {
 
 /// τ_c along the nominal trajectory, with the nominal parameters.
 fn nominal_torque(d: &Description, traj: Traj) -> impl FnMut(f64, &mut [f64]) {
-    let mut p = Pipeline::new(d.clone(), [0.0, 0.0, -G], &[]).unwrap();
-    let na = p.model.closure.n_actuated();
+    let mut p = pipeline_of(d, &[]);
+    let na = p.model().n_actuated();
     let (mut q, mut v, mut a) = (vec![0.0; na], vec![0.0; na], vec![0.0; na]);
     move |t, tau| {
         traj(t, &mut q, &mut v, &mut a);
         p.step(&q, &v, &a).unwrap();
-        tau.copy_from_slice(&p.tau_c);
+        tau.copy_from_slice(p.tau_c());
     }
 }
 
 /// Simulates the robot `d` under the torques that drive the nominal robot `nominal` along `traj`.
 fn run(d: &Description, nominal: &Description, traj: Traj, times: &[f64]) -> Vec<Vec<f64>> {
-    let mut p = Pipeline::new(d.clone(), [0.0, 0.0, -G], &[]).unwrap();
-    let na = p.model.closure.n_actuated();
+    let mut p = pipeline_of(d, &[]);
+    let na = p.model().n_actuated();
     let (mut q0, mut v0, mut a0) = (vec![0.0; na], vec![0.0; na], vec![0.0; na]);
     traj(times[0], &mut q0, &mut v0, &mut a0);
     let mut tau = nominal_torque(nominal, traj);
@@ -108,15 +111,15 @@ fn check_sigma(file: &str, traj: Traj, params: &[&str]) {
         &params.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
     )
     .unwrap();
-    let mut p = Pipeline::new(d.clone(), [0.0, 0.0, -G], &ids).unwrap();
-    let mut ts = TrajectorySensitivity::new(&p).unwrap();
+    let p = pipeline_of(&d, &ids);
+    let mut ts = p.trajectory_sensitivity().unwrap();
     let times: Vec<f64> = (0..=5).map(|k| 0.2 * k as f64).collect();
-    let na = p.model.closure.n_actuated();
-    let mut sigma_at = vec![ts.sigma.clone()];
+    let na = p.model().n_actuated();
+    let mut sigma_at = vec![ts.sigma().clone()];
     for w in times.windows(2) {
-        ts.advance(&mut p, &mut |t, q, v, a| traj(t, q, v, a), w[0], w[1])
+        ts.advance(&mut |t, q, v, a| traj(t, q, v, a), w[0], w[1])
             .unwrap();
-        sigma_at.push(ts.sigma.clone());
+        sigma_at.push(ts.sigma().clone());
     }
     for (k, id) in ids.iter().enumerate() {
         let v0 = id.value(&d);
@@ -176,15 +179,15 @@ fn palletizer_trajectory_sensitivity_matches_perturbed_simulations() {
 fn trajectory_17_singularity_is_reported() {
     let d = description("five_link.urdf");
     let ids = ParamId::parse_list(&d, &["link2/mass".to_string()]).unwrap();
-    let mut p = Pipeline::new(d, [0.0, 0.0, -G], &ids).unwrap();
-    let mut ts = TrajectorySensitivity::new(&p).unwrap();
+    let p = pipeline_of(&d, &ids);
+    let mut ts = p.trajectory_sensitivity().unwrap();
     let traj17 = |t: f64, q: &mut [f64], v: &mut [f64], a: &mut [f64]| {
         q.copy_from_slice(&[t, std::f64::consts::FRAC_PI_2 + 2.0 * t, t]);
         v.copy_from_slice(&[1.0, 2.0, 1.0]);
         a.fill(0.0);
     };
     let err = ts
-        .advance(&mut p, &mut |t, q, v, a| traj17(t, q, v, a), 0.0, 2.0)
+        .advance(&mut |t, q, v, a| traj17(t, q, v, a), 0.0, 2.0)
         .unwrap_err()
         .to_string();
     assert!(err.contains("singular"), "{err}");

@@ -6,7 +6,7 @@
 
 use nalgebra::DMatrix;
 
-use super::workspace::{Workspace, world_axis};
+use super::workspace::Workspace;
 use crate::model::Model;
 use crate::scalar::Scalar;
 
@@ -80,9 +80,9 @@ fn crba_with<S: Scalar, const WORLD: bool>(
     for i in 1..=n {
         if WORLD {
             let sc = model.joint_sin_cos(i, q[i - 1]);
-            let x = model.world_pose(&ws.x_world[model.father[i]], i, q[i - 1], sc);
-            ws.s_world[i] = world_axis(model, &x, i);
-            ws.x_world[i] = x;
+            let x = model.world_pose(&ws.poses.x_world[model.father[i]], i, q[i - 1], sc);
+            ws.s_world[i] = model.world_axis(i, &x);
+            ws.poses.x_world[i] = x;
             ws.sin_cos[i] = sc;
         }
         ws.ic[i] = model.inertia[i];
@@ -95,7 +95,7 @@ fn crba_with<S: Scalar, const WORLD: bool>(
             continue;
         }
         if WORLD {
-            let base = ws.x_world[i].force_to_parent(&momentum);
+            let base = ws.poses.x_world[i].force_to_parent(&momentum);
             let mut j = f;
             while j > 0 {
                 let dij = base.dot(&ws.s_world[j]);

@@ -21,7 +21,7 @@
 
 use nalgebra::DMatrix;
 
-use super::workspace::{Workspace, world_axis};
+use super::workspace::Workspace;
 use crate::model::Model;
 use crate::scalar::Scalar;
 use crate::spatial::{Inertia, M3, Motion, V3, skew};
@@ -85,13 +85,13 @@ pub fn rnea_derivatives<S: Scalar>(
     ws.set_base_motion(g);
     for i in 1..=n {
         let f = model.father[i];
-        ws.x_world[i] = model.world_pose(
-            &ws.x_world[f],
+        ws.poses.x_world[i] = model.world_pose(
+            &ws.poses.x_world[f],
             i,
             q[i - 1],
             model.joint_sin_cos(i, q[i - 1]),
         );
-        let s = world_axis(model, &ws.x_world[i], i);
+        let s = model.world_axis(i, &ws.poses.x_world[i]);
         let (vf, af) = (ws.v[f], ws.a[f]);
         let sd = vf.cross_motion(&s);
         let u = s.cross_motion(&vf);
@@ -102,7 +102,7 @@ pub fn rnea_derivatives<S: Scalar>(
         let v = vf.add(&s.scale(qd[i - 1]));
         ws.v[i] = v;
         ws.a[i] = af.add(&s.scale(qdd[i - 1])).add(&sd.scale(qd[i - 1]));
-        let inertia = model.inertia[i].to_parent(&ws.x_world[i]);
+        let inertia = model.inertia[i].to_parent(&ws.poses.x_world[i]);
         let h = inertia.mul_motion(&v);
         ws.f[i] = inertia.mul_motion(&ws.a[i]).add(&v.cross_force(&h));
         ws.h[i] = h;

@@ -8,7 +8,7 @@
 
 use nalgebra::DMatrix;
 
-use super::workspace::{Workspace, forward_motion, world_axis};
+use super::workspace::{Workspace, forward_motion};
 use crate::model::Model;
 use crate::scalar::Scalar;
 use crate::spatial::{Force, Inertia, M3, Motion, N_INERTIAL, V3, skew};
@@ -88,7 +88,7 @@ pub fn regressor<S: Scalar>(
     forward_motion(model, ws, q, qd, qdd, g);
     let n = model.n();
     for j in 1..=n {
-        ws.s_world[j] = world_axis(model, &ws.x_world[j], j);
+        ws.s_world[j] = model.world_axis(j, &ws.poses.x_world[j]);
     }
     for i in 1..=n {
         let cols = body_forces(&ws.v[i], &ws.a[i]);
@@ -99,7 +99,7 @@ pub fn regressor<S: Scalar>(
             let s = if j == i {
                 model.joint_motion(i, S::one())
             } else {
-                ws.x_world[i].motion_to_child(&ws.s_world[j])
+                ws.poses.x_world[i].motion_to_child(&ws.s_world[j])
             };
             // The mass column has no moment and the rotational-inertia columns no force.
             y[(j - 1, c0)] = cols[0].f.dot(&s.v);
@@ -121,7 +121,7 @@ pub fn regressor<S: Scalar>(
 /// columns, without forming them): the torques of the force dI a + v ×* dI v that link's
 /// motion then needs, carried to the base. Reads the poses and motion the last
 /// [`crate::dynamics::rnea`] left in `ws` (the same state); writes all of `tau`.
-pub fn inertia_change_torques<S: Scalar>(
+pub(crate) fn inertia_change_torques<S: Scalar>(
     model: &Model<S>,
     ws: &Workspace<S>,
     body: usize,
@@ -132,10 +132,10 @@ pub fn inertia_change_torques<S: Scalar>(
     let (v, a) = (&ws.v[body], &ws.a[body]);
     let f = dpi.mul_motion(a).add(&v.cross_force(&dpi.mul_motion(v)));
     // In base coordinates one transform serves every ancestor.
-    let f = ws.x_world[body].force_to_parent(&f);
+    let f = ws.poses.x_world[body].force_to_parent(&f);
     let mut j = body;
     while j > 0 {
-        tau[j - 1] = f.dot(&world_axis(model, &ws.x_world[j], j));
+        tau[j - 1] = f.dot(&model.world_axis(j, &ws.poses.x_world[j]));
         j = model.father[j];
     }
 }

@@ -2,7 +2,8 @@
 //! for velocities and accelerations, one pass in for forces. Gravity enters as an upward
 //! acceleration of the base.
 
-use super::workspace::{Workspace, forward_kinematics, motion_at_poses};
+use super::workspace::{Workspace, motion_at_poses};
+use crate::kinematics::forward_kinematics;
 use crate::model::Model;
 use crate::scalar::Scalar;
 use crate::spatial::V3;
@@ -17,7 +18,7 @@ pub fn rnea<S: Scalar>(
     g: &V3<S>,
     tau: &mut [S],
 ) {
-    forward_kinematics(model, ws, q);
+    forward_kinematics(model, &mut ws.poses, q);
     rnea_at_poses(model, ws, qd, qdd, g, tau);
 }
 
@@ -26,7 +27,7 @@ pub fn rnea<S: Scalar>(
     not(feature = "portable"),
     multiversion::multiversion(targets("x86_64+avx2+fma"))
 )]
-pub fn rnea_at_poses<S: Scalar>(
+pub(crate) fn rnea_at_poses<S: Scalar>(
     model: &Model<S>,
     ws: &mut Workspace<S>,
     qd: &[S],
@@ -46,7 +47,7 @@ pub fn rnea_at_poses<S: Scalar>(
         tau[i - 1] = ws.f[i].dot(&model.joint_motion(i, S::one()));
         let f = model.father[i];
         if f > 0 {
-            let fp = ws.x_up[i].force_to_parent(&ws.f[i]);
+            let fp = ws.poses.x_up[i].force_to_parent(&ws.f[i]);
             ws.f[f] = ws.f[f].add(&fp);
         }
     }

@@ -6,14 +6,38 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
+use std::fmt;
+
 use byteorder::LittleEndian;
 use serde::{Serialize, de::DeserializeOwned};
+
+/// A bag that cannot be read or written: the file (or bag directory) and why.
+#[derive(Debug)]
+pub(crate) struct BagError {
+    pub path: String,
+    pub message: String,
+}
+
+impl fmt::Display for BagError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.path, self.message)
+    }
+}
+
+impl std::error::Error for BagError {}
+
+fn bag_error(path: &Path, message: impl fmt::Display) -> BagError {
+    BagError {
+        path: path.display().to_string(),
+        message: message.to_string(),
+    }
+}
 
 /// CDR little-endian encapsulation header (the only one ROS 2 writes).
 const CDR_LE: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
 
 /// Decodes a serialized ROS 2 message (encapsulation header, then CDR).
-pub fn from_cdr<T: DeserializeOwned>(data: &[u8]) -> Result<T, String> {
+pub(crate) fn from_cdr<T: DeserializeOwned>(data: &[u8]) -> Result<T, String> {
     match data.get(..2) {
         Some([0x00, 0x01]) => cdr_encoding::from_bytes::<T, LittleEndian>(&data[4..])
             .map(|(v, _)| v)
@@ -25,26 +49,25 @@ pub fn from_cdr<T: DeserializeOwned>(data: &[u8]) -> Result<T, String> {
     }
 }
 
-pub fn to_cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>, String> {
+pub(crate) fn to_cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>, String> {
     let mut out = CDR_LE.to_vec();
     out.extend(cdr_encoding::to_vec::<T, LittleEndian>(msg).map_err(|e| format!("CDR: {e}"))?);
     Ok(out)
 }
 
 /// The `.mcap` files of a bag: a directory (its `metadata.yaml`, else every `*.mcap`), or one file.
-fn mcap_files(bag: &Path) -> Result<Vec<PathBuf>, String> {
+fn mcap_files(bag: &Path) -> Result<Vec<PathBuf>, BagError> {
     if bag.is_file() {
         return Ok(vec![bag.to_path_buf()]);
     }
     let meta = bag.join("metadata.yaml");
     if let Ok(text) = std::fs::read_to_string(&meta) {
-        let v: serde_yaml::Value =
-            serde_yaml::from_str(&text).map_err(|e| format!("{}: {e}", meta.display()))?;
+        let v: yaml_serde::Value = yaml_serde::from_str(&text).map_err(|e| bag_error(&meta, e))?;
         let info = &v["rosbag2_bagfile_information"];
         if let Some(id) = info["storage_identifier"].as_str().filter(|s| *s != "mcap") {
-            return Err(format!(
-                "{}: storage '{id}' is not supported (only mcap)",
-                bag.display()
+            return Err(bag_error(
+                bag,
+                format!("storage '{id}' is not supported (only mcap)"),
             ));
         }
         if let Some(files) = info["relative_file_paths"].as_sequence() {
@@ -56,43 +79,47 @@ fn mcap_files(bag: &Path) -> Result<Vec<PathBuf>, String> {
         }
     }
     let mut files: Vec<PathBuf> = std::fs::read_dir(bag)
-        .map_err(|e| format!("{}: {e}", bag.display()))?
+        .map_err(|e| bag_error(bag, e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
         .collect();
     files.sort();
     if files.is_empty() {
-        return Err(format!(
-            "{}: no .mcap file (only MCAP bags are supported)",
-            bag.display()
+        return Err(bag_error(
+            bag,
+            "no .mcap file (only MCAP bags are supported)",
         ));
     }
     Ok(files)
 }
 
 /// Every message on `topic`, decoded as `T`, with its log time (ns), in file order.
-pub fn read_topic<T: DeserializeOwned>(bag: &Path, topic: &str) -> Result<Vec<(u64, T)>, String> {
+pub(crate) fn read_topic<T: DeserializeOwned>(
+    bag: &Path,
+    topic: &str,
+) -> Result<Vec<(u64, T)>, BagError> {
     let mut out = Vec::new();
     for file in mcap_files(bag)? {
-        let bytes = std::fs::read(&file).map_err(|e| format!("{}: {e}", file.display()))?;
-        let stream =
-            mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: {e}", file.display()))?;
+        let bytes = std::fs::read(&file).map_err(|e| bag_error(&file, e))?;
+        let stream = mcap::MessageStream::new(&bytes).map_err(|e| bag_error(&file, e))?;
         for (k, m) in stream.enumerate() {
-            let m = m.map_err(|e| format!("{}: {e}", file.display()))?;
+            let m = m.map_err(|e| bag_error(&file, e))?;
             if m.channel.topic != topic {
                 continue;
             }
             if m.channel.message_encoding != "cdr" {
-                return Err(format!(
-                    "{}: {topic} is encoded as '{}', not cdr",
-                    file.display(),
-                    m.channel.message_encoding
+                return Err(bag_error(
+                    &file,
+                    format!(
+                        "{topic} is encoded as '{}', not cdr",
+                        m.channel.message_encoding
+                    ),
                 ));
             }
             out.push((
                 m.log_time,
                 from_cdr(&m.data)
-                    .map_err(|e| format!("{}: message {k} on {topic}: {e}", file.display()))?,
+                    .map_err(|e| bag_error(&file, format!("message {k} on {topic}: {e}")))?,
             ));
         }
     }
@@ -100,7 +127,7 @@ pub fn read_topic<T: DeserializeOwned>(bag: &Path, topic: &str) -> Result<Vec<(u
 }
 
 /// Message definitions (rosbag2's `ros2msg` schema text: the type, then each dependency).
-pub fn schema(msgtype: &str) -> Result<String, String> {
+pub(crate) fn schema(msgtype: &str) -> Result<String, String> {
     let def = |t: &str| -> &'static str {
         match t {
             "sensor_msgs/msg/JointState" => include_str!("../../msg_config/JointState.msg"),
@@ -147,7 +174,7 @@ struct Topic {
 }
 
 /// Writes a rosbag2 bag directory: `<name>_0.mcap` and `metadata.yaml`.
-pub struct BagWriter {
+pub(crate) struct BagWriter {
     dir: PathBuf,
     file: String,
     writer: mcap::Writer<BufWriter<File>>,
@@ -160,24 +187,23 @@ pub struct BagWriter {
 
 impl BagWriter {
     /// Creates the bag directory `dir`, which must not exist (as `ros2 bag record` does).
-    pub fn create(dir: &Path) -> Result<BagWriter, String> {
+    pub(crate) fn create(dir: &Path) -> Result<BagWriter, BagError> {
         if dir.exists() {
-            return Err(format!("{}: already exists", dir.display()));
+            return Err(bag_error(dir, "already exists"));
         }
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|e| bag_error(dir, e))?;
         let name = dir
             .file_name()
             .and_then(|n| n.to_str())
             .unwrap_or("bag")
             .to_string();
         let file = format!("{name}_0.mcap");
-        let f = File::create(dir.join(&file))
-            .map_err(|e| format!("{}: {e}", dir.join(&file).display()))?;
+        let f = File::create(dir.join(&file)).map_err(|e| bag_error(&dir.join(&file), e))?;
         let writer = mcap::WriteOptions::new()
             .profile("ros2")
             .library("loopdyn")
             .create(BufWriter::new(f))
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| bag_error(dir, e))?;
         Ok(BagWriter {
             dir: dir.to_path_buf(),
             file,
@@ -190,26 +216,27 @@ impl BagWriter {
         })
     }
 
-    pub fn write<T: Serialize>(
+    pub(crate) fn write<T: Serialize>(
         &mut self,
         topic: &str,
         msgtype: &str,
         log_time: u64,
         msg: &T,
-    ) -> Result<(), String> {
+    ) -> Result<(), BagError> {
+        let err = |e: String| bag_error(&self.dir, e);
         let channel = match self.topics.get(topic) {
             Some(t) => t.channel,
             None => {
                 let schema = self
                     .writer
-                    .add_schema(msgtype, "ros2msg", schema(msgtype)?.as_bytes())
-                    .map_err(|e| e.to_string())?;
+                    .add_schema(msgtype, "ros2msg", schema(msgtype).map_err(err)?.as_bytes())
+                    .map_err(|e| err(e.to_string()))?;
                 let mut meta = BTreeMap::new();
                 meta.insert("offered_qos_profiles".to_string(), String::new());
                 let channel = self
                     .writer
                     .add_channel(schema, topic, "cdr", &meta)
-                    .map_err(|e| e.to_string())?;
+                    .map_err(|e| err(e.to_string()))?;
                 self.topics.insert(
                     topic.to_string(),
                     Topic {
@@ -221,7 +248,7 @@ impl BagWriter {
                 channel
             }
         };
-        let data = to_cdr(msg)?;
+        let data = to_cdr(msg).map_err(err)?;
         self.sequence += 1;
         let header = mcap::records::MessageHeader {
             channel_id: channel,
@@ -231,7 +258,7 @@ impl BagWriter {
         };
         self.writer
             .write_to_known_channel(&header, &data)
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| err(e.to_string()))?;
         if let Some(t) = self.topics.get_mut(topic) {
             t.count += 1;
         }
@@ -242,15 +269,15 @@ impl BagWriter {
     }
 
     /// Closes the MCAP file and writes `metadata.yaml` (rosbag2 version 9).
-    pub fn finish(mut self) -> Result<(), String> {
-        self.writer.finish().map_err(|e| e.to_string())?;
+    pub(crate) fn finish(mut self) -> Result<(), BagError> {
+        self.writer.finish().map_err(|e| bag_error(&self.dir, e))?;
         let start = self.first.unwrap_or(0);
         let duration = self.last.saturating_sub(start);
-        let topics: Vec<serde_yaml::Value> = self
+        let topics: Vec<yaml_serde::Value> = self
             .topics
             .iter()
             .map(|(name, t)| {
-                serde_yaml::to_value(serde_json::json!({
+                yaml_serde::to_value(serde_json::json!({
                     "topic_metadata": {"name": name, "type": t.msgtype, "serialization_format": "cdr", "offered_qos_profiles": [], "type_description_hash": ""},
                     "message_count": t.count,
                 }))
@@ -271,9 +298,8 @@ impl BagWriter {
             "custom_data": {},
             "ros_distro": "jazzy",
         }});
-        let text = serde_yaml::to_string(&meta).map_err(|e| e.to_string())?;
-        std::fs::write(self.dir.join("metadata.yaml"), text)
-            .map_err(|e| format!("{}: {e}", self.dir.display()))
+        let text = yaml_serde::to_string(&meta).map_err(|e| bag_error(&self.dir, e))?;
+        std::fs::write(self.dir.join("metadata.yaml"), text).map_err(|e| bag_error(&self.dir, e))
     }
 }
 

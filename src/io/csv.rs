@@ -4,11 +4,11 @@
 use std::fmt;
 
 #[derive(Clone, Debug, PartialEq)]
-pub struct CsvError {
-    pub source: String,
-    pub line: usize,
-    pub column: Option<String>,
-    pub message: String,
+pub(crate) struct CsvError {
+    pub(crate) source: String,
+    pub(crate) line: usize,
+    pub(crate) column: Option<String>,
+    pub(crate) message: String,
 }
 
 impl fmt::Display for CsvError {
@@ -24,16 +24,16 @@ impl fmt::Display for CsvError {
 impl std::error::Error for CsvError {}
 
 #[derive(Clone, Debug, PartialEq)]
-pub struct Table {
-    pub source: String,
-    pub header: Vec<String>,
-    pub rows: Vec<Vec<f64>>,
+pub(crate) struct Table {
+    pub(crate) source: String,
+    pub(crate) header: Vec<String>,
+    pub(crate) rows: Vec<Vec<f64>>,
     /// File line of each row (1-based), for messages about a row.
-    pub lines: Vec<usize>,
+    pub(crate) lines: Vec<usize>,
 }
 
 impl Table {
-    pub fn parse(text: &str, source: &str) -> Result<Table, CsvError> {
+    pub(crate) fn parse(text: &str, source: &str) -> Result<Table, CsvError> {
         let err = |line: usize, column: Option<String>, message: String| CsvError {
             source: source.to_string(),
             line,
@@ -117,12 +117,42 @@ impl Table {
         })
     }
 
-    pub fn column(&self, name: &str) -> Option<usize> {
+    pub(crate) fn column(&self, name: &str) -> Option<usize> {
         self.header.iter().position(|h| h == name)
     }
 }
 
-/// Formats a float so that it reads back to the same value.
-pub fn fmt_f64(v: f64) -> String {
-    format!("{v:e}")
+/// The shortest decimal that reads back to the same value (`-3.9999999999999996`, `0`, `0.25`),
+/// with an exponent only where plain digits would run long (`1e-300`, `6.02e23`).
+pub(crate) fn fmt_f64(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || (1e-5..1e16).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fmt_f64;
+
+    #[test]
+    fn numbers_are_short_and_read_back() {
+        assert_eq!(fmt_f64(-3.9999999999999996), "-3.9999999999999996");
+        assert_eq!(fmt_f64(0.0), "0");
+        assert_eq!(fmt_f64(1.5), "1.5");
+        assert_eq!(fmt_f64(1e-300), "1e-300");
+        assert_eq!(fmt_f64(6.02e23), "6.02e23");
+        let mut x = 0x1234_5678_9abc_def1u64;
+        for _ in 0..10_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = f64::from_bits(x);
+            if v.is_finite() {
+                assert_eq!(fmt_f64(v).parse::<f64>().unwrap().to_bits(), v.to_bits());
+            }
+        }
+    }
 }

@@ -1,2 +1,4 @@
-pub mod bag;
-pub mod csv;
+//! Files the command line reads and writes: numeric CSV, and rosbag2 MCAP bags (no DDS).
+
+pub(crate) mod bag;
+pub(crate) mod csv;

@@ -19,7 +19,7 @@
 //! </robot>
 //! ```
 //! urdf-rs drops unknown elements, so they are read here with roxmltree from the same text.
-//! Names are checked against the URDF later, in [`super::Model`] construction.
+//! Names are checked against the URDF later, when the model is built (`loops.rs`).
 
 use super::ModelError;
 use super::urdf::line_of;
@@ -28,7 +28,7 @@ pub const NAMESPACE: &str = "https://github.com/loopdyn/urdf-loop";
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
-pub enum LoopKind {
+pub(crate) enum LoopKind {
     /// Rotation about `axis` free, everything else fixed (5 constraints).
     Revolute,
     /// Translation along `axis` free (5 constraints).
@@ -40,42 +40,42 @@ pub enum LoopKind {
 }
 
 #[derive(Clone, Debug, PartialEq)]
-pub struct LoopFrame {
-    pub link: String,
-    pub xyz: [f64; 3],
-    pub rpy: [f64; 3],
+pub(crate) struct LoopFrame {
+    pub(crate) link: String,
+    pub(crate) xyz: [f64; 3],
+    pub(crate) rpy: [f64; 3],
 }
 
 #[derive(Clone, Debug, PartialEq)]
-pub struct LoopJointDesc {
-    pub name: String,
-    pub kind: LoopKind,
-    pub parent: LoopFrame,
-    pub child: LoopFrame,
+pub(crate) struct LoopJointDesc {
+    pub(crate) name: String,
+    pub(crate) kind: LoopKind,
+    pub(crate) parent: LoopFrame,
+    pub(crate) child: LoopFrame,
     /// Unit vector in the parent frame.
-    pub axis: [f64; 3],
-    pub line: u32,
+    pub(crate) axis: [f64; 3],
+    pub(crate) line: u32,
 }
 
 #[derive(Clone, Debug, PartialEq)]
-pub struct CouplingDesc {
-    pub joint: String,
-    pub offset: f64,
-    pub terms: Vec<(String, f64)>,
-    pub line: u32,
+pub(crate) struct CouplingDesc {
+    pub(crate) joint: String,
+    pub(crate) offset: f64,
+    pub(crate) terms: Vec<(String, f64)>,
+    pub(crate) line: u32,
 }
 
 #[derive(Clone, Debug, PartialEq, Default)]
-pub struct Annotation {
-    pub loops: Vec<LoopJointDesc>,
+pub(crate) struct Annotation {
+    pub(crate) loops: Vec<LoopJointDesc>,
     /// `None`: no `<loop:actuated>`; every joint that is not coupled or mimic is actuated.
-    pub actuated: Option<(Vec<String>, u32)>,
-    pub couplings: Vec<CouplingDesc>,
+    pub(crate) actuated: Option<(Vec<String>, u32)>,
+    pub(crate) couplings: Vec<CouplingDesc>,
     /// Joint positions of an assembled configuration: `(joint, value, line)`.
-    pub reference: Vec<(String, f64, u32)>,
+    pub(crate) reference: Vec<(String, f64, u32)>,
 }
 
-pub fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotation, ModelError> {
+pub(crate) fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotation, ModelError> {
     let mut out = Annotation::default();
     for node in doc
         .root_element()
@@ -83,7 +83,7 @@ pub fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotation, Mode
         .filter(|n| n.is_element() && n.tag_name().namespace() == Some(NAMESPACE))
     {
         let line = line_of(doc, node);
-        let err = |msg: String| ModelError::new(source.to_string(), line, msg);
+        let err = |msg: String| ModelError::at(source, line, msg);
         match node.tag_name().name() {
             "loop_joint" => {
                 let name = attr(&node, "name").map_err(&err)?.to_string();
@@ -102,8 +102,8 @@ pub fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotation, Mode
                     let f = child(&node, tag)
                         .ok_or_else(|| err(format!("loop joint '{name}' has no <loop:{tag}>")))?;
                     let e = |m: String| {
-                        ModelError::new(
-                            source.to_string(),
+                        ModelError::at(
+                            source,
                             line_of(doc, f),
                             format!("loop joint '{name}', <loop:{tag}>: {m}"),
                         )
@@ -168,8 +168,8 @@ pub fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotation, Mode
                     .filter(|n| n.is_element() && n.tag_name().namespace() == Some(NAMESPACE))
                 {
                     let e = |m: String| {
-                        ModelError::new(
-                            source.to_string(),
+                        ModelError::at(
+                            source,
                             line_of(doc, t),
                             format!("coupling of '{joint}': {m}"),
                         )
@@ -195,9 +195,7 @@ pub fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotation, Mode
             "reference" => {
                 for t in node.children().filter(|n| n.is_element()) {
                     let l = line_of(doc, t);
-                    let e = |m: String| {
-                        ModelError::new(source.to_string(), l, format!("<loop:reference>: {m}"))
-                    };
+                    let e = |m: String| ModelError::at(source, l, format!("<loop:reference>: {m}"));
                     if t.tag_name().name() != "position"
                         || t.tag_name().namespace() != Some(NAMESPACE)
                     {

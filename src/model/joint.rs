@@ -20,13 +20,13 @@ use crate::spatial::{
 /// the offset P of the origin: k ∈ {0, 1, 2}: along e_k only; 3: any other; 4: none (DH-like
 /// URDFs, where crossing an offset along one axis costs a fifth of a general one).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct JointForm {
+pub(crate) struct JointForm {
     code: u8,
     offset: u8,
 }
 
 impl JointForm {
-    pub const BASE: JointForm = JointForm {
+    pub(crate) const BASE: JointForm = JointForm {
         code: 8 * 5 + 4,
         offset: 4,
     };
@@ -35,7 +35,11 @@ impl JointForm {
     /// father's frame) is `origin`. The origin is judged on values and tangents alike: a tangent
     /// (a seeded rpy angle or xyz offset) makes an exact zero or one variable, so it keeps only
     /// the forms it does not break.
-    pub fn of<S: Scalar>(kind: JointType, axis: &Vector3<f64>, origin: &Transform<S>) -> Self {
+    pub(crate) fn of<S: Scalar>(
+        kind: JointType,
+        axis: &Vector3<f64>,
+        origin: &Transform<S>,
+    ) -> Self {
         let j = match kind {
             JointType::Revolute => principal_axis(axis).unwrap_or(3),
             JointType::Prismatic => 4,
@@ -48,18 +52,20 @@ impl JointForm {
     }
 
     /// The J part: `Some(k)` for a revolute joint about ±e_k.
-    pub fn principal_axis(self) -> Option<usize> {
+    pub(crate) fn principal_axis(self) -> Option<usize> {
         let j = self.code / 8;
         (j < 3).then_some(j as usize)
     }
 
     /// The O part, as documented on the type.
-    pub fn origin(self) -> u8 {
+    #[cfg(test)]
+    fn origin(self) -> u8 {
         self.code % 8
     }
 
     /// The P part, as documented on the type.
-    pub fn offset(self) -> u8 {
+    #[cfg(test)]
+    fn offset(self) -> u8 {
         self.offset
     }
 }
@@ -168,7 +174,7 @@ impl<S: Scalar> Model<S> {
     /// once per sample): about +e_k for an axis ±e_k (a turn by q about −e_k is one by −q about
     /// e_k), about the axis otherwise; (0, 1) for a joint that does not turn.
     #[inline(always)]
-    pub fn joint_sin_cos(&self, i: usize, q: S) -> (S, S) {
+    pub(crate) fn joint_sin_cos(&self, i: usize, q: S) -> (S, S) {
         match self.kind[i] {
             JointType::Revolute => self.signed_turn(i, q.sin_cos()),
             _ => (S::zero(), S::one()),
@@ -177,7 +183,7 @@ impl<S: Scalar> Model<S> {
 
     /// [`Model::joint_sin_cos`] of every joint into `out[1..=n]`, the sines and cosines taken
     /// all at once ([`Scalar::sin_cos_each`]).
-    pub fn joint_sin_cos_all(&self, q: &[S], out: &mut [(S, S)]) {
+    pub(crate) fn joint_sin_cos_all(&self, q: &[S], out: &mut [(S, S)]) {
         let n = self.n();
         S::sin_cos_each(&q[..n], &mut out[1..=n]);
         for i in 1..=n {
@@ -199,7 +205,7 @@ impl<S: Scalar> Model<S> {
 
     /// Pose of link `i`'s frame in its father's frame at joint position `q`.
     #[inline(always)]
-    pub fn joint_transform(&self, i: usize, q: S) -> Transform<S> {
+    pub(crate) fn joint_transform(&self, i: usize, q: S) -> Transform<S> {
         let sc = self.joint_sin_cos(i, q);
         by_form!(self.form[i], joint_transform_of::<S>(self, i, q, sc))
     }
@@ -208,35 +214,58 @@ impl<S: Scalar> Model<S> {
     /// `xf ∘ joint_transform(i, q)`, with both rotations applied in their cheapest form;
     /// `sc` = joint_sin_cos(i, q).
     #[inline(always)]
-    pub fn world_pose(&self, xf: &Transform<S>, i: usize, q: S, sc: (S, S)) -> Transform<S> {
+    pub(crate) fn world_pose(&self, xf: &Transform<S>, i: usize, q: S, sc: (S, S)) -> Transform<S> {
         by_form!(self.form[i], world_pose_of::<S>(self, xf, i, q, sc))
     }
 
     /// An inertia or a force `x` of link `i` (its frame) in its father's frame:
     /// X_J(q) turns or moves it, then x_tree[i]; `sc` = joint_sin_cos(i, q).
     #[inline(always)]
-    pub fn to_father<T: Turn<S>>(&self, i: usize, q: S, sc: (S, S), x: &T) -> T {
+    pub(crate) fn to_father<T: Turn<S>>(&self, i: usize, q: S, sc: (S, S), x: &T) -> T {
         by_form!(self.form[i], to_father_of::<S, T>(self, i, q, sc, x))
     }
 
     /// `(⟨S_i, f⟩, f in the father's frame)`: a step of a force climbing the tree (the CRBA's
     /// columns), with one dispatch.
     #[inline(always)]
-    pub fn power_to_father(&self, i: usize, q: S, sc: (S, S), f: &Force<S>) -> (S, Force<S>) {
+    pub(crate) fn power_to_father(
+        &self,
+        i: usize,
+        q: S,
+        sc: (S, S),
+        f: &Force<S>,
+    ) -> (S, Force<S>) {
         by_form!(self.form[i], power_to_father_of::<S>(self, i, q, sc, f))
     }
 
     /// Motion subspace of joint `i` in its link's frame, times `qd`.
     #[inline]
-    pub fn joint_motion(&self, i: usize, qd: S) -> Motion<S> {
-        let s = self.axis[i] * qd;
+    pub(crate) fn joint_motion(&self, i: usize, qd: S) -> Motion<S> {
+        self.motion_along(i, self.axis[i] * qd)
+    }
+
+    /// Base-coordinate motion of joint `i`'s unit velocity, its link being at pose `x` (base
+    /// frame): the axis as a screw through the link's origin.
+    #[inline]
+    pub(crate) fn world_axis(&self, i: usize, x: &Transform<S>) -> Motion<S> {
+        let m = self.motion_along(i, x.rot * self.axis[i]);
+        Motion {
+            w: m.w,
+            v: m.v + x.pos.cross(&m.w),
+        }
+    }
+
+    /// A turn about `a` (revolute) or a move along it (prismatic): the one place the joint's
+    /// kind decides what its velocity is.
+    #[inline(always)]
+    fn motion_along(&self, i: usize, a: V3<S>) -> Motion<S> {
         match self.kind[i] {
             JointType::Prismatic => Motion {
                 w: V3::zeros(),
-                v: s,
+                v: a,
             },
             _ => Motion {
-                w: s,
+                w: a,
                 v: V3::zeros(),
             },
         }
@@ -245,7 +274,7 @@ impl<S: Scalar> Model<S> {
     /// `I S_i`, the momentum of link `i`'s inertia `ic` (its frame) moving with joint `i`'s
     /// unit velocity, and ⟨S_i, I S_i⟩.
     #[inline(always)]
-    pub fn joint_momentum(&self, i: usize, ic: &Inertia<S>) -> (S, Force<S>) {
+    pub(crate) fn joint_momentum(&self, i: usize, ic: &Inertia<S>) -> (S, Force<S>) {
         let momentum = match self.form[i].principal_axis() {
             Some(0) => principal_momentum::<S, 1, 2, 0>(ic, self.axis[i][0]),
             Some(1) => principal_momentum::<S, 2, 0, 1>(ic, self.axis[i][1]),
@@ -257,7 +286,7 @@ impl<S: Scalar> Model<S> {
 
     /// ⟨S_i, f⟩, the torque (or force) joint `i` transmits of a force `f` in link `i`'s frame.
     #[inline(always)]
-    pub fn joint_power(&self, i: usize, f: &Force<S>) -> S {
+    pub(crate) fn joint_power(&self, i: usize, f: &Force<S>) -> S {
         match self.kind[i] {
             JointType::Prismatic => self.axis[i].dot(&f.f),
             _ => self.axis[i].dot(&f.n),

@@ -1,101 +1,168 @@
 //! What the robot is: built once from a [`Description`], then constant (Pinocchio's `Model`).
+//!
+//! [`Model::new`] checks the description once: the tree, the FATHER array, every name the loop
+//! annotation uses. [`Model::cast`] and [`Model::seeded`] make the same model in another scalar
+//! (a seeded one carries the derivative by one parameter) without checking anything again.
 
-pub mod annotation;
+mod annotation;
+mod error;
 mod joint;
-pub mod parameters;
-pub mod topology;
-pub mod urdf;
+mod loops;
+mod parameters;
+mod topology;
+mod urdf;
 
-use std::fmt;
+use std::sync::Arc;
 
-use crate::closure::ClosureModel;
-use crate::scalar::Scalar;
+use crate::scalar::{Dual, Scalar};
 use crate::spatial::{Inertia, M3, Transform, V3, lift3, rpy};
-pub use joint::JointForm;
-pub use parameters::ParamId;
-pub use topology::Topology;
+pub(crate) use annotation::LoopKind;
+pub use annotation::NAMESPACE;
+pub use error::ModelError;
+pub(crate) use joint::JointForm;
+pub(crate) use loops::{Coupled, LoopJoint};
+pub use parameters::{ParamId, ParameterError};
+pub(crate) use topology::Topology;
 pub use urdf::{Description, JointType};
-
-/// An error in a robot description: where (file and line) and why.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ModelError {
-    pub source: String,
-    pub line: u32,
-    pub message: String,
-}
-
-impl ModelError {
-    pub fn new(source: String, line: u32, message: String) -> Self {
-        ModelError {
-            source,
-            line,
-            message,
-        }
-    }
-}
-
-impl fmt::Display for ModelError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.line > 0 {
-            write!(f, "{}:{}: {}", self.source, self.line, self.message)
-        } else {
-            write!(f, "{}: {}", self.source, self.message)
-        }
-    }
-}
-
-impl std::error::Error for ModelError {}
 
 pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 
-/// The virtual open tree (the paper's cut robot) and its closure, in numbering from the base.
-/// Per-link vectors have `n + 1` entries; entry 0 is the base.
+/// What a tree joint is in the closed chain.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Role {
+    /// Driven: its position q_a is an input, τ_c its torque.
+    Actuated,
+    /// Fixed by the loop closure (q_p).
+    Passive,
+    /// Fixed by an explicit relation (`<loop:coupling>` or `<mimic>`).
+    Coupled,
+}
+
+/// The virtual open tree (the paper's cut robot) and its loop description, numbered from the
+/// base. Per-link vectors have `n + 1` entries, entry 0 being the base; joint vectors (q, τ)
+/// have `n`, joint `i` at index `i - 1`.
 #[derive(Clone, Debug)]
 pub struct Model<S: Scalar = f64> {
-    pub topology: Topology,
-    /// FATHER array (a copy of `topology.father`, kept here because every algorithm reads it).
-    pub father: Vec<usize>,
-    pub kind: Vec<JointType>,
+    pub(crate) description: Arc<Description>,
+    pub(crate) topology: Topology,
+    /// The FATHER array: `father[i] < i` for link `i` in `1..=n`; `father[0] = 0` stands for the
+    /// paper's −1.
+    pub(crate) father: Vec<usize>,
+    pub(crate) kind: Vec<JointType>,
     /// Joint axis, a unit vector in the joint's (= its link's) frame.
-    pub axis: Vec<V3<S>>,
+    pub(crate) axis: Vec<V3<S>>,
     /// Pose of joint `i`'s frame in link `father[i]`'s frame at q = 0.
-    pub x_tree: Vec<Transform<S>>,
-    /// The form of joint `i` (its axis and `x_tree[i]`'s rotation), for the shortcuts of
-    /// `joint.rs`.
-    pub form: Vec<JointForm>,
+    pub(crate) x_tree: Vec<Transform<S>>,
+    /// The form of joint `i` (its axis and `x_tree[i]`), for the shortcuts of `joint.rs`.
+    pub(crate) form: Vec<JointForm>,
     /// Inertia of link `i` with everything fixed to it folded in, in its own frame.
-    pub inertia: Vec<Inertia<S>>,
+    pub(crate) inertia: Vec<Inertia<S>>,
     /// For every URDF link: the numbered link it rides on and its pose in that link's frame.
-    pub link_frame: Vec<(usize, Transform<S>)>,
+    pub(crate) link_frame: Vec<(usize, Transform<S>)>,
     /// Gravity in base coordinates.
-    pub gravity: V3<S>,
+    pub(crate) gravity: V3<S>,
     /// Name of the URDF joint that moves link `i` (entry 0 is empty).
-    pub joint_names: Vec<String>,
-    pub closure: ClosureModel<S>,
+    pub(crate) joint_names: Vec<String>,
+    /// Tree indices of the actuated joints, in URDF order (the order of τ_c everywhere).
+    pub(crate) actuated: Vec<usize>,
+    /// Tree indices of the passive joints, in tree order.
+    pub(crate) passive: Vec<usize>,
+    /// The independent coordinates, actuated then passive: what [`Coupled::coef`] indexes.
+    pub(crate) independent: Vec<usize>,
+    pub(crate) coupled: Vec<Coupled>,
+    pub(crate) loop_joints: Vec<LoopJoint<S>>,
+    /// The configuration `<loop:reference>` gives (other joints 0); where the loops are closed
+    /// at load (`closure::Assembly`).
+    pub(crate) reference_q: Vec<f64>,
+    loop_links: Vec<(usize, usize)>,
+    gravity_f64: [f64; 3],
+}
+
+impl Model<f64> {
+    /// The model of `d` under the default gravity (−9.81 m/s² along z).
+    pub fn new(d: &Description) -> Result<Model, ModelError> {
+        Self::with_gravity(d, DEFAULT_GRAVITY)
+    }
+
+    /// The model of `d` with gravity `gravity` (base coordinates, m/s²).
+    pub fn with_gravity(d: &Description, gravity: [f64; 3]) -> Result<Model, ModelError> {
+        if !gravity.iter().all(|g| g.is_finite()) {
+            return Err(ModelError::at(
+                &d.source,
+                1,
+                format!("gravity {gravity:?} is not three finite numbers"),
+            ));
+        }
+        let topology = Topology::new(d);
+        let roles = loops::Roles::resolve(d, &topology)?;
+        let joint_names = std::iter::once(String::new())
+            .chain((1..=topology.n()).map(|i| d.joints[topology.joint[i]].name.clone()))
+            .collect();
+        let kind = std::iter::once(JointType::Fixed)
+            .chain((1..=topology.n()).map(|i| d.joints[topology.joint[i]].kind))
+            .collect();
+        let skeleton = Model::<f64> {
+            description: Arc::new(d.clone()),
+            father: topology.father.clone(),
+            topology,
+            kind,
+            axis: Vec::new(),
+            x_tree: Vec::new(),
+            form: Vec::new(),
+            inertia: Vec::new(),
+            link_frame: Vec::new(),
+            gravity: V3::zeros(),
+            joint_names,
+            actuated: roles.actuated,
+            passive: roles.passive,
+            independent: roles.independent,
+            coupled: roles.coupled,
+            loop_joints: Vec::new(),
+            reference_q: roles.reference_q,
+            loop_links: roles.loop_links,
+            gravity_f64: gravity,
+        };
+        Ok(skeleton.cast())
+    }
+
+    /// Reads and models a URDF file (with its loop annotation) under the default gravity.
+    pub fn from_urdf_file(path: impl AsRef<std::path::Path>) -> Result<Model, ModelError> {
+        Self::new(&Description::from_file(path.as_ref())?)
+    }
+
+    /// The same model with another gravity.
+    pub fn with_gravity_of(&self, gravity: [f64; 3]) -> Result<Model, ModelError> {
+        Self::with_gravity(&self.description, gravity)
+    }
+
+    /// The same model in dual numbers, every number derived from the description with `p`
+    /// seeded: each quantity carries its derivative by `p` (Pinocchio's `model.cast<T>()`, with
+    /// a direction).
+    pub fn seeded(&self, p: ParamId) -> Model<Dual> {
+        self.numbers(Some(p))
+    }
 }
 
 impl<S: Scalar> Model<S> {
-    /// Number of tree joints.
-    pub fn n(&self) -> usize {
-        self.father.len() - 1
+    /// The same model in the scalar `T` (Pinocchio's `model.cast<T>()`).
+    pub fn cast<T: Scalar>(&self) -> Model<T> {
+        self.numbers(None)
     }
 
-    /// Builds the model; with `seed`, every quantity carries the derivative with respect to that
-    /// parameter (meaningful for `S = Dual`).
-    pub fn build(
-        d: &Description,
-        gravity: [f64; 3],
-        seed: Option<ParamId>,
-    ) -> Result<Model<S>, ModelError> {
-        let topology = Topology::new(d);
+    /// Every number of the model, from the description, in `T`, with `seed` (if any) carrying
+    /// tangent 1; the structure (numbering, roles, names) is this model's, checked once.
+    fn numbers<T: Scalar>(&self, seed: Option<ParamId>) -> Model<T> {
+        let d = &*self.description;
+        let topology = &self.topology;
         let n = topology.n();
-        let origin = |ji: usize| -> Transform<S> {
+        let origin = |ji: usize| -> Transform<T> {
             let j = &d.joints[ji];
             let p = |kind: usize, v: f64| {
                 if seed == Some(ParamId::Origin { joint: ji, kind }) {
-                    S::seeded(v)
+                    T::seeded(v)
                 } else {
-                    S::from_f64(v)
+                    T::from_f64(v)
                 }
             };
             Transform {
@@ -103,49 +170,40 @@ impl<S: Scalar> Model<S> {
                 pos: V3::new(p(0, j.xyz[0]), p(1, j.xyz[1]), p(2, j.xyz[2])),
             }
         };
-        let link_frame: Vec<(usize, Transform<S>)> = topology
+        let link_frame: Vec<(usize, Transform<T>)> = topology
             .link_body
             .iter()
             .map(|(body, chain)| {
-                (
-                    *body,
-                    chain
-                        .iter()
-                        .fold(Transform::identity(), |x, &ji| x.compose(&origin(ji))),
-                )
+                let x = chain
+                    .iter()
+                    .fold(Transform::identity(), |x, &ji| x.compose(&origin(ji)));
+                (*body, x)
             })
             .collect();
-
-        let mut kind = vec![JointType::Fixed];
         let mut axis = vec![V3::zeros()];
         let mut x_tree = vec![Transform::identity()];
         let mut form = vec![JointForm::BASE];
-        let mut joint_names = vec![String::new()];
         for i in 1..=n {
-            let ji = topology.joint[i];
-            let j = &d.joints[ji];
-            kind.push(j.kind);
+            let j = &d.joints[topology.joint[i]];
             axis.push(lift3(&j.axis.into()));
-            x_tree.push(link_frame[j.parent].1.compose(&origin(ji)));
+            x_tree.push(link_frame[j.parent].1.compose(&origin(topology.joint[i])));
             form.push(JointForm::of(j.kind, &j.axis.into(), &x_tree[i]));
-            joint_names.push(j.name.clone());
         }
-
         let mut inertia = vec![Inertia::zero(); n + 1];
         for (l, link) in d.links.iter().enumerate() {
             let Some(i) = &link.inertial else { continue };
             let p = |kind: usize, v: f64| {
                 if seed == Some(ParamId::Inertial { link: l, kind }) {
-                    S::seeded(v)
+                    T::seeded(v)
                 } else {
-                    S::from_f64(v)
+                    T::from_f64(v)
                 }
             };
             let [xx, xy, xz, yy, yz, zz] = [4, 5, 6, 7, 8, 9].map(|k| p(k, i.inertia[k - 4]));
             let r = rpy(
-                S::from_f64(i.rpy[0]),
-                S::from_f64(i.rpy[1]),
-                S::from_f64(i.rpy[2]),
+                T::from_f64(i.rpy[0]),
+                T::from_f64(i.rpy[1]),
+                T::from_f64(i.rpy[2]),
             );
             let i_com = r * M3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz) * r.transpose();
             let c = V3::new(p(1, i.xyz[0]), p(2, i.xyz[1]), p(3, i.xyz[2]));
@@ -153,33 +211,55 @@ impl<S: Scalar> Model<S> {
             let (body, x) = &link_frame[l];
             inertia[*body] = inertia[*body].add(&own.to_parent(x));
         }
-
-        let closure = ClosureModel::build(d, &topology, &link_frame)?;
-        Ok(Model {
-            father: topology.father.clone(),
-            topology,
-            kind,
+        Model {
+            description: Arc::clone(&self.description),
+            topology: self.topology.clone(),
+            father: self.father.clone(),
+            kind: self.kind.clone(),
             axis,
-            form,
             x_tree,
+            form,
             inertia,
+            loop_joints: loops::loop_joints(d, &self.loop_links, &link_frame),
             link_frame,
-            gravity: lift3(&gravity.into()),
-            joint_names,
-            closure,
-        })
+            gravity: lift3(&self.gravity_f64.into()),
+            joint_names: self.joint_names.clone(),
+            actuated: self.actuated.clone(),
+            passive: self.passive.clone(),
+            independent: self.independent.clone(),
+            coupled: self.coupled.clone(),
+            reference_q: self.reference_q.clone(),
+            loop_links: self.loop_links.clone(),
+            gravity_f64: self.gravity_f64,
+        }
     }
 
-    /// Names of the actuated joints, in URDF order (the order of τ_c everywhere).
-    pub fn actuated_names(&self) -> Vec<String> {
-        self.closure
-            .actuated
-            .iter()
-            .map(|&i| self.joint_names[i].clone())
-            .collect()
+    /// Number of tree joints.
+    pub fn n(&self) -> usize {
+        self.father.len() - 1
     }
 
-    /// Tree index of the joint named `name`.
+    /// Number of actuated joints (the length of q_a and τ_c).
+    pub fn n_actuated(&self) -> usize {
+        self.actuated.len()
+    }
+
+    /// The robot as written.
+    pub fn description(&self) -> &Description {
+        &self.description
+    }
+
+    /// The FATHER array (`father()[i]` for link `i` in `1..=n`; entry 0, the base, is 0).
+    pub fn father(&self) -> &[usize] {
+        &self.father
+    }
+
+    /// Every tree joint's name, in tree order (joint `i` at index `i - 1`).
+    pub fn joint_names(&self) -> &[String] {
+        &self.joint_names[1..]
+    }
+
+    /// Tree number (1-based) of the joint named `name`.
     pub fn joint_index(&self, name: &str) -> Option<usize> {
         self.joint_names
             .iter()
@@ -187,19 +267,78 @@ impl<S: Scalar> Model<S> {
             .position(|n| n == name)
             .map(|i| i + 1)
     }
-}
 
-impl Model<f64> {
-    /// The model of `d` with default gravity, checked: its loops close at the zero configuration
-    /// and fix exactly the passive joints.
-    pub fn new(d: &Description) -> Result<Model<f64>, ModelError> {
-        Self::with_gravity(d, DEFAULT_GRAVITY)
+    /// Tree numbers of the actuated joints, in URDF order (the order of q_a and τ_c).
+    pub fn actuated(&self) -> &[usize] {
+        &self.actuated
     }
 
-    pub fn with_gravity(d: &Description, gravity: [f64; 3]) -> Result<Model<f64>, ModelError> {
-        let mut m = Model::build(d, gravity, None)?;
-        crate::closure::check_mobility(&mut m)
-            .map_err(|msg| ModelError::new(d.source.clone(), 0, msg))?;
-        Ok(m)
+    /// Tree numbers of the passive joints (fixed by the loops), in tree order.
+    pub fn passive(&self) -> &[usize] {
+        &self.passive
+    }
+
+    /// Names of the actuated joints, in URDF order.
+    pub fn actuated_names(&self) -> Vec<String> {
+        self.actuated
+            .iter()
+            .map(|&i| self.joint_names[i].clone())
+            .collect()
+    }
+
+    /// What tree joint `i` (1-based) is in the closed chain.
+    pub fn role(&self, i: usize) -> Role {
+        if self.actuated.contains(&i) {
+            Role::Actuated
+        } else if self.passive.contains(&i) {
+            Role::Passive
+        } else {
+            Role::Coupled
+        }
+    }
+
+    /// The type of tree joint `i` (1-based).
+    pub fn joint_type(&self, i: usize) -> JointType {
+        self.kind[i]
+    }
+
+    /// The explicit relations, flattened: `(joint, offset, [(independent joint, coefficient)])`
+    /// with q_joint = offset + Σ coefficient · q_independent (tree numbers).
+    pub fn couplings(&self) -> Vec<(usize, f64, Vec<(usize, f64)>)> {
+        self.coupled
+            .iter()
+            .map(|c| {
+                let terms = c
+                    .coef
+                    .iter()
+                    .zip(&self.independent)
+                    .filter(|(k, _)| **k != 0.0)
+                    .map(|(k, &j)| (j, *k))
+                    .collect();
+                (c.joint, c.offset, terms)
+            })
+            .collect()
+    }
+
+    /// Whether the tree is closed by loop joints (else every passive joint is coupled).
+    pub fn has_loops(&self) -> bool {
+        !self.loop_joints.is_empty()
+    }
+
+    /// Gravity in base coordinates (m/s²), as the tree algorithms take it.
+    pub fn gravity(&self) -> &V3<S> {
+        &self.gravity
+    }
+
+    /// The numbered link (0 = base) that URDF link `link` (an index into the description's
+    /// links) rides on.
+    pub fn body_of_link(&self, link: usize) -> usize {
+        self.link_frame[link].0
+    }
+
+    /// Link `i`'s ten inertial parameters (mass, first moment, rotational inertia about the
+    /// link origin; [`crate::dynamics::regressor`]'s order), everything fixed to it folded in.
+    pub fn inertial_parameters(&self, i: usize) -> [S; 10] {
+        self.inertia[i].to_params()
     }
 }

@@ -16,10 +16,10 @@ use std::fmt;
 
 use super::urdf::Description;
 
-pub const INERTIAL_KINDS: [&str; 10] = [
+pub(crate) const INERTIAL_KINDS: [&str; 10] = [
     "mass", "com_x", "com_y", "com_z", "ixx", "ixy", "ixz", "iyy", "iyz", "izz",
 ];
-pub const ORIGIN_KINDS: [&str; 6] = [
+pub(crate) const ORIGIN_KINDS: [&str; 6] = [
     "origin_x",
     "origin_y",
     "origin_z",
@@ -27,6 +27,66 @@ pub const ORIGIN_KINDS: [&str; 6] = [
     "origin_pitch",
     "origin_yaw",
 ];
+
+/// A parameter name that does not name a parameter of the robot.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParameterError {
+    /// Not `<owner>/<kind>`.
+    Form {
+        name: String,
+    },
+    NoLink {
+        name: String,
+        link: String,
+    },
+    /// The link has no `<inertial>`, so it has no inertial parameters.
+    NoInertial {
+        name: String,
+        link: String,
+    },
+    NoJoint {
+        name: String,
+        joint: String,
+    },
+    UnknownKind {
+        name: String,
+        kind: String,
+    },
+    ListedTwice {
+        name: String,
+    },
+}
+
+impl fmt::Display for ParameterError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ParameterError::Form { name } => write!(
+                f,
+                "parameter '{name}' is not of the form <link>/<kind> or <joint>/<kind>"
+            ),
+            ParameterError::NoLink { name, link } => {
+                write!(f, "parameter '{name}': no link named '{link}'")
+            }
+            ParameterError::NoInertial { name, link } => {
+                write!(f, "parameter '{name}': link '{link}' has no <inertial>")
+            }
+            ParameterError::NoJoint { name, joint } => {
+                write!(f, "parameter '{name}': no joint named '{joint}'")
+            }
+            ParameterError::UnknownKind { name, kind } => write!(
+                f,
+                "parameter '{name}': unknown kind '{kind}' (inertial: {}; geometric: {})",
+                INERTIAL_KINDS.join(", "),
+                ORIGIN_KINDS.join(", ")
+            ),
+            ParameterError::ListedTwice { name } => {
+                write!(f, "parameter '{name}' is listed twice")
+            }
+        }
+    }
+}
+
+impl std::error::Error for ParameterError {}
 
 /// A parameter of the description: indices into [`INERTIAL_KINDS`] / [`ORIGIN_KINDS`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -67,40 +127,47 @@ impl ParamId {
             .collect()
     }
 
-    pub fn parse(d: &Description, name: &str) -> Result<ParamId, String> {
-        let (owner, kind) = name.rsplit_once('/').ok_or_else(|| {
-            format!("parameter '{name}' is not of the form <link>/<kind> or <joint>/<kind>")
+    pub fn parse(d: &Description, name: &str) -> Result<ParamId, ParameterError> {
+        let (owner, kind) = name.rsplit_once('/').ok_or_else(|| ParameterError::Form {
+            name: name.to_string(),
         })?;
         if let Some(k) = INERTIAL_KINDS.iter().position(|&s| s == kind) {
-            let link = d
-                .link(owner)
-                .ok_or_else(|| format!("parameter '{name}': no link named '{owner}'"))?;
+            let link = d.link(owner).ok_or_else(|| ParameterError::NoLink {
+                name: name.to_string(),
+                link: owner.to_string(),
+            })?;
             if d.links[link].inertial.is_none() {
-                return Err(format!(
-                    "parameter '{name}': link '{owner}' has no <inertial>"
-                ));
+                return Err(ParameterError::NoInertial {
+                    name: name.to_string(),
+                    link: owner.to_string(),
+                });
             }
             return Ok(ParamId::Inertial { link, kind: k });
         }
         if let Some(k) = ORIGIN_KINDS.iter().position(|&s| s == kind) {
-            let joint = d
-                .joint(owner)
-                .ok_or_else(|| format!("parameter '{name}': no joint named '{owner}'"))?;
+            let joint = d.joint(owner).ok_or_else(|| ParameterError::NoJoint {
+                name: name.to_string(),
+                joint: owner.to_string(),
+            })?;
             return Ok(ParamId::Origin { joint, kind: k });
         }
-        Err(format!(
-            "parameter '{name}': unknown kind '{kind}' (inertial: {}; geometric: {})",
-            INERTIAL_KINDS.join(", "),
-            ORIGIN_KINDS.join(", ")
-        ))
+        Err(ParameterError::UnknownKind {
+            name: name.to_string(),
+            kind: kind.to_string(),
+        })
     }
 
-    pub fn parse_list(d: &Description, names: &[String]) -> Result<Vec<ParamId>, String> {
+    pub fn parse_list<N: AsRef<str>>(
+        d: &Description,
+        names: &[N],
+    ) -> Result<Vec<ParamId>, ParameterError> {
         let mut out = Vec::new();
         for n in names {
-            let p = ParamId::parse(d, n)?;
+            let p = ParamId::parse(d, n.as_ref())?;
             if out.contains(&p) {
-                return Err(format!("parameter '{n}' is listed twice"));
+                return Err(ParameterError::ListedTwice {
+                    name: n.as_ref().to_string(),
+                });
             }
             out.push(p);
         }

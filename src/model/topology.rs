@@ -9,24 +9,24 @@
 use super::urdf::{Description, JointType};
 
 #[derive(Clone, Debug, PartialEq)]
-pub struct Topology {
+pub(crate) struct Topology {
     /// The URDF root link (index into `Description::links`): link 0.
-    pub root: usize,
+    pub(crate) root: usize,
     /// `father[i]` for link `i` in `1..=n`; `father[0] = 0` stands for the paper's "−1".
-    pub father: Vec<usize>,
+    pub(crate) father: Vec<usize>,
     /// `joint[i]`: the URDF joint (index into `Description::joints`) that moves link `i`;
     /// `joint[0]` is unused.
-    pub joint: Vec<usize>,
+    pub(crate) joint: Vec<usize>,
     /// For every URDF link: the numbered link it belongs to and the fixed joints, from that
     /// link's own frame down to it, whose origins place it there.
-    pub link_body: Vec<(usize, Vec<usize>)>,
+    pub(crate) link_body: Vec<(usize, Vec<usize>)>,
     /// Number of (link, proper ancestor) pairs: D(q)'s structural nonzeros in one triangle
     /// off the diagonal.
-    pub ancestor_pairs: usize,
+    pub(crate) ancestor_pairs: usize,
 }
 
 impl Topology {
-    pub fn new(d: &Description) -> Topology {
+    pub(crate) fn new(d: &Description) -> Topology {
         let root = (0..d.links.len())
             .find(|&l| d.joints.iter().all(|j| j.child != l))
             .expect("validated: one root");
@@ -45,7 +45,7 @@ impl Topology {
     }
 
     /// Number of moving joints (= numbered links other than the base).
-    pub fn n(&self) -> usize {
+    pub(crate) fn n(&self) -> usize {
         self.father.len() - 1
     }
 
@@ -71,7 +71,7 @@ impl Topology {
     }
 
     /// Is `a` on the path from link `b` to the base (or `b` itself)?
-    pub fn supports(&self, a: usize, mut b: usize) -> bool {
+    pub(crate) fn supports(&self, a: usize, mut b: usize) -> bool {
         while b > a {
             b = self.father[b];
         }

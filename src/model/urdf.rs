@@ -9,20 +9,24 @@ use std::collections::HashMap;
 use super::ModelError;
 use super::annotation::{self, Annotation};
 
+/// Deeper than any URDF (robot / link / visual / geometry / mesh is 5): refused before a
+/// recursive parser sees it.
+const MAX_DEPTH: usize = 32;
+
 #[derive(Clone, Debug, PartialEq)]
-pub struct InertialDesc {
-    pub mass: f64,
-    pub xyz: [f64; 3],
-    pub rpy: [f64; 3],
+pub(crate) struct InertialDesc {
+    pub(crate) mass: f64,
+    pub(crate) xyz: [f64; 3],
+    pub(crate) rpy: [f64; 3],
     /// `[ixx, ixy, ixz, iyy, iyz, izz]` about the centre of mass, in the `<inertial>` frame.
-    pub inertia: [f64; 6],
+    pub(crate) inertia: [f64; 6],
 }
 
 #[derive(Clone, Debug, PartialEq)]
-pub struct LinkDesc {
-    pub name: String,
-    pub inertial: Option<InertialDesc>,
-    pub line: u32,
+pub(crate) struct LinkDesc {
+    pub(crate) name: String,
+    pub(crate) inertial: Option<InertialDesc>,
+    pub(crate) line: u32,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -35,61 +39,69 @@ pub enum JointType {
 }
 
 #[derive(Clone, Debug, PartialEq)]
-pub struct MimicDesc {
-    pub joint: String,
-    pub multiplier: f64,
-    pub offset: f64,
+pub(crate) struct MimicDesc {
+    pub(crate) joint: String,
+    pub(crate) multiplier: f64,
+    pub(crate) offset: f64,
 }
 
 #[derive(Clone, Debug, PartialEq)]
-pub struct JointDesc {
-    pub name: String,
-    pub kind: JointType,
+pub(crate) struct JointDesc {
+    pub(crate) name: String,
+    pub(crate) kind: JointType,
     /// Indices into [`Description::links`].
-    pub parent: usize,
-    pub child: usize,
-    pub xyz: [f64; 3],
-    pub rpy: [f64; 3],
+    pub(crate) parent: usize,
+    pub(crate) child: usize,
+    pub(crate) xyz: [f64; 3],
+    pub(crate) rpy: [f64; 3],
     /// Unit vector in the joint frame.
-    pub axis: [f64; 3],
-    pub mimic: Option<MimicDesc>,
-    pub line: u32,
+    pub(crate) axis: [f64; 3],
+    pub(crate) mimic: Option<MimicDesc>,
+    pub(crate) line: u32,
 }
 
 /// The robot as the file states it: links and joints in file order, plus the loop annotation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Description {
-    pub name: String,
+    pub(crate) name: String,
     /// Where the text came from, for error messages ("robot_description" for topic text).
-    pub source: String,
-    pub links: Vec<LinkDesc>,
-    pub joints: Vec<JointDesc>,
-    pub annotation: Annotation,
+    pub(crate) source: String,
+    pub(crate) links: Vec<LinkDesc>,
+    pub(crate) joints: Vec<JointDesc>,
+    pub(crate) annotation: Annotation,
 }
 
 impl Description {
+    /// Reads a URDF file with its loop annotation.
     pub fn from_file(path: &std::path::Path) -> Result<Description, ModelError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            ModelError::new(
-                path.display().to_string(),
-                0,
-                format!("cannot read the file: {e}"),
-            )
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::unreadable(path, &e))?;
         Self::from_str(&text, &path.display().to_string())
     }
 
+    /// Reads URDF text; `source` names it in errors (a file name, `robot_description (topic)`).
     pub fn from_str(text: &str, source: &str) -> Result<Description, ModelError> {
-        let err = |line: u32, msg: String| ModelError::new(source.to_string(), line, msg);
+        let err = |line: u32, msg: String| ModelError::at(source, line, msg);
         let doc = roxmltree::Document::parse(text).map_err(|e| {
             let p = e.pos();
-            ModelError::new(
-                source.to_string(),
+            ModelError::at(
+                source,
                 p.row,
                 format!("malformed XML (column {}): {e}", p.col),
             )
         })?;
         let root = doc.root_element();
+        if let Some(deep) = root
+            .descendants()
+            .find(|n| n.is_element() && n.ancestors().count() > MAX_DEPTH)
+        {
+            return Err(err(
+                line_of(&doc, deep),
+                format!(
+                    "<{}> is nested deeper than {MAX_DEPTH} elements: no robot description is",
+                    deep.tag_name().name()
+                ),
+            ));
+        }
         if root.tag_name().name() != "robot" || root.tag_name().namespace().is_some() {
             return Err(err(
                 line_of(&doc, root),
@@ -119,8 +131,12 @@ impl Description {
                 }
             }
         }
-        let robot =
-            urdf_rs::read_from_string(text).map_err(|e| err(0, format!("invalid URDF: {e}")))?;
+        for node in link_nodes.iter().chain(&joint_nodes) {
+            check_values(&doc, *node).map_err(|(line, msg)| err(line, msg))?;
+        }
+        // Whatever urdf-rs still finds wrong, it reports without a line: the robot's is given.
+        let robot = urdf_rs::read_from_string(text)
+            .map_err(|e| err(line_of(&doc, root), format!("invalid URDF: {e}")))?;
 
         let mut links = Vec::new();
         let mut link_index: HashMap<String, usize> = HashMap::new();
@@ -296,17 +312,106 @@ impl Description {
         })
     }
 
-    pub fn link(&self, name: &str) -> Option<usize> {
+    /// The robot's name (`<robot name>`).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Where the text came from, as errors name it.
+    pub fn source(&self) -> &str {
+        &self.source
+    }
+
+    pub(crate) fn link(&self, name: &str) -> Option<usize> {
         self.links.iter().position(|l| l.name == name)
     }
 
-    pub fn joint(&self, name: &str) -> Option<usize> {
+    pub(crate) fn joint(&self, name: &str) -> Option<usize> {
         self.joints.iter().position(|j| j.name == name)
     }
 }
 
 pub(crate) fn line_of(doc: &roxmltree::Document, node: roxmltree::Node) -> u32 {
     doc.text_pos_at(node.range().start).row
+}
+
+/// The attributes urdf-rs parses, checked on the same text first so that a bad one is reported
+/// with its line (urdf-rs gives none): element, attribute, how many numbers.
+const NUMBERS: [(&str, &str, usize); 25] = [
+    ("origin", "xyz", 3),
+    ("origin", "rpy", 3),
+    ("axis", "xyz", 3),
+    ("mass", "value", 1),
+    ("inertia", "ixx", 1),
+    ("inertia", "ixy", 1),
+    ("inertia", "ixz", 1),
+    ("inertia", "iyy", 1),
+    ("inertia", "iyz", 1),
+    ("inertia", "izz", 1),
+    ("limit", "lower", 1),
+    ("limit", "upper", 1),
+    ("limit", "effort", 1),
+    ("limit", "velocity", 1),
+    ("dynamics", "damping", 1),
+    ("dynamics", "friction", 1),
+    ("mimic", "multiplier", 1),
+    ("mimic", "offset", 1),
+    ("box", "size", 3),
+    ("cylinder", "radius", 1),
+    ("cylinder", "length", 1),
+    ("sphere", "radius", 1),
+    ("mesh", "scale", 3),
+    ("color", "rgba", 4),
+    ("safety_controller", "k_velocity", 1),
+];
+
+/// Attributes a `<link>` or `<joint>` (and what is inside it) must have, or must have right.
+fn check_values(doc: &roxmltree::Document, top: roxmltree::Node) -> Result<(), (u32, String)> {
+    let what = format!(
+        "{} '{}'",
+        top.tag_name().name(),
+        top.attribute("name").unwrap_or("?")
+    );
+    let is_joint = top.tag_name().name() == "joint";
+    for node in top.descendants().filter(|n| n.is_element()) {
+        let tag = node.tag_name().name();
+        let line = line_of(doc, node);
+        let required = |attr: &str| {
+            node.attribute(attr)
+                .map(|_| ())
+                .ok_or_else(|| (line, format!("{what}: <{tag}> has no '{attr}' attribute")))
+        };
+        if node.tag_name().namespace().is_some() {
+            continue;
+        }
+        match tag {
+            "link" | "joint" if node == top => required("name")?,
+            "parent" | "child" if is_joint => required("link")?,
+            "mimic" => required("joint")?,
+            _ => {}
+        }
+        if node == top && is_joint {
+            required("type")?;
+        }
+        for (_, attr, count) in NUMBERS.iter().filter(|(t, _, _)| *t == tag) {
+            let Some(text) = node.attribute(*attr) else {
+                continue;
+            };
+            let values: Vec<&str> = text.split_whitespace().collect();
+            if values.len() != *count || values.iter().any(|v| v.parse::<f64>().is_err()) {
+                let want = if *count == 1 {
+                    "a number".to_string()
+                } else {
+                    format!("{count} numbers")
+                };
+                return Err((
+                    line,
+                    format!("{what}: <{tag} {attr}=\"{text}\"> must be {want}"),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn check_inertial(d: &InertialDesc) -> Result<(), String> {

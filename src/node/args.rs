@@ -3,10 +3,10 @@
 
 use std::path::PathBuf;
 
-use ros2_client::ParameterValue;
+use super::settings::ParameterValue;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub enum LogLevel {
+pub(crate) enum LogLevel {
     Debug,
     Info,
     Warn,
@@ -15,7 +15,7 @@ pub enum LogLevel {
 }
 
 impl LogLevel {
-    pub fn parse(s: &str) -> Result<LogLevel, String> {
+    pub(crate) fn parse(s: &str) -> Result<LogLevel, String> {
         match s.to_ascii_lowercase().as_str() {
             "debug" => Ok(LogLevel::Debug),
             "info" => Ok(LogLevel::Info),
@@ -31,30 +31,30 @@ impl LogLevel {
 
 /// A remapping rule `from:=to`, optionally only for the node named `node` (`node:from:=to`).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Remap {
-    pub node: Option<String>,
-    pub from: String,
-    pub to: String,
+pub(crate) struct Remap {
+    pub(crate) node: Option<String>,
+    pub(crate) from: String,
+    pub(crate) to: String,
 }
 
 #[derive(Clone, Debug, PartialEq, Default)]
-pub struct RosArgs {
-    pub node_name: Option<String>,
-    pub namespace: Option<String>,
-    pub params_files: Vec<PathBuf>,
+pub(crate) struct RosArgs {
+    pub(crate) node_name: Option<String>,
+    pub(crate) namespace: Option<String>,
+    pub(crate) params_files: Vec<PathBuf>,
     /// `-p name:=value`, in command-line order (they override parameter files).
-    pub params: Vec<(String, ParameterValue)>,
-    pub remaps: Vec<Remap>,
-    pub log_level: Option<LogLevel>,
-    pub rosout: bool,
-    pub stdout: bool,
+    pub(crate) params: Vec<(String, ParameterValue)>,
+    pub(crate) remaps: Vec<Remap>,
+    pub(crate) log_level: Option<LogLevel>,
+    pub(crate) rosout: bool,
+    pub(crate) stdout: bool,
     /// Arguments outside `--ros-args`.
-    pub user: Vec<String>,
+    pub(crate) user: Vec<String>,
 }
 
 /// A parameter value in the YAML syntax of `-p name:=value` and parameter files.
-pub fn yaml_value(v: &serde_yaml::Value) -> Result<ParameterValue, String> {
-    use serde_yaml::Value as Y;
+pub(crate) fn yaml_value(v: &yaml_serde::Value) -> Result<ParameterValue, String> {
+    use yaml_serde::Value as Y;
     Ok(match v {
         Y::Bool(b) => ParameterValue::Boolean(*b),
         Y::Number(n) if n.is_i64() => ParameterValue::Integer(n.as_i64().expect("checked")),
@@ -119,7 +119,7 @@ fn split_assign(s: &str) -> Option<(&str, &str)> {
 }
 
 impl RosArgs {
-    pub fn parse(args: &[String]) -> Result<RosArgs, String> {
+    pub(crate) fn parse(args: &[String]) -> Result<RosArgs, String> {
         let mut out = RosArgs {
             rosout: true,
             stdout: true,
@@ -155,8 +155,8 @@ impl RosArgs {
                     let pv = if text.trim().is_empty() {
                         ParameterValue::String(String::new())
                     } else {
-                        let yaml: serde_yaml::Value =
-                            serde_yaml::from_str(text).map_err(|e| format!("{a} '{v}': {e}"))?;
+                        let yaml: yaml_serde::Value =
+                            yaml_serde::from_str(text).map_err(|e| format!("{a} '{v}': {e}"))?;
                         yaml_value(&yaml).map_err(|e| format!("{a} '{v}': {e}"))?
                     };
                     out.params.push((name.to_string(), pv));
@@ -207,7 +207,7 @@ impl RosArgs {
 
 /// How far discovery reaches (`ROS_AUTOMATIC_DISCOVERY_RANGE`, `ROS_LOCALHOST_ONLY`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DiscoveryRange {
+pub(crate) enum DiscoveryRange {
     /// Every interface (the Jazzy default, `SUBNET`).
     Subnet,
     /// Loopback only.
@@ -217,15 +217,15 @@ pub enum DiscoveryRange {
 }
 
 #[derive(Clone, Debug, PartialEq)]
-pub struct RosEnv {
-    pub domain_id: u16,
-    pub range: DiscoveryRange,
-    pub static_peers: Vec<String>,
-    pub distro: Option<String>,
+pub(crate) struct RosEnv {
+    pub(crate) domain_id: u16,
+    pub(crate) range: DiscoveryRange,
+    pub(crate) static_peers: Vec<String>,
+    pub(crate) distro: Option<String>,
 }
 
 impl RosEnv {
-    pub fn from_vars(get: impl Fn(&str) -> Option<String>) -> Result<RosEnv, String> {
+    pub(crate) fn from_vars(get: impl Fn(&str) -> Option<String>) -> Result<RosEnv, String> {
         let domain_id = match get("ROS_DOMAIN_ID").filter(|s| !s.trim().is_empty()) {
             None => 0,
             Some(s) => match s.trim().parse::<u16>() {

@@ -26,11 +26,11 @@ impl AccelerationSource {
 
 /// A stamp step longer than this many times the previous one (and than [`GAP_MIN`]) is a gap;
 /// right after a (re)start, a step longer than `GAP_FACTOR · GAP_MIN` is.
-pub const GAP_FACTOR: f64 = 10.0;
-pub const GAP_MIN: f64 = 0.1;
+pub(crate) const GAP_FACTOR: f64 = 10.0;
+pub(crate) const GAP_MIN: f64 = 0.1;
 /// A step back in time at least this long restarts the stream (a replayed bag looping);
 /// a shorter one, or a repeated stamp, is a bad sample.
-pub const RESTART_BACK: f64 = 1.0;
+pub(crate) const RESTART_BACK: f64 = 1.0;
 
 #[derive(Clone, Debug)]
 struct Sample {
@@ -41,7 +41,7 @@ struct Sample {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Step {
+pub(crate) enum Step {
     /// `q`, `qd`, `qdd` hold the state of the sample `lag` samples back (0 or 1).
     Ready { lag: usize },
     /// Stored; nothing to publish yet.
@@ -52,19 +52,19 @@ pub enum Step {
 
 /// Keeps the last three samples (preallocated) and estimates derivatives.
 #[derive(Clone, Debug)]
-pub struct Estimator {
-    pub source: AccelerationSource,
+pub(crate) struct Estimator {
+    pub(crate) source: AccelerationSource,
     hist: [Sample; 3],
     len: usize,
-    pub q: Vec<f64>,
-    pub qd: Vec<f64>,
-    pub qdd: Vec<f64>,
+    pub(crate) q: Vec<f64>,
+    pub(crate) qd: Vec<f64>,
+    pub(crate) qdd: Vec<f64>,
     /// Number of restarts (gaps, jumps back).
-    pub restarts: u64,
+    pub(crate) restarts: u64,
 }
 
 impl Estimator {
-    pub fn new(n: usize, source: AccelerationSource) -> Self {
+    pub(crate) fn new(n: usize, source: AccelerationSource) -> Self {
         let s = Sample {
             t: 0.0,
             q: vec![0.0; n],
@@ -82,12 +82,12 @@ impl Estimator {
         }
     }
 
-    pub fn reset(&mut self) {
+    pub(crate) fn reset(&mut self) {
         self.len = 0;
     }
 
     /// Feeds one sample; `qd` is `None` when the message had no velocities.
-    pub fn push(&mut self, t: f64, q: &[f64], qd: Option<&[f64]>) -> Step {
+    pub(crate) fn push(&mut self, t: f64, q: &[f64], qd: Option<&[f64]>) -> Step {
         if self.len > 0 {
             let last = &self.hist[0];
             let dt = t - last.t;

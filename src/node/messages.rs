@@ -79,6 +79,9 @@ pub struct DiagnosticArray {
     pub status: Vec<DiagnosticStatus>,
 }
 
+#[cfg(feature = "ros")]
 impl ros2_client::Message for JointState {}
+#[cfg(feature = "ros")]
 impl ros2_client::Message for StringMsg {}
+#[cfg(feature = "ros")]
 impl ros2_client::Message for DiagnosticArray {}

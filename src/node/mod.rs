@@ -1,13 +1,24 @@
-//! Everything ROS: arguments, parameters, names, messages, and the node itself. The math is in
-//! the rest of the crate; [`processor`] maps one JointState onto it without any DDS.
+//! The ROS 2 node: a JointState stream in, torques and sensitivities out.
+//!
+//! Everything here but `ros/` is free of DDS — the ROS command line and parameters, names,
+//! messages, the estimator, and the [`Processor`] that maps one JointState onto the library —
+//! so the offline bag tool (`loopdyn bag`) runs exactly the node's code. `ros/` is the only
+//! place that speaks DDS (ros2-client): the node's handlers, publishers, QoS and logging.
 
-pub mod args;
-pub mod diagnostics;
-pub mod estimator;
-pub mod live_trajectory;
+pub(crate) mod args;
+mod estimator;
+mod live_trajectory;
 pub mod messages;
-pub mod names;
-pub mod params;
-pub mod processor;
+pub(crate) mod names;
+mod processor;
+pub(crate) mod robot;
+pub(crate) mod settings;
+pub(crate) mod stats;
+
+#[cfg(feature = "ros")]
 pub mod ros;
-pub mod setup;
+
+pub use estimator::AccelerationSource;
+pub use processor::{Outcome, Processor, Reject};
+#[cfg(feature = "ros")]
+pub use ros::main;

@@ -4,10 +4,10 @@
 use super::args::Remap;
 
 #[derive(Clone, Debug, PartialEq)]
-pub struct Names {
-    pub node: String,
+pub(crate) struct Names {
+    pub(crate) node: String,
     /// Absolute namespace, `/` or `/a/b`.
-    pub namespace: String,
+    pub(crate) namespace: String,
     remaps: Vec<Remap>,
 }
 
@@ -21,7 +21,7 @@ fn valid_token(t: &str) -> bool {
 /// A link or joint name as a ROS name token: every character outside `[A-Za-z0-9_]` becomes
 /// `_`, runs of `_` become one, and a leading digit (or an empty result) gets a `_` in front.
 /// `link 2.a` → `link_2_a`, `2nd` → `_2nd`.
-pub fn token(s: &str) -> String {
+pub(crate) fn token(s: &str) -> String {
     let mut out = String::with_capacity(s.len() + 1);
     for c in s.chars() {
         let c = if c.is_ascii_alphanumeric() || c == '_' {
@@ -40,7 +40,7 @@ pub fn token(s: &str) -> String {
 }
 
 impl Names {
-    pub fn new(node: &str, namespace: &str, remaps: Vec<Remap>) -> Result<Names, String> {
+    pub(crate) fn new(node: &str, namespace: &str, remaps: Vec<Remap>) -> Result<Names, String> {
         if !valid_token(node) {
             return Err(format!(
                 "node name '{node}' is not a valid ROS name (letters, digits, single '_', not starting with a digit)"
@@ -70,7 +70,7 @@ impl Names {
         })
     }
 
-    pub fn fully_qualified(&self) -> String {
+    pub(crate) fn fully_qualified(&self) -> String {
         if self.namespace == "/" {
             format!("/{}", self.node)
         } else {
@@ -79,7 +79,7 @@ impl Names {
     }
 
     /// The absolute form of `name` (no remapping).
-    pub fn expand(&self, name: &str) -> Result<String, String> {
+    pub(crate) fn expand(&self, name: &str) -> Result<String, String> {
         let full = if let Some(rest) = name.strip_prefix("~/") {
             format!("{}/{rest}", self.fully_qualified())
         } else if name == "~" {
@@ -98,7 +98,7 @@ impl Names {
     }
 
     /// `name` expanded, then remapped by the first matching rule (rules expand both sides).
-    pub fn resolve(&self, name: &str) -> Result<String, String> {
+    pub(crate) fn resolve(&self, name: &str) -> Result<String, String> {
         let full = self.expand(name)?;
         for r in &self.remaps {
             if r.node.as_deref().is_some_and(|n| n != self.node) {

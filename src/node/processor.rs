@@ -7,9 +7,10 @@ use std::sync::Arc;
 use super::estimator::{AccelerationSource, Estimator, Step};
 use super::live_trajectory::LiveTrajectory;
 use super::messages::{Header, JointState};
-use crate::model::{ModelError, ParamId};
+use crate::closure::ClosureError;
+use crate::model::ParamId;
 use crate::pipeline::Pipeline;
-use crate::sensitivity::TorqueSensitivity;
+use crate::sensitivity::UnusableParameter;
 
 /// Why an input message produced nothing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -47,7 +48,7 @@ impl Reject {
         }
     }
 
-    pub fn index(&self) -> usize {
+    pub(crate) fn index(&self) -> usize {
         Reject::ALL.iter().position(|r| r == self).expect("listed")
     }
 }
@@ -59,11 +60,11 @@ pub enum Outcome {
 }
 
 /// A passive joint given in the input further than this from the loop solution is reported.
-pub const PASSIVE_TOLERANCE: f64 = 1e-3;
+pub(crate) const PASSIVE_TOLERANCE: f64 = 1e-3;
 
 pub struct Processor {
-    pub pipeline: Pipeline,
-    pub estimator: Estimator,
+    pub(crate) pipeline: Pipeline,
+    pub(crate) estimator: Estimator,
     /// Tree index of every tree joint, by name.
     slot: HashMap<String, usize>,
     /// Per tree joint: its index in the current message, or `usize::MAX`.
@@ -76,28 +77,30 @@ pub struct Processor {
     /// The output messages, each behind an `Arc`: publishing hands DDS a clone of the pointer,
     /// not of the message (RustDDS serializes it and drops that handle before `publish`
     /// returns), so the next sample's `Arc::make_mut` writes in place without allocating.
-    pub torques: Arc<JointState>,
-    pub tree: Arc<JointState>,
-    /// One message per sensitivity parameter, in `pipeline.sensitivity.params` order.
-    pub sensitivity: Vec<Arc<JointState>>,
+    pub(crate) torques: Arc<JointState>,
+    pub(crate) tree: Arc<JointState>,
+    /// One message per sensitivity parameter, in `pipeline.parameters()` order.
+    pub(crate) sensitivity: Vec<Arc<JointState>>,
     /// Largest distance of a given passive position from the solution, last published sample.
-    pub passive_deviation: f64,
+    pub(crate) passive_deviation: f64,
     /// The reason of the last [`Reject::LoopNotClosed`].
-    pub last_error: String,
+    pub(crate) last_error: Option<ClosureError>,
     /// Live trajectory sensitivity, when enabled.
-    pub trajectory: Option<LiveTrajectory>,
+    pub(crate) trajectory: Option<LiveTrajectory>,
     /// Whether the last published sample also has σ in `trajectory.messages`.
-    pub trajectory_ready: bool,
+    pub(crate) trajectory_ready: bool,
     restarts_seen: u64,
 }
 
 impl Processor {
     pub fn new(pipeline: Pipeline, source: AccelerationSource) -> Self {
-        let m = &pipeline.model;
+        let m = pipeline.model();
         let n = m.n();
-        let na = m.closure.n_actuated();
+        let na = m.n_actuated();
         let actuated: Vec<String> = m.actuated_names();
-        let slot = (1..=n).map(|i| (m.joint_names[i].clone(), i)).collect();
+        let slot = (1..=n)
+            .map(|i| (m.joint_names()[i - 1].clone(), i))
+            .collect();
         let torques = JointState {
             name: actuated.clone(),
             position: vec![0.0; na],
@@ -106,7 +109,7 @@ impl Processor {
             ..Default::default()
         };
         let tree = JointState {
-            name: m.joint_names[1..].to_vec(),
+            name: m.joint_names().to_vec(),
             position: vec![0.0; n],
             velocity: vec![0.0; n],
             effort: vec![0.0; n],
@@ -124,7 +127,7 @@ impl Processor {
             tree: Arc::new(tree),
             sensitivity: Vec::new(),
             passive_deviation: 0.0,
-            last_error: String::new(),
+            last_error: None,
             trajectory: None,
             trajectory_ready: false,
             restarts_seen: 0,
@@ -134,6 +137,35 @@ impl Processor {
         p
     }
 
+    /// `~/torques` of the last published sample.
+    pub fn torques(&self) -> &Arc<JointState> {
+        &self.torques
+    }
+
+    /// `~/tree_joint_states` of the last published sample.
+    pub fn tree_joint_states(&self) -> &Arc<JointState> {
+        &self.tree
+    }
+
+    /// `~/torque_sensitivity/...` of the last published sample, one per parameter.
+    pub fn torque_sensitivity(&self) -> &[Arc<JointState>] {
+        &self.sensitivity
+    }
+
+    /// `~/trajectory_sensitivity/...` of the last published sample, when σ was published with
+    /// it.
+    pub fn trajectory_sensitivity(&self) -> Option<&[Arc<JointState>]> {
+        self.trajectory
+            .as_ref()
+            .filter(|_| self.trajectory_ready)
+            .map(|t| &t.messages[..])
+    }
+
+    /// Samples for which the live trajectory sensitivity published nothing (a singular D_c).
+    pub fn trajectory_suspended_samples(&self) -> u64 {
+        self.trajectory.as_ref().map_or(0, |t| t.suspended_samples)
+    }
+
     fn size_sensitivity(&mut self) {
         let na = self.torques.name.len();
         let template = JointState {
@@ -141,15 +173,14 @@ impl Processor {
             effort: vec![0.0; na],
             ..Default::default()
         };
-        self.sensitivity = (0..self.pipeline.sensitivity.params.len())
+        self.sensitivity = (0..self.pipeline.parameters().len())
             .map(|_| Arc::new(template.clone()))
             .collect();
     }
 
     /// Changes the torque-sensitivity parameters (at run time: allocates, once).
-    pub fn set_parameters(&mut self, params: &[ParamId]) -> Result<(), ModelError> {
-        self.pipeline.sensitivity =
-            TorqueSensitivity::new(&self.pipeline.description, &self.pipeline.model, params)?;
+    pub fn set_parameters(&mut self, params: &[ParamId]) -> Result<(), UnusableParameter> {
+        self.pipeline.set_parameters(params)?;
         self.size_sensitivity();
         if self.trajectory.is_some() {
             self.set_trajectory_sensitivity(true)?;
@@ -158,7 +189,7 @@ impl Processor {
     }
 
     /// Turns the live trajectory sensitivity on (from zero at the next sample) or off.
-    pub fn set_trajectory_sensitivity(&mut self, on: bool) -> Result<(), ModelError> {
+    pub fn set_trajectory_sensitivity(&mut self, on: bool) -> Result<(), UnusableParameter> {
         self.trajectory = if on {
             Some(LiveTrajectory::new(&self.pipeline, &self.torques.name)?)
         } else {
@@ -167,7 +198,7 @@ impl Processor {
         Ok(())
     }
 
-    pub fn set_acceleration_source(&mut self, source: AccelerationSource) {
+    pub(crate) fn set_acceleration_source(&mut self, source: AccelerationSource) {
         self.estimator.source = source;
         self.estimator.reset();
     }
@@ -175,7 +206,7 @@ impl Processor {
     /// Forgets the stream (the next sample primes the estimator again).
     pub fn restart(&mut self) {
         self.estimator.reset();
-        self.pipeline.cws.reset();
+        self.pipeline.restart();
         if let Some(t) = self.trajectory.as_mut() {
             t.restart();
         }
@@ -205,8 +236,8 @@ impl Processor {
             }
         }
         let has_qd = !msg.velocity.is_empty();
-        let c = &self.pipeline.model.closure;
-        for (a, &i) in c.actuated.iter().enumerate() {
+        let actuated = self.pipeline.model().actuated();
+        for (a, &i) in actuated.iter().enumerate() {
             let k = self.found[i];
             if k == usize::MAX {
                 return Err(Reject::MissingJoint);
@@ -228,7 +259,7 @@ impl Processor {
         self.passive_given.swap(0, 1);
         for i in 1..self.found.len() {
             let k = self.found[i];
-            self.passive_given[0][i - 1] = if k == usize::MAX || c.actuated.contains(&i) {
+            self.passive_given[0][i - 1] = if k == usize::MAX || actuated.contains(&i) {
                 f64::NAN
             } else {
                 msg.position[k]
@@ -240,20 +271,20 @@ impl Processor {
 
         let e = &self.estimator;
         if let Err(err) = self.pipeline.step(&e.q, &e.qd, &e.qdd) {
-            self.last_error = err.to_string();
+            self.last_error = Some(err);
             // The next sample must not be predicted from a state that did not close.
-            self.pipeline.cws.reset();
+            self.pipeline.restart();
             return Err(Reject::LoopNotClosed);
         }
         let p = &self.pipeline;
         let finite = p
-            .tau_c
+            .tau_c()
             .iter()
-            .chain(&p.tau_tree)
-            .chain(&p.cws.q)
-            .chain(&p.cws.qd)
+            .chain(p.tau_tree())
+            .chain(p.q())
+            .chain(p.qd())
             .all(|v| v.is_finite())
-            && p.sensitivity.eta.iter().all(|v| v.is_finite());
+            && p.eta().iter().all(|v| v.is_finite());
         if !finite {
             return Err(Reject::NonFiniteResult);
         }
@@ -269,14 +300,14 @@ impl Processor {
         let torques = Arc::make_mut(&mut self.torques);
         torques.position.copy_from_slice(&e.q);
         torques.velocity.copy_from_slice(&e.qd);
-        torques.effort.copy_from_slice(&p.tau_c);
+        torques.effort.copy_from_slice(p.tau_c());
         let tree = Arc::make_mut(&mut self.tree);
-        tree.position.copy_from_slice(&p.cws.q);
-        tree.velocity.copy_from_slice(&p.cws.qd);
-        tree.effort.copy_from_slice(&p.tau_tree);
+        tree.position.copy_from_slice(p.q());
+        tree.velocity.copy_from_slice(p.qd());
+        tree.effort.copy_from_slice(p.tau_tree());
         for (k, m) in self.sensitivity.iter_mut().enumerate() {
             for (a, v) in Arc::make_mut(m).effort.iter_mut().enumerate() {
-                *v = p.sensitivity.eta[(a, k)];
+                *v = p.eta()[(a, k)];
             }
         }
         self.passive_deviation = 0.0;

@@ -1,45 +1,28 @@
-//! The closed chain evaluated in dual numbers: τ_c with the derivative along one direction —
-//! a seeded model parameter, or seeded inputs q_a, q̇_a. Both sensitivities use it.
+//! The closed chain evaluated in dual numbers: τ_c with its derivative along one direction — a
+//! seeded model parameter, or seeded inputs q_a, q̇_a. Both sensitivities use it.
 
-use crate::closure::{ClosureError, ClosureWorkspace, Guess, closed_chain_torques};
-use crate::dynamics::Workspace;
-use crate::model::{Description, Model, ModelError, ParamId};
+use crate::closed_chain::ClosedChain;
+use crate::closure::{Assembly, ClosureError, Guess};
+use crate::model::Model;
 use crate::scalar::Dual;
 
-pub struct DualChain {
-    pub model: Model<Dual>,
-    ws: Workspace<Dual>,
-    cws: ClosureWorkspace<Dual>,
+pub(crate) struct DualChain {
+    chain: ClosedChain<Dual>,
     /// Inputs: set them (with tangents, to differentiate by them) before [`DualChain::torques`].
     pub qa: Vec<Dual>,
     pub qda: Vec<Dual>,
     pub qdda: Vec<Dual>,
-    /// Outputs: the tree's torques and τ_c.
-    pub tau: Vec<Dual>,
-    pub tau_c: Vec<Dual>,
 }
 
 impl DualChain {
-    /// `model`'s description in dual numbers, seeded on `seed` if any.
-    pub fn new(d: &Description, model: &Model, seed: Option<ParamId>) -> Result<Self, ModelError> {
-        let g = [model.gravity.x, model.gravity.y, model.gravity.z];
-        let mut dual: Model<Dual> = Model::build(d, g, seed)?;
-        dual.closure.reference_q = model.closure.reference_q.clone();
-        // The affine solution holds for the model as loaded; a seeded parameter may move it.
-        if seed.is_none() {
-            dual.closure.affine = model.closure.affine.clone();
-        }
-        let (n, na) = (model.n(), model.closure.n_actuated());
-        Ok(DualChain {
-            ws: Workspace::new(&dual),
-            cws: ClosureWorkspace::new(&dual),
-            model: dual,
+    pub fn new(model: Model<Dual>, assembly: Assembly) -> Self {
+        let na = model.n_actuated();
+        DualChain {
+            chain: ClosedChain::new(model, assembly),
             qa: vec![Dual::default(); na],
             qda: vec![Dual::default(); na],
             qdda: vec![Dual::default(); na],
-            tau: vec![Dual::default(); n],
-            tau_c: vec![Dual::default(); na],
-        })
+        }
     }
 
     /// Sets the inputs to plain values (no tangent).
@@ -68,14 +51,17 @@ impl DualChain {
     }
 
     fn torques_from(&mut self, guess: Guess) -> Result<(), ClosureError> {
-        closed_chain_torques(
-            &self.model,
-            &mut self.cws,
-            &mut self.ws,
-            (&self.qa, &self.qda, &self.qdda),
-            guess,
-            &mut self.tau,
-            &mut self.tau_c,
-        )
+        self.chain
+            .inverse_dynamics((&self.qa, &self.qda, &self.qdda), guess)
+    }
+
+    /// The tree's torques at the last evaluation.
+    pub fn tau_tree(&self) -> &[Dual] {
+        &self.chain.tau_tree
+    }
+
+    /// τ_c at the last evaluation.
+    pub fn tau_c(&self) -> &[Dual] {
+        &self.chain.tau_c
     }
 }

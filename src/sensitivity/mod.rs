@@ -1,8 +1,13 @@
-//! Sensitivities of the closed chain to model parameters (the paper's §3).
+//! Sensitivities of the closed chain to model parameters (the paper's §3): the torques' η
+//! (eq. 14) and the motion's σ (eq. 13), offline along a nominal function or along a stream.
 
-pub mod dual_chain;
-pub mod torque;
-pub mod trajectory;
+mod derivatives;
+mod dual_chain;
+mod streaming;
+mod torque;
+mod trajectory;
 
-pub use torque::TorqueSensitivity;
-pub use trajectory::{ClosedChainDerivatives, TrajectorySensitivity};
+pub use streaming::StreamingTrajectory;
+pub(crate) use torque::TorqueSensitivity;
+pub use torque::UnusableParameter;
+pub use trajectory::{Nominal, TrajectorySensitivity};

@@ -10,14 +10,32 @@
 //!   pipeline — closure, RNEA, projection — in [`Dual`] numbers seeded on the parameter: the
 //!   tangent of τ_c is η, exact to rounding.
 
+use std::fmt;
+
 use nalgebra::DMatrix;
 
 use super::dual_chain::DualChain;
-use crate::closure::{ClosureError, ClosureWorkspace};
-use crate::dynamics::{Workspace, inertia_change_torques};
-use crate::model::{Description, Model, ModelError, ParamId};
-use crate::scalar::Dual;
+use crate::closed_chain::ClosedChain;
+use crate::closure::{Assembly, ClosureError};
+use crate::dynamics::inertia_change_torques;
+use crate::model::{Model, ParamId};
 use crate::spatial::Inertia;
+
+/// A parameter that has no torque sensitivity here, and why (a geometric parameter that would
+/// open a loop).
+#[derive(Clone, Debug, PartialEq)]
+pub struct UnusableParameter {
+    pub name: String,
+    pub reason: ClosureError,
+}
+
+impl fmt::Display for UnusableParameter {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "parameter '{}': {}", self.name, self.reason)
+    }
+}
+
+impl std::error::Error for UnusableParameter {}
 
 enum Method {
     /// Link `body` and ∂π_body/∂p.
@@ -29,7 +47,7 @@ enum Method {
 }
 
 /// Everything needed to evaluate η for a fixed list of parameters, sized once.
-pub struct TorqueSensitivity {
+pub(crate) struct TorqueSensitivity {
     pub params: Vec<ParamId>,
     methods: Vec<Method>,
     /// ∂τ_tree/∂p (n × parameters) of the last [`TorqueSensitivity::compute`].
@@ -40,40 +58,31 @@ pub struct TorqueSensitivity {
 
 impl TorqueSensitivity {
     pub fn new(
-        d: &Description,
-        model: &Model<f64>,
+        model: &Model,
+        assembly: &Assembly,
         params: &[ParamId],
-    ) -> Result<Self, ModelError> {
-        let g = [model.gravity.x, model.gravity.y, model.gravity.z];
-        let (n, na) = (model.n(), model.closure.n_actuated());
+    ) -> Result<Self, UnusableParameter> {
+        let (n, na) = (model.n(), model.n_actuated());
         let mut methods = Vec::new();
         for &p in params {
             methods.push(match p {
                 ParamId::Inertial { link, .. } => {
                     // ∂π/∂p is constant: read it off the seeded inertias once.
-                    let seeded: Model<Dual> = Model::build(d, g, Some(p))?;
-                    let body = model.link_frame[link].0;
-                    let dpi =
-                        Inertia::from_params(&seeded.inertia[body].to_params().map(|v| v.eps));
+                    let body = model.body_of_link(link);
+                    let seeded = model.seeded(p).inertial_parameters(body);
+                    let dpi = Inertia::from_params(&seeded.map(|v| v.eps));
                     Method::Regressor { body, dpi }
                 }
                 ParamId::Origin { .. } => {
-                    let mut f = DualChain::new(d, model, Some(p))?;
-                    let q_ref = &model.closure.reference_q;
-                    let qa: Vec<f64> = model
-                        .closure
-                        .actuated
-                        .iter()
-                        .map(|&j| q_ref[j - 1])
-                        .collect();
+                    // The affine solution holds for the model as loaded; the parameter may move it.
+                    let mut f = DualChain::new(model.seeded(p), assembly.without_affine());
+                    let q_ref = &assembly.reference_q;
+                    let qa: Vec<f64> = model.actuated.iter().map(|&j| q_ref[j - 1]).collect();
                     f.set_inputs(&qa, &vec![0.0; na], &vec![0.0; na]);
                     // A parameter that would open a loop has no torque sensitivity: say so now.
-                    f.torques(q_ref).map_err(|e| {
-                        ModelError::new(
-                            d.source.clone(),
-                            0,
-                            format!("parameter '{}': {e}", p.name(d)),
-                        )
+                    f.torques(q_ref).map_err(|reason| UnusableParameter {
+                        name: p.name(model.description()),
+                        reason,
                     })?;
                     Method::Forward(Box::new(f))
                 }
@@ -87,17 +96,14 @@ impl TorqueSensitivity {
         })
     }
 
-    /// η at the closed-chain state in `cws` (solved for `qa`, `qda`, `qdda` just before), `ws`
-    /// still holding that state's RNEA, as [`crate::closure::closed_chain_torques`] leaves it.
+    /// η at the closed-chain state `chain` solved last for `qa`, `qda`, `qdda`, its workspace
+    /// still holding that state's RNEA ([`ClosedChain::inverse_dynamics`] leaves it so).
     pub fn compute(
         &mut self,
-        model: &Model<f64>,
-        ws: &Workspace<f64>,
-        cws: &ClosureWorkspace<f64>,
-        qa: &[f64],
-        qda: &[f64],
-        qdda: &[f64],
+        chain: &ClosedChain,
+        (qa, qda, qdda): (&[f64], &[f64], &[f64]),
     ) -> Result<(), ClosureError> {
+        let (model, ws, cws) = (&chain.model, &chain.ws, &chain.cws);
         let n = model.n();
         for (k, method) in self.methods.iter_mut().enumerate() {
             match method {
@@ -127,10 +133,10 @@ impl TorqueSensitivity {
                     f.set_inputs(qa, qda, qdda);
                     f.torques(&cws.q)?;
                     for i in 0..n {
-                        self.eta_tree[(i, k)] = f.tau[i].eps;
+                        self.eta_tree[(i, k)] = f.tau_tree()[i].eps;
                     }
                     for a in 0..self.eta.nrows() {
-                        self.eta[(a, k)] = f.tau_c[a].eps;
+                        self.eta[(a, k)] = f.tau_c()[a].eps;
                     }
                 }
             }

@@ -4,7 +4,7 @@
 
 pub mod paper;
 
-use loopdyn::model::{Description, ParamId};
+use loopdyn::model::{Description, Model, ParamId};
 use loopdyn::pipeline::Pipeline;
 
 pub const G: f64 = 9.81;
@@ -31,7 +31,8 @@ pub fn pipeline(name: &str, params: &[&str]) -> Pipeline {
         &params.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
     )
     .unwrap();
-    Pipeline::new(d, [0.0, 0.0, -G], &ids).unwrap_or_else(|e| panic!("{e}"))
+    let model = Model::with_gravity(&d, [0.0, 0.0, -G]).unwrap_or_else(|e| panic!("{e}"));
+    Pipeline::new(model, &ids).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// xorshift64*: deterministic, dependency-free.

@@ -2,14 +2,14 @@
 
 use std::path::Path;
 
-use crate::{Result, emit, gravity_arg};
-use loopdyn::io::csv::{Table, fmt_f64};
-use loopdyn::model::{Description, ParamId};
-use loopdyn::ode::Tolerances;
-use loopdyn::pipeline::Pipeline;
-use loopdyn::simulation::simulate as integrate;
+use super::{Error, Result, emit, error::read, gravity_arg, progress};
+use crate::io::csv::{CsvError, Table, fmt_f64};
+use crate::model::{Description, Model, ParamId};
+use crate::ode::Tolerances;
+use crate::pipeline::Pipeline;
+use crate::simulation::simulate as integrate;
 
-pub fn simulate(
+pub(super) fn simulate(
     path: &Path,
     torques: &Path,
     initial: &[String],
@@ -18,77 +18,92 @@ pub fn simulate(
     rtol: f64,
     atol: f64,
 ) -> Result<()> {
-    let mut d = Description::from_file(path).map_err(|e| e.to_string())?;
+    let mut d = Description::from_file(path)?;
     for o in overrides {
-        let (name, value) = o
-            .split_once('=')
-            .ok_or_else(|| format!("--params-override '{o}': expected <param>=<value>"))?;
+        let (name, value) = o.split_once('=').ok_or_else(|| {
+            Error::Argument(format!("--params-override '{o}': expected <param>=<value>"))
+        })?;
         let id = ParamId::parse(&d, name)?;
         let v: f64 = value
             .trim()
             .parse()
             .ok()
             .filter(|v: &f64| v.is_finite())
-            .ok_or_else(|| format!("--params-override '{o}': '{value}' is not a finite number"))?;
+            .ok_or_else(|| {
+                Error::Argument(format!(
+                    "--params-override '{o}': '{value}' is not a finite number"
+                ))
+            })?;
         d = id.with_value(&d, v);
     }
     if !(rtol > 0.0 && atol > 0.0) {
-        return Err("--rtol and --atol must be positive".into());
+        return Err(Error::Argument("--rtol and --atol must be positive".into()));
     }
-    let mut p = Pipeline::new(d, gravity_arg(gravity)?, &[]).map_err(|e| e.to_string())?;
-    let m = &p.model;
+    let mut p = Pipeline::new(Model::with_gravity(&d, gravity_arg(gravity)?)?, &[])?;
+    let m = p.model();
     let act: Vec<String> = m.actuated_names();
     let na = act.len();
     let (mut q0, mut v0) = (vec![0.0; na], vec![0.0; na]);
     for item in initial {
-        let (lhs, value) = item.split_once('=').ok_or_else(|| {
-            format!("--initial '{item}': expected q:<joint>=<value> or dq:<joint>=<value>")
-        })?;
+        let argument = |why: String| Error::Argument(format!("--initial '{item}': {why}"));
+        let (lhs, value) = item
+            .split_once('=')
+            .ok_or_else(|| argument("expected q:<joint>=<value> or dq:<joint>=<value>".into()))?;
         let (kind, joint) = lhs
             .split_once(':')
-            .ok_or_else(|| format!("--initial '{item}': expected q:<joint> or dq:<joint>"))?;
+            .ok_or_else(|| argument("expected q:<joint> or dq:<joint>".into()))?;
         let k = act.iter().position(|j| j == joint).ok_or_else(|| {
-            format!(
-                "--initial '{item}': '{joint}' is not an actuated joint ({})",
+            argument(format!(
+                "'{joint}' is not an actuated joint ({})",
                 act.join(", ")
-            )
+            ))
         })?;
         let v: f64 = value
             .trim()
             .parse()
             .ok()
             .filter(|v: &f64| v.is_finite())
-            .ok_or_else(|| format!("--initial '{item}': '{value}' is not a finite number"))?;
+            .ok_or_else(|| argument(format!("'{value}' is not a finite number")))?;
         match kind {
             "q" => q0[k] = v,
             "dq" => v0[k] = v,
-            _ => return Err(format!("--initial '{item}': '{kind}' is not q or dq")),
+            _ => return Err(argument(format!("'{kind}' is not q or dq"))),
         }
     }
     let src = torques.display().to_string();
-    let text = std::fs::read_to_string(torques).map_err(|e| format!("{src}: cannot read: {e}"))?;
-    let table = Table::parse(&text, &src).map_err(|e| e.to_string())?;
+    let table = Table::parse(&read(torques)?, &src)?;
+    let csv_err = |line: usize, message: String| {
+        Error::Csv(CsvError {
+            source: src.clone(),
+            line,
+            column: None,
+            message,
+        })
+    };
     let t_col = table
         .column("t")
-        .ok_or_else(|| format!("{src}:1: no column 't'"))?;
+        .ok_or_else(|| csv_err(1, "no column 't'".into()))?;
     let cols: Vec<usize> = act
         .iter()
         .map(|j| {
             table
                 .column(&format!("tau:{j}"))
-                .ok_or_else(|| format!("{src}:1: missing column 'tau:{j}'"))
+                .ok_or_else(|| csv_err(1, format!("missing column 'tau:{j}'")))
         })
         .collect::<Result<_>>()?;
     let times: Vec<f64> = table.rows.iter().map(|r| r[t_col]).collect();
     if let Some(k) = times.windows(2).position(|w| w[1] <= w[0]) {
-        return Err(format!("{src}:{}: t does not increase", table.lines[k + 1]));
+        return Err(csv_err(table.lines[k + 1], "t does not increase".into()));
     }
     if times.len() < 2 {
-        return Err(format!("{src}: needs at least two rows"));
+        return Err(csv_err(
+            table.lines.last().copied().unwrap_or(1),
+            "needs at least two rows".into(),
+        ));
     }
     // Torques between rows: linear interpolation.
     let rows = &table.rows;
-    let mut torque = |t: f64, tau: &mut [f64]| {
+    let torque = |t: f64, tau: &mut [f64]| {
         let k = times.partition_point(|&x| x <= t).clamp(1, times.len() - 1);
         let s = ((t - times[k - 1]) / (times[k] - times[k - 1])).clamp(0.0, 1.0);
         for (a, c) in cols.iter().enumerate() {
@@ -100,7 +115,13 @@ pub fn simulate(
         atol,
         h_min: 1e-12 * (times[times.len() - 1] - times[0]).abs().max(1.0),
     };
+    let bar = progress::bar("simulate", times.len() as u64);
+    let mut torque = |t: f64, tau: &mut [f64]| {
+        bar.set_position(times.partition_point(|&x| x <= t) as u64);
+        torque(t, tau)
+    };
     let states = integrate(&mut p, &mut torque, &q0, &v0, &times, &tol);
+    bar.finish_and_clear();
     let mut out = String::from("t");
     for j in &act {
         out += &format!(",q:{j}");
@@ -121,7 +142,12 @@ pub fn simulate(
     }
     emit(&out);
     match failure {
-        Some(f) => Err(format!("{src}: simulation stopped {f}")),
+        Some(error) => Err(Error::Integration {
+            source: src,
+            line: None,
+            what: "simulation",
+            error,
+        }),
         None => Ok(()),
     }
 }

@@ -1,9 +1,12 @@
 //! `loopdyn`: inspect a robot, solve closed-chain inverse dynamics and sensitivities from CSV,
-//! simulate it, plot results, and print the tree's dynamic terms. One subcommand a file.
+//! simulate it, plot results, run the node's computation over a bag, and print the tree's
+//! dynamic terms. One subcommand a file.
 
 mod bag;
+mod error;
 mod inspect;
 mod plot;
+mod progress;
 mod simulate;
 mod solve;
 mod terms;
@@ -13,7 +16,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use loopdyn::model::{DEFAULT_GRAVITY, Description, Model};
+use crate::model::{DEFAULT_GRAVITY, Description, Model};
+use crate::pipeline::Pipeline;
+pub(crate) use error::{Error, Result};
 
 #[derive(Parser)]
 #[command(
@@ -112,7 +117,8 @@ enum Command {
     },
 }
 
-fn main() -> ExitCode {
+/// Runs the command line of this process.
+pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect { urdf, json } => inspect::inspect(&urdf, json),
@@ -173,27 +179,25 @@ fn main() -> ExitCode {
     }
 }
 
-pub type Result<T> = std::result::Result<T, String>;
-
 /// Writes to stdout; a closed pipe (`loopdyn inspect | head`) is not an error.
-pub fn emit(text: &str) {
+fn emit(text: &str) {
     use std::io::Write;
     let _ = std::io::stdout().lock().write_all(text.as_bytes());
 }
 
-pub fn load(path: &Path, gravity: Option<Vec<f64>>) -> Result<(Description, Model, [f64; 3])> {
-    let d = Description::from_file(path).map_err(|e| e.to_string())?;
-    let g = gravity_arg(gravity)?;
-    let m = Model::with_gravity(&d, g).map_err(|e| e.to_string())?;
-    Ok((d, m, g))
+/// The robot of a URDF file under `--gravity`, its loops checked, no sensitivity parameter.
+fn load(path: &Path, gravity: Option<Vec<f64>>) -> Result<Pipeline> {
+    let d = Description::from_file(path)?;
+    let m = Model::with_gravity(&d, gravity_arg(gravity)?)?;
+    Ok(Pipeline::new(m, &[])?)
 }
 
-pub fn gravity_arg(gravity: Option<Vec<f64>>) -> Result<[f64; 3]> {
+fn gravity_arg(gravity: Option<Vec<f64>>) -> Result<[f64; 3]> {
     match gravity {
         None => Ok(DEFAULT_GRAVITY),
         Some(g) if g.len() == 3 && g.iter().all(|v| v.is_finite()) => Ok([g[0], g[1], g[2]]),
-        Some(g) => Err(format!(
+        Some(g) => Err(Error::Argument(format!(
             "--gravity takes three finite numbers X,Y,Z (got {g:?})"
-        )),
+        ))),
     }
 }

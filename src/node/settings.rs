@@ -1,14 +1,27 @@
-//! The node's parameters: names, defaults, checks, and the ROS 2 parameter-file format.
+//! The node's parameters: names, types, defaults, checks, and the ROS 2 parameter-file format.
+//! No DDS here: the bag tool reads the same parameter files.
 
 use std::path::Path;
-
-use ros2_client::ParameterValue;
 
 use super::args::yaml_value;
 use super::estimator::AccelerationSource;
 
+/// A ROS 2 parameter value (rcl_interfaces/ParameterValue, without `not set` and byte arrays,
+/// which no loopdyn parameter takes).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParameterValue {
+    Boolean(bool),
+    Integer(i64),
+    Double(f64),
+    String(String),
+    BooleanArray(Vec<bool>),
+    IntegerArray(Vec<i64>),
+    DoubleArray(Vec<f64>),
+    StringArray(Vec<String>),
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Reliability {
+pub(crate) enum Reliability {
     BestEffort,
     Reliable,
 }
@@ -16,22 +29,22 @@ pub enum Reliability {
 /// Typed parameter values. `sensitivity_parameters: None` means "the default": `<link>/mass`
 /// of every link with mass, recomputed whenever the robot is (re)loaded.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Settings {
-    pub urdf_path: String,
-    pub robot_description: String,
-    pub gravity: [f64; 3],
-    pub sensitivity_parameters: Option<Vec<String>>,
-    pub acceleration_source: AccelerationSource,
-    pub joint_states_reliability: Reliability,
-    pub joint_states_depth: usize,
-    pub publish_tree_joint_states: bool,
-    pub trajectory_sensitivity: bool,
+pub(crate) struct Settings {
+    pub(crate) urdf_path: String,
+    pub(crate) robot_description: String,
+    pub(crate) gravity: [f64; 3],
+    pub(crate) sensitivity_parameters: Option<Vec<String>>,
+    pub(crate) acceleration_source: AccelerationSource,
+    pub(crate) joint_states_reliability: Reliability,
+    pub(crate) joint_states_depth: usize,
+    pub(crate) publish_tree_joint_states: bool,
+    pub(crate) trajectory_sensitivity: bool,
 }
 
 /// Parameters that only take effect at start-up.
-pub const STARTUP_ONLY: [&str; 2] = ["joint_states_reliability", "joint_states_depth"];
+pub(crate) const STARTUP_ONLY: [&str; 2] = ["joint_states_reliability", "joint_states_depth"];
 
-pub fn bundled_urdf() -> String {
+pub(crate) fn bundled_urdf() -> String {
     // An installed package (colcon, ament_cargo) has share/loopdyn/urdf next to lib/loopdyn,
     // and uses it even if the tree it was built from is still there; a cargo build knows its
     // source tree.
@@ -68,7 +81,10 @@ fn type_error(name: &str, want: &str, v: &ParameterValue) -> String {
 
 impl Settings {
     /// The declared parameters and their current values (the order `ros2 param list` shows).
-    pub fn declared(&self, default_params: &[String]) -> Vec<(&'static str, ParameterValue)> {
+    pub(crate) fn declared(
+        &self,
+        default_params: &[String],
+    ) -> Vec<(&'static str, ParameterValue)> {
         let source = match self.acceleration_source {
             AccelerationSource::Backward => "backward",
             AccelerationSource::Central => "central",
@@ -120,7 +136,7 @@ impl Settings {
     }
 
     /// Checks and applies one value; the error says why it is refused.
-    pub fn apply(&mut self, name: &str, v: &ParameterValue) -> Result<(), String> {
+    pub(crate) fn apply(&mut self, name: &str, v: &ParameterValue) -> Result<(), String> {
         use ParameterValue as P;
         match (name, v) {
             ("urdf_path", P::String(s)) => self.urdf_path = s.clone(),
@@ -185,12 +201,15 @@ impl Settings {
 /// Reads a ROS 2 parameter file and returns the values meant for the node `fqn` (e.g.
 /// `/loopdyn` or `/robot/loopdyn`): under `/**`, `/**/<name>`, the node's name or its
 /// fully-qualified name (nested namespaces allowed), in file order.
-pub fn read_params_file(path: &Path, fqn: &str) -> Result<Vec<(String, ParameterValue)>, String> {
+pub(crate) fn read_params_file(
+    path: &Path,
+    fqn: &str,
+) -> Result<Vec<(String, ParameterValue)>, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    let doc: serde_yaml::Value =
-        serde_yaml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    let serde_yaml::Value::Mapping(top) = doc else {
+    let doc: yaml_serde::Value =
+        yaml_serde::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let yaml_serde::Value::Mapping(top) = doc else {
         return Err(format!(
             "{}: expected a mapping of node names",
             path.display()
@@ -209,7 +228,7 @@ pub fn read_params_file(path: &Path, fqn: &str) -> Result<Vec<(String, Parameter
             || (k == format!("/{name}") && fqn.matches('/').count() == 1)
     };
     let mut out = Vec::new();
-    let mut stack: Vec<(String, &serde_yaml::Mapping)> = vec![(String::new(), &top)];
+    let mut stack: Vec<(String, &yaml_serde::Mapping)> = vec![(String::new(), &top)];
     while let Some((prefix, map)) = stack.pop() {
         for (k, v) in map {
             let key = k
@@ -220,10 +239,10 @@ pub fn read_params_file(path: &Path, fqn: &str) -> Result<Vec<(String, Parameter
             } else {
                 format!("{prefix}/{key}")
             };
-            let serde_yaml::Value::Mapping(inner) = v else {
+            let yaml_serde::Value::Mapping(inner) = v else {
                 continue;
             };
-            if let Some(serde_yaml::Value::Mapping(params)) = inner.get("ros__parameters") {
+            if let Some(yaml_serde::Value::Mapping(params)) = inner.get("ros__parameters") {
                 if matches(&full) {
                     flatten_params(params, "", &mut out)
                         .map_err(|e| format!("{}: node '{full}': {e}", path.display()))?;
@@ -238,7 +257,7 @@ pub fn read_params_file(path: &Path, fqn: &str) -> Result<Vec<(String, Parameter
 
 /// Nested parameter mappings (`a: {b: 1}`) are dotted names (`a.b`), as in rclcpp.
 fn flatten_params(
-    map: &serde_yaml::Mapping,
+    map: &yaml_serde::Mapping,
     prefix: &str,
     out: &mut Vec<(String, ParameterValue)>,
 ) -> Result<(), String> {
@@ -250,7 +269,7 @@ fn flatten_params(
             format!("{prefix}.{key}")
         };
         match v {
-            serde_yaml::Value::Mapping(m) => flatten_params(m, &name, out)?,
+            yaml_serde::Value::Mapping(m) => flatten_params(m, &name, out)?,
             v => out.push((
                 name.clone(),
                 yaml_value(v).map_err(|e| format!("parameter '{name}': {e}"))?,

@@ -8,17 +8,17 @@ const WINDOW: usize = 4096;
 
 /// Counters since start-up, and processing times of the last [`WINDOW`] messages.
 #[derive(Clone, Debug)]
-pub struct Stats {
-    pub received: u64,
-    pub published: u64,
-    pub primed: u64,
-    pub rejected: [u64; Reject::ALL.len()],
+pub(crate) struct Stats {
+    pub(crate) received: u64,
+    pub(crate) published: u64,
+    pub(crate) primed: u64,
+    pub(crate) rejected: [u64; Reject::ALL.len()],
     /// Messages that arrived before any robot model was loaded.
-    pub rejected_no_model: u64,
-    pub passive_mismatch: u64,
-    pub restarts: u64,
+    pub(crate) rejected_no_model: u64,
+    pub(crate) passive_mismatch: u64,
+    pub(crate) restarts: u64,
     /// Largest loop-closure residual of any published sample (m or rad).
-    pub worst_residual: f64,
+    pub(crate) worst_residual: f64,
     times_ns: Vec<u64>,
     next: usize,
     scratch: Vec<u64>,
@@ -44,7 +44,11 @@ impl Default for Stats {
 
 impl Stats {
     /// Runs one message through `proc` and counts what happened (the node and the bag tool).
-    pub fn process(&mut self, proc: &mut Processor, msg: &JointState) -> Result<Outcome, Reject> {
+    pub(crate) fn process(
+        &mut self,
+        proc: &mut Processor,
+        msg: &JointState,
+    ) -> Result<Outcome, Reject> {
         let started = std::time::Instant::now();
         let restarts = proc.estimator.restarts;
         self.received += 1;
@@ -53,7 +57,7 @@ impl Stats {
             Ok(Outcome::Primed) => self.primed += 1,
             Ok(Outcome::Published) => {
                 self.published += 1;
-                self.worst_residual = self.worst_residual.max(proc.pipeline.cws.residual);
+                self.worst_residual = self.worst_residual.max(proc.pipeline.residual());
                 if proc.passive_deviation > PASSIVE_TOLERANCE {
                     self.passive_mismatch += 1;
                 }
@@ -66,7 +70,7 @@ impl Stats {
     }
 
     /// The `/diagnostics` message for the node's current state.
-    pub fn report(
+    pub(crate) fn report(
         &mut self,
         stamp: Time,
         node: &str,
@@ -109,7 +113,7 @@ impl Stats {
         self.message(stamp, node, robot, state, extra)
     }
 
-    pub fn record_time(&mut self, ns: u64) {
+    pub(crate) fn record_time(&mut self, ns: u64) {
         if self.times_ns.len() < WINDOW {
             self.times_ns.push(ns);
         } else {
@@ -118,12 +122,12 @@ impl Stats {
         self.next = (self.next + 1) % WINDOW;
     }
 
-    pub fn rejected_total(&self) -> u64 {
+    pub(crate) fn rejected_total(&self) -> u64 {
         self.rejected.iter().sum::<u64>() + self.rejected_no_model
     }
 
     /// (p50, p99) of the processing times in microseconds.
-    pub fn percentiles(&mut self) -> (f64, f64) {
+    pub(crate) fn percentiles(&mut self) -> (f64, f64) {
         if self.times_ns.is_empty() {
             return (0.0, 0.0);
         }

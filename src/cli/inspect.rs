@@ -5,22 +5,20 @@ use std::path::Path;
 
 use serde_json::json;
 
-use crate::{Result, emit, load};
-use loopdyn::model::{JointType, Model, ParamId};
+use super::{Result, emit, load};
+use crate::model::{JointType, Model, ParamId, Role};
 
 fn role(m: &Model, i: usize) -> &'static str {
-    let c = &m.closure;
-    if c.actuated.contains(&i) {
-        "actuated"
-    } else if c.passive.contains(&i) {
-        "passive"
-    } else {
-        "coupled"
+    match m.role(i) {
+        Role::Actuated => "actuated",
+        Role::Passive => "passive",
+        Role::Coupled => "coupled",
     }
 }
 
-pub fn inspect(path: &Path, as_json: bool) -> Result<()> {
-    let (d, m, _) = load(path, None)?;
+pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
+    let p = load(path, None)?;
+    let (d, m) = (p.description(), p.model());
     let n = m.n();
     let father: Vec<i64> = (0..=n)
         .map(|i| if i == 0 { -1 } else { m.father[i] as i64 })
@@ -34,7 +32,7 @@ pub fn inspect(path: &Path, as_json: bool) -> Result<()> {
             }
         })
         .collect();
-    let params: Vec<String> = ParamId::all(&d).iter().map(|p| p.name(&d)).collect();
+    let params: Vec<String> = ParamId::all(d).iter().map(|p| p.name(d)).collect();
     let joints: Vec<_> = d
         .joints
         .iter()
@@ -54,7 +52,7 @@ pub fn inspect(path: &Path, as_json: bool) -> Result<()> {
         .links
         .iter()
         .enumerate()
-        .map(|(l, link)| json!({"name": link.name, "number": m.link_frame[l].0, "mass": link.inertial.as_ref().map(|i| i.mass)}))
+        .map(|(l, link)| json!({"name": link.name, "number": m.body_of_link(l), "mass": link.inertial.as_ref().map(|i| i.mass)}))
         .collect();
     let loops: Vec<_> = d
         .annotation
@@ -62,40 +60,32 @@ pub fn inspect(path: &Path, as_json: bool) -> Result<()> {
         .iter()
         .map(|l| json!({"name": l.name, "type": l.kind, "parent": l.parent.link, "child": l.child.link}))
         .collect();
+    let name = |j: usize| m.joint_names()[j - 1].clone();
     let couplings: Vec<_> = m
-        .closure
-        .coupled
-        .iter()
-        .map(|c| {
-            let indep = &m.closure.independent;
-            let terms: Vec<_> = c
-                .coef
-                .iter()
-                .zip(indep)
-                .filter(|(k, _)| **k != 0.0)
-                .map(|(k, &j)| json!({"joint": m.joint_names[j], "coefficient": k}))
+        .couplings()
+        .into_iter()
+        .map(|(joint, offset, terms)| {
+            let terms: Vec<_> = terms
+                .into_iter()
+                .map(|(j, k)| json!({"joint": name(j), "coefficient": k}))
                 .collect();
-            json!({"joint": m.joint_names[c.joint], "offset": c.offset, "terms": terms})
+            json!({"joint": name(joint), "offset": offset, "terms": terms})
         })
         .collect();
     let mut o = String::new();
-    let names = |js: &[usize]| {
-        js.iter()
-            .map(|&j| m.joint_names[j].clone())
-            .collect::<Vec<_>>()
-    };
+    let names = |js: &[usize]| js.iter().map(|&j| name(j)).collect::<Vec<_>>();
     if as_json {
         let out = json!({
             "robot": d.name,
             "father": father,
             "numbered_links": numbered,
-            "tree_joints": m.joint_names[1..].to_vec(),
-            "actuated": names(&m.closure.actuated),
-            "passive": names(&m.closure.passive),
+            "tree_joints": m.joint_names(),
+            "actuated": names(m.actuated()),
+            "passive": names(m.passive()),
             "links": links,
             "joints": joints,
             "loops": loops,
-            "affine_closure": m.closure.affine.is_some(),
+            "affine_closure": p.is_affine(),
             "couplings": couplings,
             "parameters": params,
         });
@@ -108,9 +98,9 @@ pub fn inspect(path: &Path, as_json: bool) -> Result<()> {
         d.name,
         d.links.len(),
         n,
-        m.closure.actuated.len(),
-        m.closure.passive.len(),
-        m.closure.coupled.len()
+        m.actuated().len(),
+        m.passive().len(),
+        couplings.len()
     );
     let _ = writeln!(
         o,
@@ -131,7 +121,7 @@ pub fn inspect(path: &Path, as_json: bool) -> Result<()> {
         let (j, r) = if i == 0 {
             ("(base)".to_string(), "")
         } else {
-            (m.joint_names[i].clone(), role(&m, i))
+            (name(i), role(m, i))
         };
         let _ = writeln!(o, "{i:>3}  {:<w$}  {:<w$}  {r}", numbered[i], j);
     }
@@ -155,7 +145,7 @@ pub fn inspect(path: &Path, as_json: bool) -> Result<()> {
             l.name, l.kind, l.parent.link, l.child.link
         );
     }
-    if m.closure.affine.is_some() {
+    if p.is_affine() {
         let _ = writeln!(
             o,
             "the loops' solution is affine in the actuated joints (W constant): samples skip Newton's method"
@@ -164,9 +154,19 @@ pub fn inspect(path: &Path, as_json: bool) -> Result<()> {
     for c in &couplings {
         let _ = writeln!(o, "coupling: {c}");
     }
-    let _ = writeln!(o, "\nparameters ({}):", params.len());
+    // One line per link or joint: `link2: mass com_x ...`.
+    let _ = writeln!(o, "\nparameters ({}), as <owner>/<kind>:", params.len());
+    let mut groups: Vec<(&str, Vec<&str>)> = Vec::new();
     for p in &params {
-        let _ = writeln!(o, "  {p}");
+        let (owner, kind) = p.rsplit_once('/').expect("parameter names are owner/kind");
+        match groups.iter_mut().find(|(g, _)| *g == owner) {
+            Some((_, kinds)) => kinds.push(kind),
+            None => groups.push((owner, vec![kind])),
+        }
+    }
+    let w = groups.iter().map(|(g, _)| g.len()).max().unwrap_or(0);
+    for (owner, kinds) in &groups {
+        let _ = writeln!(o, "  {owner:<w$}  {}", kinds.join(" "));
     }
     emit(&o);
     Ok(())

@@ -1,46 +1,47 @@
 //! `loopdyn bag`: what the node computes, on a recorded bag, offline — the same processor, the
 //! same topic names, types and headers, no DDS.
 
-use std::io::IsTerminal;
 use std::path::Path;
 
-use crate::Result;
-use loopdyn::io::bag::{BagWriter, read_topic};
-use loopdyn::node::diagnostics::Stats;
-use loopdyn::node::messages::{JointState, Time};
-use loopdyn::node::names::Names;
-use loopdyn::node::params::{Settings, read_params_file};
-use loopdyn::node::processor::Outcome;
-use loopdyn::node::setup::{TORQUE, TRAJECTORY, build_processor, load, sensitivity_topic};
+use super::{Error, Result, progress};
+use crate::io::bag::{BagError, BagWriter, read_topic};
+use crate::node::Outcome;
+use crate::node::messages::{JointState, Time};
+use crate::node::names::Names;
+use crate::node::robot::{TORQUE, TRAJECTORY, description, processor, sensitivity_topic};
+use crate::node::settings::{Settings, read_params_file};
+use crate::node::stats::Stats;
 
 const JOINT_STATE: &str = "sensor_msgs/msg/JointState";
 
-pub fn bag(
+pub(super) fn bag(
     input: &Path,
     output: &Path,
     params_file: Option<&Path>,
     node: &str,
     namespace: &str,
 ) -> Result<()> {
-    let names = Names::new(node, namespace, Vec::new())?;
+    let names = Names::new(node, namespace, Vec::new()).map_err(Error::Argument)?;
     let mut settings = Settings::default();
     if let Some(f) = params_file {
-        for (name, v) in read_params_file(f, &names.fully_qualified())? {
-            settings
-                .apply(&name, &v)
-                .map_err(|e| format!("{}: {e}", f.display()))?;
+        let file_error = |e: String| Error::Argument(format!("{}: {e}", f.display()));
+        for (name, v) in read_params_file(f, &names.fully_qualified()).map_err(Error::Argument)? {
+            settings.apply(&name, &v).map_err(file_error)?;
         }
     }
-    let d = load(&settings)?
-        .ok_or("no robot: set urdf_path or robot_description in the parameter file")?;
-    let mut proc = build_processor(&d, &settings)?;
-    let input_topic = names.resolve("joint_states")?;
-    let messages: Vec<(u64, JointState)> =
-        read_topic(input, &input_topic).map_err(|e| format!("{}: {e}", input.display()))?;
+    let d = description(&settings)?.ok_or_else(|| {
+        Error::Argument("no robot: set urdf_path or robot_description in the parameter file".into())
+    })?;
+    let mut proc = processor(&d, &settings)?;
+    let input_topic = names.resolve("joint_states").map_err(Error::Argument)?;
+    let messages: Vec<(u64, JointState)> = read_topic(input, &input_topic)?;
     if messages.is_empty() {
-        return Err(format!("{}: no messages on {input_topic}", input.display()));
+        return Err(Error::Bag(BagError {
+            path: input.display().to_string(),
+            message: format!("no messages on {input_topic}"),
+        }));
     }
-    let topic = |t: &str| names.resolve(t);
+    let topic = |t: &str| names.resolve(t).map_err(Error::Argument);
     let (torques, tree, diagnostics) = (
         topic("~/torques")?,
         topic("~/tree_joint_states")?,
@@ -48,24 +49,23 @@ pub fn bag(
     );
     let sens: Vec<String> = proc
         .pipeline
-        .sensitivity
-        .params
+        .parameters()
         .iter()
         .map(|p| topic(&sensitivity_topic(TORQUE, &d, p)))
         .collect::<Result<_>>()?;
     let traj: Vec<String> = proc
         .pipeline
-        .sensitivity
-        .params
+        .parameters()
         .iter()
         .map(|p| topic(&sensitivity_topic(TRAJECTORY, &d, p)))
         .collect::<Result<_>>()?;
 
     let mut out = BagWriter::create(output)?;
     let mut stats = Stats::default();
-    let progress = std::io::stderr().is_terminal() && messages.len() > 10_000;
+    let bar = progress::bar(&input.display().to_string(), messages.len() as u64);
     let mut next_report = messages[0].0;
     for (k, (log_time, msg)) in messages.iter().enumerate() {
+        bar.inc(1);
         if let Ok(Outcome::Published) = stats.process(&mut proc, msg) {
             out.write(&torques, JOINT_STATE, *log_time, &proc.torques)?;
             if settings.publish_tree_joint_states {
@@ -85,7 +85,7 @@ pub fn bag(
             let report = stats.report(
                 Time::from_nanos(*log_time as i64),
                 &names.fully_qualified(),
-                &d.name,
+                d.name(),
                 Some(&proc),
             );
             out.write(
@@ -96,18 +96,8 @@ pub fn bag(
             )?;
             next_report = log_time + 1_000_000_000;
         }
-        if progress && k % (messages.len() / 100) == 0 {
-            eprint!(
-                "\r{}: {:3}% ({k}/{})",
-                input.display(),
-                100 * k / messages.len(),
-                messages.len()
-            );
-        }
     }
-    if progress {
-        eprintln!();
-    }
+    bar.finish_and_clear();
     out.finish()?;
     eprintln!(
         "{}: {} messages in, {} published, {} priming, {} rejected → {}",

@@ -8,24 +8,16 @@
 //! the motion of joint j alone gives column j of the Jacobian; one with the links' velocities
 //! and q̈ = 0 gives J̇q̇.
 
-use crate::model::annotation::LoopKind;
+use nalgebra::DMatrix;
+
+use crate::kinematics::Poses;
+use crate::model::{LoopJoint, LoopKind};
 use crate::scalar::Scalar;
 use crate::spatial::{Motion, Transform, V3};
 
-#[derive(Clone, Debug)]
-pub struct LoopModel<S: Scalar> {
-    pub name: String,
-    pub kind: LoopKind,
-    /// Numbered link carrying frame P, and P's pose in that link's frame.
-    pub parent: (usize, Transform<S>),
-    pub child: (usize, Transform<S>),
-    /// The free direction (revolute, prismatic), in frame P.
-    pub axis: V3<S>,
-}
-
 /// A 3-vector and its first and second time derivatives.
 #[derive(Clone, Copy, Debug)]
-pub struct Jet<S: Scalar> {
+pub(crate) struct Jet<S: Scalar> {
     pub x: V3<S>,
     pub d: V3<S>,
     pub dd: V3<S>,
@@ -91,24 +83,26 @@ impl<S: Scalar> Jet<S> {
     }
 }
 
-impl<S: Scalar> LoopModel<S> {
+impl<S: Scalar> LoopJoint<S> {
     /// Number of residual rows (some are redundant: a revolute loop fixes 5, a planar loop 2).
-    pub fn rows(&self) -> usize {
+    pub(crate) fn rows(&self) -> usize {
         match self.kind {
             LoopKind::Spherical => 3,
             _ => 6,
         }
     }
 
-    /// What every evaluation at one configuration shares: frames P and C at base poses `xp`,
-    /// `xc` (already including the loop-frame offsets), and the free axis in base coordinates.
+    /// What every evaluation at one configuration shares: frames P and C at `poses`, and the
+    /// free axis in base coordinates.
     #[inline]
-    pub fn pose(&self, xp: &Transform<S>, xc: &Transform<S>) -> LoopPose<S> {
+    pub(crate) fn pose(&self, poses: &Poses<S>) -> LoopPose<S> {
+        let p = poses.x_world[self.parent.0].compose(&self.parent.1);
+        let c = poses.x_world[self.child.0].compose(&self.child.1);
         LoopPose {
-            p: *xp,
-            c: *xc,
-            axis_p: xp.rot * self.axis,
-            axis_c: xc.rot * self.axis,
+            axis_p: p.rot * self.axis,
+            axis_c: c.rot * self.axis,
+            p,
+            c,
         }
     }
 
@@ -116,7 +110,7 @@ impl<S: Scalar> LoopModel<S> {
     /// on links with motions `(mp, ap)` and `(mc, ac)`. Without `SECOND`, the second
     /// derivatives are left zero (a Jacobian column needs only the first).
     #[inline]
-    pub fn residual<const SECOND: bool>(
+    pub(crate) fn residual<const SECOND: bool>(
         &self,
         pose: &LoopPose<S>,
         mp: &Motion<S>,
@@ -153,11 +147,43 @@ impl<S: Scalar> LoopModel<S> {
     }
 }
 
-/// See [`LoopModel::pose`].
+/// See [`LoopJoint::pose`].
 #[derive(Clone, Copy, Debug)]
-pub struct LoopPose<S: Scalar> {
+pub(crate) struct LoopPose<S: Scalar> {
     p: Transform<S>,
     c: Transform<S>,
     axis_p: V3<S>,
     axis_c: V3<S>,
+}
+
+/// Which part of a loop's residual jets to write: the residual, its rate (a Jacobian column)
+/// or its second rate (J̇q̇).
+#[derive(Clone, Copy)]
+pub(crate) enum Part {
+    Value,
+    Rate,
+    SecondRate,
+}
+
+/// Writes `part` of loop `l`'s residual jets into rows `row..row + l.rows()` of column `col` of
+/// `m`: the one place residual jets become matrix rows.
+#[inline]
+pub(crate) fn write_rows<S: Scalar>(
+    l: &LoopJoint<S>,
+    jets: &[Jet<S>; 2],
+    part: Part,
+    m: &mut DMatrix<S>,
+    row: usize,
+    col: usize,
+) {
+    for (k, jet) in jets.iter().enumerate().take(l.rows() / 3) {
+        let v = match part {
+            Part::Value => &jet.x,
+            Part::Rate => &jet.d,
+            Part::SecondRate => &jet.dd,
+        };
+        for e in 0..3 {
+            m[(row + 3 * k + e, col)] = v[e];
+        }
+    }
 }

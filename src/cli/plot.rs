@@ -5,10 +5,10 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::Result;
-use loopdyn::io::csv::Table;
+use super::{Error, Result, error::read};
+use crate::io::csv::{CsvError, Table};
 
-pub fn plot(
+pub(super) fn plot(
     csv: &Path,
     x: &str,
     ys: &[String],
@@ -18,23 +18,31 @@ pub fn plot(
     title: Option<&str>,
 ) -> Result<()> {
     let src = csv.display().to_string();
-    let text = std::fs::read_to_string(csv).map_err(|e| format!("{src}: cannot read: {e}"))?;
-    let table = Table::parse(&text, &src).map_err(|e| e.to_string())?;
+    let table = Table::parse(&read(csv)?, &src)?;
     let col = |name: &str| {
         table.column(name).ok_or_else(|| {
-            format!(
-                "{src}:1: no column '{name}' (columns: {})",
-                table.header.join(", ")
-            )
+            Error::Csv(CsvError {
+                source: src.clone(),
+                line: 1,
+                column: None,
+                message: format!("no column '{name}' (columns: {})", table.header.join(", ")),
+            })
         })
     };
     let xc = col(x)?;
     let yc: Vec<usize> = ys.iter().map(|y| col(y)).collect::<Result<_>>()?;
     if table.rows.is_empty() {
-        return Err(format!("{src}: no rows to plot"));
+        return Err(Error::Csv(CsvError {
+            source: src.clone(),
+            line: 2,
+            column: None,
+            message: "no rows to plot".into(),
+        }));
     }
     if !(16..=10_000).contains(&width) || !(16..=10_000).contains(&height) {
-        return Err("--width and --height must be 16 to 10000 pixels".into());
+        return Err(Error::Argument(
+            "--width and --height must be 16 to 10000 pixels".into(),
+        ));
     }
     let xs: Vec<f64> = table.rows.iter().map(|r| r[xc]).collect();
     let (x0, x1) = span(xs.iter().copied());
@@ -69,10 +77,10 @@ pub fn plot(
             title,
             &lines,
         ),
-        _ => Err(format!(
+        _ => Err(Error::Argument(format!(
             "{}: the output must end in .png or .svg",
             output.display()
-        )),
+        ))),
     }
 }
 
@@ -98,11 +106,7 @@ struct Lines<'a> {
     yr: (f64, f64),
 }
 
-fn chart<DB: DrawingBackend>(
-    area: DrawingArea<DB, Shift>,
-    title: &str,
-    l: &Lines,
-) -> std::result::Result<(), String>
+fn chart<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, title: &str, l: &Lines) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -115,7 +119,8 @@ where
         xr,
         yr,
     } = *l;
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("drawing failed: {e}");
+    let err =
+        |e: DrawingAreaErrorKind<DB::ErrorType>| Error::Argument(format!("drawing failed: {e}"));
     area.fill(&WHITE).map_err(err)?;
     let pad = (yr.1 - yr.0) * 0.05;
     let mut c = ChartBuilder::on(&area)

@@ -1,0 +1,199 @@
+//! `loopdyn solve`: closed-chain torques, torque and trajectory sensitivities from a CSV of states.
+
+use std::path::Path;
+
+use super::{Error, Result, emit, error::read, gravity_arg, progress};
+use crate::io::csv::{CsvError, Table, fmt_f64};
+use crate::model::{Description, Model, ParamId};
+use crate::pipeline::Pipeline;
+
+pub(super) fn solve(
+    path: &Path,
+    states: &Path,
+    params: &[String],
+    gravity: Option<Vec<f64>>,
+    trajectory: bool,
+) -> Result<()> {
+    let d = Description::from_file(path)?;
+    let g = gravity_arg(gravity)?;
+    let ids = ParamId::parse_list(&d, params)?;
+    if trajectory && ids.is_empty() {
+        return Err(Error::Argument(
+            "--trajectory-sensitivity needs --params".into(),
+        ));
+    }
+    let mut p = Pipeline::new(Model::with_gravity(&d, g)?, &ids)?;
+    let mut sigma = if trajectory {
+        Some(
+            p.streaming_trajectory(None)
+                .map_err(crate::SetupError::from)?,
+        )
+    } else {
+        None
+    };
+    let src = states.display().to_string();
+    let table = Table::parse(&read(states)?, &src)?;
+    let m = p.model();
+    let col_err = |c: &str, why: String| CsvError {
+        source: src.clone(),
+        line: 1,
+        column: Some(c.to_string()),
+        message: why,
+    };
+
+    let t_col = table.column("t").ok_or_else(|| CsvError {
+        source: src.clone(),
+        line: 1,
+        column: None,
+        message: "no column 't'".into(),
+    })?;
+    // Every column must be t or <q|dq|ddq>:<tree joint>.
+    let mut passive_cols: Vec<(usize, usize)> = Vec::new();
+    for (ci, name) in table.header.iter().enumerate() {
+        if ci == t_col {
+            continue;
+        }
+        let Some((kind, joint)) = name.split_once(':') else {
+            return Err(col_err(
+                name,
+                "expected t, q:<joint>, dq:<joint> or ddq:<joint>".into(),
+            )
+            .into());
+        };
+        if !["q", "dq", "ddq"].contains(&kind) {
+            return Err(col_err(name, format!("unknown quantity '{kind}' (q, dq or ddq)")).into());
+        }
+        let i = match m.joint_index(joint) {
+            Some(i) => i,
+            None if d.joint(joint).is_some() => {
+                return Err(col_err(name, format!("'{joint}' is a fixed joint")).into());
+            }
+            None => {
+                return Err(col_err(
+                    name,
+                    format!("'{joint}' is not a joint of {}", path.display()),
+                )
+                .into());
+            }
+        };
+        if !m.actuated().contains(&i) && kind == "q" {
+            passive_cols.push((ci, i));
+        }
+    }
+    let need = |kind: &str| -> Result<Vec<usize>> {
+        m.actuated()
+            .iter()
+            .map(|&i| {
+                let c = format!("{kind}:{}", m.joint_names()[i - 1]);
+                table.column(&c).ok_or_else(|| {
+                    Error::Csv(CsvError {
+                        source: src.clone(),
+                        line: 1,
+                        column: None,
+                        message: format!("missing column '{c}' (actuated joint)"),
+                    })
+                })
+            })
+            .collect()
+    };
+    let (qc, dqc, ddqc) = (need("q")?, need("dq")?, need("ddq")?);
+    let act: Vec<String> = m.actuated_names();
+    let tree_names = m.joint_names().to_vec();
+    let solved: Vec<usize> = (1..=m.n()).filter(|i| !m.actuated().contains(i)).collect();
+
+    let mut header = vec!["t".to_string()];
+    header.extend(act.iter().map(|j| format!("tau:{j}")));
+    header.extend(tree_names.iter().map(|j| format!("tree_tau:{j}")));
+    for &i in &solved {
+        header.push(format!("q:{}", tree_names[i - 1]));
+        header.push(format!("dq:{}", tree_names[i - 1]));
+    }
+    for pname in params {
+        header.extend(act.iter().map(|j| format!("eta:{pname}:{j}")));
+    }
+    if trajectory {
+        for pname in params {
+            header.extend(act.iter().map(|j| format!("sigma:{pname}:{j}")));
+            header.extend(act.iter().map(|j| format!("dsigma:{pname}:{j}")));
+        }
+    }
+    if !passive_cols.is_empty() {
+        header.push("passive_deviation".into());
+    }
+    let mut out = String::new();
+    out.push_str(&header.join(","));
+    out.push('\n');
+    let na = act.len();
+    let (mut qa, mut qda, mut qdda) = (vec![0.0; na], vec![0.0; na], vec![0.0; na]);
+    let mut worst = 0.0f64;
+    let mut failure = None;
+    let bar = progress::bar("solve", table.rows.len() as u64);
+    let mut cells = Vec::new();
+    for (row, &line) in table.rows.iter().zip(&table.lines) {
+        bar.inc(1);
+        for k in 0..na {
+            qa[k] = row[qc[k]];
+            qda[k] = row[dqc[k]];
+            qdda[k] = row[ddqc[k]];
+        }
+        let t = row[t_col];
+        p.step(&qa, &qda, &qdda).map_err(|error| Error::Row {
+            source: src.clone(),
+            line,
+            t,
+            error,
+        })?;
+        cells.clear();
+        cells.push(t);
+        cells.extend(p.tau_c());
+        cells.extend(p.tau_tree());
+        for &i in &solved {
+            cells.push(p.q()[i - 1]);
+            cells.push(p.qd()[i - 1]);
+        }
+        for k in 0..ids.len() {
+            cells.extend((0..na).map(|a| p.eta()[(a, k)]));
+        }
+        if let Some(s) = sigma.as_mut() {
+            if let Err(error) = s.push(t, (&qa, &qda, &qdda)) {
+                failure = Some(Error::Integration {
+                    source: src.clone(),
+                    line: Some(line),
+                    what: "trajectory sensitivity",
+                    error,
+                });
+                break;
+            }
+            for k in 0..ids.len() {
+                cells.extend((0..na).map(|a| s.sigma()[(a, k)]));
+                cells.extend((0..na).map(|a| s.dsigma()[(a, k)]));
+            }
+        }
+        if !passive_cols.is_empty() {
+            let dev = passive_cols
+                .iter()
+                .map(|&(c, i)| p.deviation(i, row[c]))
+                .fold(0.0, f64::max);
+            worst = worst.max(dev);
+            cells.push(dev);
+        }
+        for (k, v) in cells.iter().enumerate() {
+            if k > 0 {
+                out.push(',');
+            }
+            out.push_str(&fmt_f64(*v));
+        }
+        out.push('\n');
+    }
+    bar.finish_and_clear();
+    emit(&out);
+    if let Some(f) = failure {
+        return Err(f);
+    }
+    if worst > 1e-6 {
+        eprintln!(
+            "warning: {src}: given passive positions are up to {worst:.3e} from the closure solution"
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,221 @@
+//! The closed chain's dynamics, from the tree's and the closure's: inverse dynamics
+//! τ_c = Wᵀ τ(q, q̇, q̈) (eq. 7), the mass matrix D_c = Wᵀ D W, and forward dynamics in the
+//! actuated coordinates, D_c q̈_a = τ_c − h_c with h_c = Wᵀ (D Ẇq̇_a + C + G), the closed chain's
+//! torques at q̈_a = 0 (the closure supplies Ẇq̇_a as the passive accelerations then).
+
+use std::fmt;
+
+use nalgebra::DMatrix;
+
+use crate::closure::{Assembly, AssemblyError, ClosureError, ClosureWorkspace, Guess, solve};
+use crate::dynamics::{Workspace, crba, rnea_at_poses};
+use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, symmetric_eigenvalues};
+use crate::model::Model;
+use crate::scalar::Scalar;
+
+/// D_c is treated as singular below this ratio of its smallest to largest eigenvalue.
+pub const SINGULAR_RATIO: f64 = 1e-10;
+
+/// A model with its assembly and everything one sample writes: the closure's results, the
+/// tree's workspace, τ of the virtual open tree and τ_c.
+#[derive(Clone, Debug)]
+pub(crate) struct ClosedChain<S: Scalar = f64> {
+    pub model: Model<S>,
+    pub assembly: Assembly,
+    pub ws: Workspace<S>,
+    pub cws: ClosureWorkspace<S>,
+    /// The virtual open tree's torques (every tree joint, tree order).
+    pub tau_tree: Vec<S>,
+    /// τ_c of the actuated joints (URDF order).
+    pub tau_c: Vec<S>,
+}
+
+impl ClosedChain<f64> {
+    /// Checks the model's loops once ([`Assembly::check`]).
+    pub fn check(model: Model) -> Result<Self, AssemblyError> {
+        let assembly = Assembly::check(&model)?;
+        Ok(Self::new(model, assembly))
+    }
+}
+
+impl<S: Scalar> ClosedChain<S> {
+    pub fn new(model: Model<S>, assembly: Assembly) -> Self {
+        ClosedChain {
+            ws: Workspace::new(&model),
+            cws: ClosureWorkspace::new(&model),
+            tau_tree: vec![S::zero(); model.n()],
+            tau_c: vec![S::zero(); model.n_actuated()],
+            model,
+            assembly,
+        }
+    }
+
+    /// The closed chain's inverse dynamics at actuated (q_a, q̇_a, q̈_a): the closure, the
+    /// tree's torques by RNEA on the solved joints (at the closure's poses), τ_c = Wᵀ τ_tree.
+    pub fn inverse_dynamics(
+        &mut self,
+        (qa, qda, qdda): (&[S], &[S], &[S]),
+        guess: Guess,
+    ) -> Result<(), ClosureError> {
+        solve(
+            &self.model,
+            &self.assembly,
+            &mut self.cws,
+            &mut self.ws.poses,
+            (qa, qda, qdda),
+            guess,
+        )?;
+        rnea_at_poses(
+            &self.model,
+            &mut self.ws,
+            &self.cws.qd,
+            &self.cws.qdd,
+            &self.model.gravity,
+            &mut self.tau_tree,
+        );
+        self.cws.project(&self.tau_tree, &mut self.tau_c);
+        Ok(())
+    }
+}
+
+impl ClosedChain<f64> {
+    /// D_c = Wᵀ D W at the closure state solved last, checked for singularity, its Cholesky
+    /// factor in `fws.chol`.
+    pub fn mass_matrix(&mut self, fws: &mut ForwardWorkspace) -> Result<(), ForwardError> {
+        crba(&self.model, &mut self.ws, &self.cws.q, &mut fws.d);
+        let w = &self.cws.w;
+        fws.d.mul_to(w, &mut fws.dw);
+        w.tr_mul_to(&fws.dw, &mut fws.dc);
+        symmetric_eigenvalues(&fws.dc, &mut fws.eig_work, &mut fws.eigenvalues);
+        let (lo, hi) = fws
+            .eigenvalues
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
+                (lo.min(e), hi.max(e.abs()))
+            });
+        fws.ratio = if hi > 0.0 { lo / hi } else { 0.0 };
+        if hi.is_nan() || hi <= 0.0 || lo < SINGULAR_RATIO * hi {
+            return Err(ForwardError::Singular { ratio: fws.ratio });
+        }
+        fws.chol.copy_from(&fws.dc);
+        cholesky_in_place(&mut fws.chol).map_err(|_| ForwardError::Singular { ratio: fws.ratio })
+    }
+
+    /// Forward dynamics: q̈_a from q_a, q̇_a and the actuated torques τ_c (a stream's next
+    /// sample: warm-started from the last).
+    pub fn forward_dynamics(
+        &mut self,
+        fws: &mut ForwardWorkspace,
+        (qa, qda): (&[f64], &[f64]),
+        tau_c: &[f64],
+        qdda: &mut [f64],
+    ) -> Result<(), ForwardError> {
+        self.inverse_dynamics((qa, qda, &fws.zeros), Guess::Stream)
+            .map_err(ForwardError::Closure)?;
+        fws.h_c.copy_from_slice(&self.tau_c);
+        self.mass_matrix(fws)?;
+        for ((x, t), h) in qdda.iter_mut().zip(tau_c).zip(&fws.h_c) {
+            *x = t - h;
+        }
+        cholesky_solve_in_place(&fws.chol, qdda);
+        Ok(())
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum ForwardError {
+    Closure(ClosureError),
+    /// D_c lost rank (e.g. every mass on a joint's axis): q̈_a is not determined.
+    Singular {
+        ratio: f64,
+    },
+}
+
+impl fmt::Display for ForwardError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ForwardError::Closure(e) => write!(f, "{e}"),
+            ForwardError::Singular { ratio } => write!(
+                f,
+                "the closed chain's mass matrix D_c = WᵀDW is singular (eigenvalue ratio {ratio:.2e}): some actuated joint moves no inertia here, so its acceleration is undetermined"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ForwardError {}
+
+/// Scratch of [`ClosedChain::mass_matrix`] and [`ClosedChain::forward_dynamics`].
+#[derive(Clone, Debug)]
+pub(crate) struct ForwardWorkspace {
+    d: DMatrix<f64>,
+    dw: DMatrix<f64>,
+    dc: DMatrix<f64>,
+    /// The ratio of D_c's smallest to largest eigenvalue, at the last call.
+    pub ratio: f64,
+    /// D_c's Cholesky factor (lower triangle) after the last call that succeeded.
+    pub chol: DMatrix<f64>,
+    eig_work: DMatrix<f64>,
+    eigenvalues: Vec<f64>,
+    h_c: Vec<f64>,
+    zeros: Vec<f64>,
+}
+
+impl ForwardWorkspace {
+    pub fn new(model: &Model) -> Self {
+        let (n, na) = (model.n(), model.n_actuated());
+        ForwardWorkspace {
+            d: DMatrix::zeros(n, n),
+            dw: DMatrix::zeros(n, na),
+            dc: DMatrix::zeros(na, na),
+            ratio: 0.0,
+            chol: DMatrix::zeros(na, na),
+            eig_work: DMatrix::zeros(na, na),
+            eigenvalues: vec![0.0; na],
+            h_c: vec![0.0; na],
+            zeros: vec![0.0; na],
+        }
+    }
+}
+
+/// Why an integration of the closed chain's motion (a simulation, a trajectory sensitivity)
+/// stopped, and when.
+#[derive(Clone, Debug, PartialEq)]
+pub enum IntegrationError {
+    /// A sample's time `t` is not after the previous one's.
+    TimeNotIncreasing { t: f64, previous: f64 },
+    /// The closed chain could not be evaluated at `t` (a loop that does not close, a singular
+    /// D_c).
+    At { t: f64, error: ForwardError },
+    /// The step size fell to `h` at `t`; `there` is D_c's eigenvalue ratio at `t`, or why it
+    /// could not be formed.
+    StepTooSmall {
+        t: f64,
+        h: f64,
+        there: Result<f64, ForwardError>,
+    },
+}
+
+impl fmt::Display for IntegrationError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            IntegrationError::TimeNotIncreasing { t, previous } => write!(
+                f,
+                "at t = {t}: the time does not increase (the previous sample was at t = {previous})"
+            ),
+            IntegrationError::At { t, error } => write!(f, "at t = {t:.6}: {error}"),
+            IntegrationError::StepTooSmall { t, h, there } => {
+                write!(f, "at t = {t:.6}: the step size fell to {h:.1e}: ")?;
+                match there {
+                    Err(e) => write!(f, "{e}"),
+                    Ok(ratio) => write!(
+                        f,
+                        "the closed chain is close to a singular configuration (D_c eigenvalue ratio {ratio:.2e})"
+                    ),
+                }
+            }
+        }
+    }
+}
+
+impl std::error::Error for IntegrationError {}

@@ -1,0 +1,214 @@
+//! The loops checked once, when a closed chain is set up: they close at the reference
+//! configuration, fix exactly the passive joints there and leave the actuated ones free; and
+//! whether their solution is affine in the actuated joints (a parallelogram's is).
+
+use std::fmt;
+
+use nalgebra::DMatrix;
+
+use super::solve::{CLOSED, residual, solve};
+use super::{ClosureError, ClosureWorkspace, Guess};
+use crate::kinematics::Poses;
+use crate::model::Model;
+
+/// What the check at load finds (constant afterwards).
+#[derive(Clone, Debug)]
+pub struct Assembly {
+    /// The loops closed at the reference configuration: where every stream's first sample
+    /// starts, so that every stream follows the assembly branch the URDF describes.
+    pub(crate) reference_q: Vec<f64>,
+    /// Set when the loops' solution is affine in the actuated joints: see [`Affine`].
+    pub(crate) affine: Option<Affine>,
+}
+
+/// A closure whose every joint is affine in the actuated ones, q = q_0 + W (q_a − q_a0) with a
+/// constant W, so that J̇q̇ = 0. Found by testing that prediction at configurations spread
+/// around the reference; every sample still evaluates the loop residual at the prediction and
+/// falls back to Newton's method if the loops are not closed there.
+#[derive(Clone, Debug)]
+pub(crate) struct Affine {
+    pub q0: Vec<f64>,
+    pub qa0: Vec<f64>,
+    /// n × n_a.
+    pub w: DMatrix<f64>,
+}
+
+/// Why the loops of a model cannot be assembled as described: the file, the line of the
+/// element concerned (the first `<loop:loop_joint>`, or `<loop:actuated>`) and the reason.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AssemblyError {
+    pub source: String,
+    pub line: u32,
+    pub kind: AssemblyErrorKind,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum AssemblyErrorKind {
+    /// The loops' constraint Jacobian in the passive joints has too low a rank at the
+    /// reference: too many passive joints for these loops, or a singular reference.
+    Singular {
+        passive: Vec<String>,
+        rank: usize,
+        needed: usize,
+    },
+    /// Newton's method did not close the loops from the reference.
+    DoesNotClose { loops: Vec<String>, residual: f64 },
+    /// The loops also constrain the actuated joints: the actuated set is not independent.
+    ActuatedConstrained {
+        actuated: Vec<String>,
+        passive: Vec<String>,
+    },
+}
+
+impl fmt::Display for AssemblyError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}: ", self.source, self.line)?;
+        match &self.kind {
+            AssemblyErrorKind::Singular {
+                passive,
+                rank,
+                needed,
+            } => write!(
+                f,
+                "the loops cannot fix the passive joints ({}) at the reference configuration: their constraint Jacobian has rank {rank} < {needed} \
+                 (too many passive joints for these loops, or the reference configuration is a singular one: give an assembled one in <loop:reference>)",
+                passive.join(", ")
+            ),
+            AssemblyErrorKind::DoesNotClose { loops, residual } => write!(
+                f,
+                "the loops ({}) do not close near the reference configuration (residual {residual:.3e} m/rad): \
+                 the loop frames must (nearly) meet there; give an assembled configuration in <loop:reference>",
+                loops.join(", ")
+            ),
+            AssemblyErrorKind::ActuatedConstrained { actuated, passive } => write!(
+                f,
+                "the loops also constrain the actuated joints ({}): the passive joints ({}) cannot follow every actuated motion, so the actuated set is not independent",
+                actuated.join(", "),
+                passive.join(", ")
+            ),
+        }
+    }
+}
+
+impl std::error::Error for AssemblyError {}
+
+impl Assembly {
+    /// Closes the loops at the model's reference configuration and checks the joints' roles
+    /// there; finds whether the closure is affine.
+    pub fn check(model: &Model) -> Result<Assembly, AssemblyError> {
+        let unchecked = Assembly {
+            reference_q: model.reference_q.clone(),
+            affine: None,
+        };
+        let Some(first) = model.loop_joints.first() else {
+            return Ok(unchecked);
+        };
+        let names = |js: &[usize]| -> Vec<String> {
+            js.iter().map(|&j| model.joint_names[j].clone()).collect()
+        };
+        let d = model.description();
+        let error = |line: u32, kind| AssemblyError {
+            source: d.source.clone(),
+            line,
+            kind,
+        };
+        let na = model.actuated.len();
+        let mut poses = Poses::new(model);
+        let mut cws = ClosureWorkspace::new(model);
+        let zeros = vec![0.0; na];
+        let start = &model.reference_q;
+        let qa: Vec<f64> = model.actuated.iter().map(|&j| start[j - 1]).collect();
+        solve(
+            model,
+            &unchecked,
+            &mut cws,
+            &mut poses,
+            (&qa, &zeros, &zeros),
+            Guess::Exact(start),
+        )
+        .map_err(|e| match e {
+            ClosureError::Singular { rank, needed, .. } => error(
+                first.line,
+                AssemblyErrorKind::Singular {
+                    passive: names(&model.passive),
+                    rank,
+                    needed,
+                },
+            ),
+            ClosureError::NoConvergence { residual, .. }
+            | ClosureError::OpensLoop { rate: residual } => error(
+                first.line,
+                AssemblyErrorKind::DoesNotClose {
+                    loops: model.loop_joints.iter().map(|l| l.name.clone()).collect(),
+                    residual,
+                },
+            ),
+        })?;
+        // The actuated joints must be free: their constraint columns lie in the passive ones'
+        // span.
+        let lhs = &cws.jp * &cws.x_pa + &cws.ja;
+        let scale = cws.ja.norm().max(1.0);
+        if lhs.norm() > 1e-8 * scale {
+            let line = d.annotation.actuated.as_ref().map_or(first.line, |a| a.1);
+            return Err(error(
+                line,
+                AssemblyErrorKind::ActuatedConstrained {
+                    actuated: names(&model.actuated),
+                    passive: names(&model.passive),
+                },
+            ));
+        }
+        let affine = find_affine(model, &cws);
+        Ok(Assembly {
+            reference_q: cws.q,
+            affine,
+        })
+    }
+
+    /// Whether the loops' solution is affine in the actuated joints (W constant; samples skip
+    /// Newton's method).
+    pub fn is_affine(&self) -> bool {
+        self.affine.is_some()
+    }
+
+    /// The same assembly without the affine shortcut: for a model whose seeded parameter may
+    /// move the affine solution, and to compare with Newton's method.
+    pub(crate) fn without_affine(&self) -> Assembly {
+        Assembly {
+            reference_q: self.reference_q.clone(),
+            affine: None,
+        }
+    }
+}
+
+/// Whether the closure of `model` (just solved at its reference by `cws`) is affine in the
+/// actuated joints: the prediction q_0 + W (q_a − q_a0) closes the loops to rounding at 16
+/// configurations spread over ±0.8 rad (or m) around the reference.
+fn find_affine(model: &Model, cws: &ClosureWorkspace) -> Option<Affine> {
+    let na = model.actuated.len();
+    let af = Affine {
+        q0: cws.q.clone(),
+        qa0: model.actuated.iter().map(|&j| cws.q[j - 1]).collect(),
+        w: cws.w.clone(),
+    };
+    let mut test = ClosureWorkspace::new(model);
+    let mut poses = Poses::new(model);
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    for _ in 0..16 {
+        test.q.copy_from_slice(&af.q0);
+        for k in 0..na {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let d = 1.6 * ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.8;
+            for i in 0..model.n() {
+                test.q[i] += af.w[(i, k)] * d;
+            }
+        }
+        let res = residual(model, &mut test, &mut poses);
+        if res.is_nan() || res > CLOSED {
+            return None;
+        }
+    }
+    Some(af)
+}

@@ -1,0 +1,132 @@
+//! The closure's per-sample results and scratch, and the projection τ_c = Wᵀ τ (eq. 7).
+
+use nalgebra::DMatrix;
+
+use crate::linalg::Lstsq;
+use crate::model::Model;
+use crate::scalar::Scalar;
+use crate::spatial::Motion;
+
+/// Results and scratch of [`super::solve`]; holds the previous sample of a stream.
+#[derive(Clone, Debug)]
+pub struct ClosureWorkspace<S: Scalar = f64> {
+    /// Every tree joint's position, velocity and acceleration.
+    pub(crate) q: Vec<S>,
+    pub(crate) qd: Vec<S>,
+    pub(crate) qdd: Vec<S>,
+    /// W = ∂q/∂q_a (n × n_a), the paper's eq. 6.
+    pub(crate) w: DMatrix<S>,
+    /// W's nonzeros row by row, gathered wherever W is set: (actuated index, value). An
+    /// actuated, mimic or parallelogram joint's row has one or two, so W q̇_a, Wᵀτ and every
+    /// inertial η cost that rather than n × n_a. Capacity n × n_a from the start.
+    w_row_start: Vec<usize>,
+    w_rows: Vec<(usize, S)>,
+    /// Whether `w` (with its rows and ∂q_p/∂q_a) holds a constant W — explicit couplings
+    /// only, or an affine closure — that later samples keep without rebuilding it.
+    pub(super) w_fixed: bool,
+    /// ‖closure residual‖∞ at the solution (m or rad).
+    pub(crate) residual: f64,
+    pub(crate) iterations: usize,
+    /// ∂q_p/∂q_a (n_p × n_a).
+    pub(super) x_pa: DMatrix<S>,
+    pub(super) jac: DMatrix<S>,
+    pub(super) r: DMatrix<S>,
+    /// The constraint Jacobian's passive and actuated columns, couplings substituted.
+    pub(super) jp: DMatrix<S>,
+    pub(super) ja: DMatrix<S>,
+    pub(super) neg_ja: DMatrix<S>,
+    pub(super) delta: DMatrix<S>,
+    pub(super) bias: DMatrix<S>,
+    pub(super) y: DMatrix<S>,
+    pub(super) ls: Lstsq<S>,
+    pub(super) ls_vel: Lstsq<S>,
+    pub(super) axis_w: Vec<Motion<S>>,
+    pub(super) vel_w: Vec<Motion<S>>,
+    pub(super) acc_w: Vec<Motion<S>>,
+    /// The previous sample of the stream: its q, its ∂q_p/∂q_a, and whether there is one.
+    pub(super) prev_q: Vec<f64>,
+    pub(super) prev_x: DMatrix<f64>,
+    pub(super) has_prev: bool,
+    pub(super) qa_step: Vec<S>,
+}
+
+impl<S: Scalar> ClosureWorkspace<S> {
+    pub fn new(model: &Model<S>) -> Self {
+        let (n, na, np) = (model.n(), model.actuated.len(), model.passive.len());
+        let rows: usize = model.loop_joints.iter().map(|l| l.rows()).sum();
+        ClosureWorkspace {
+            q: vec![S::zero(); n],
+            qd: vec![S::zero(); n],
+            qdd: vec![S::zero(); n],
+            w: DMatrix::zeros(n, na),
+            w_row_start: vec![0; n + 1],
+            w_rows: Vec::with_capacity(n * na),
+            w_fixed: false,
+            residual: 0.0,
+            iterations: 0,
+            x_pa: DMatrix::zeros(np, na),
+            jac: DMatrix::zeros(rows, n),
+            r: DMatrix::zeros(rows, 1),
+            jp: DMatrix::zeros(rows, np),
+            ja: DMatrix::zeros(rows, na),
+            neg_ja: DMatrix::zeros(rows, na),
+            delta: DMatrix::zeros(np, 1),
+            bias: DMatrix::zeros(rows, 1),
+            y: DMatrix::zeros(np, 1),
+            ls: Lstsq::new(rows, np, 1),
+            ls_vel: Lstsq::new(rows, np, na.max(1)),
+            axis_w: vec![Motion::zero(); n + 1],
+            vel_w: vec![Motion::zero(); n + 1],
+            acc_w: vec![Motion::zero(); n + 1],
+            prev_q: vec![0.0; n],
+            prev_x: DMatrix::zeros(np, na),
+            has_prev: false,
+            qa_step: vec![S::zero(); na],
+        }
+    }
+
+    /// Forgets the stream: the next [`super::Guess::Stream`] starts again from the reference.
+    pub fn reset(&mut self) {
+        self.has_prev = false;
+    }
+
+    /// The nonzeros (actuated index, value) of row `i` of W (tree joint `i + 1`).
+    pub(crate) fn w_row(&self, i: usize) -> &[(usize, S)] {
+        &self.w_rows[self.w_row_start[i]..self.w_row_start[i + 1]]
+    }
+
+    /// τ_c = Wᵀ τ_tree (eq. 7).
+    pub(crate) fn project(&self, tau_tree: &[S], tau_c: &mut [S]) {
+        tau_c.fill(S::zero());
+        for (i, t) in tau_tree.iter().enumerate() {
+            for &(a, w) in self.w_row(i) {
+                tau_c[a] += w * *t;
+            }
+        }
+    }
+
+    pub(super) fn gather_w_rows(&mut self) {
+        self.w_rows.clear();
+        for i in 0..self.w.nrows() {
+            self.w_row_start[i] = self.w_rows.len();
+            for a in 0..self.w.ncols() {
+                let x = self.w[(i, a)];
+                if x.re() != 0.0 || x.tangent() != 0.0 {
+                    self.w_rows.push((a, x));
+                }
+            }
+        }
+        self.w_row_start[self.w.nrows()] = self.w_rows.len();
+    }
+
+    /// Keeps this sample (its q and ∂q_p/∂q_a) as the start of the stream's next one.
+    pub(super) fn remember(&mut self) {
+        for (p, v) in self.prev_q.iter_mut().zip(&self.q) {
+            *p = v.re();
+        }
+        for (p, v) in self.prev_x.iter_mut().zip(self.x_pa.iter()) {
+            *p = v.re();
+        }
+        self.has_prev = true;
+    }
+}

@@ -1,0 +1,36 @@
+//! Where every link is at joint positions q: one pass over the FATHER array. The closure solves
+//! its loops on these poses and the tree dynamics reuse them for the same sample.
+
+use crate::model::Model;
+use crate::scalar::Scalar;
+use crate::spatial::Transform;
+
+/// Every link's pose, for one configuration (per-link vectors, entry 0 the base).
+#[derive(Clone, Debug)]
+pub struct Poses<S: Scalar = f64> {
+    /// Pose of link `i` in its father's frame.
+    pub(crate) x_up: Vec<Transform<S>>,
+    /// Pose of link `i` in the base frame.
+    pub(crate) x_world: Vec<Transform<S>>,
+}
+
+impl<S: Scalar> Poses<S> {
+    pub fn new(model: &Model<S>) -> Self {
+        Poses {
+            x_up: vec![Transform::identity(); model.n() + 1],
+            x_world: vec![Transform::identity(); model.n() + 1],
+        }
+    }
+}
+
+/// Fills `poses` for joint positions `q` (tree order).
+#[cfg_attr(
+    not(feature = "portable"),
+    multiversion::multiversion(targets("x86_64+avx2+fma"))
+)]
+pub fn forward_kinematics<S: Scalar>(model: &Model<S>, poses: &mut Poses<S>, q: &[S]) {
+    for i in 1..=model.n() {
+        poses.x_up[i] = model.joint_transform(i, q[i - 1]);
+        poses.x_world[i] = poses.x_world[model.father[i]].compose(&poses.x_up[i]);
+    }
+}

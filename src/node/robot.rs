@@ -1,0 +1,108 @@
+//! From settings to a ready [`Processor`]: loading the robot, checking it once, naming the
+//! sensitivity topics. Shared by the node and the offline bag tool, so both compute and name the
+//! same things.
+
+use std::fmt;
+
+use super::names::token;
+use super::processor::Processor;
+use super::settings::Settings;
+use crate::model::{Description, Model, ModelError, ParamId, ParameterError};
+use crate::pipeline::{Pipeline, SetupError};
+use crate::sensitivity::UnusableParameter;
+
+pub(crate) const TORQUE: &str = "torque_sensitivity";
+pub(crate) const TRAJECTORY: &str = "trajectory_sensitivity";
+
+/// The topic of a sensitivity parameter: `~/<prefix>/<owner>/<kind>` (prefix [`TORQUE`] or
+/// [`TRAJECTORY`]), the owner's name mapped by [`token`].
+pub(crate) fn sensitivity_topic(prefix: &str, d: &Description, p: &ParamId) -> String {
+    let name = p.name(d);
+    let (owner, kind) = name
+        .rsplit_once('/')
+        .expect("parameter names are owner/kind");
+    format!("~/{prefix}/{}/{kind}", token(owner))
+}
+
+/// Why the settings give no usable robot.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum RobotError {
+    Setup(SetupError),
+    /// Two parameters whose topics would be the same.
+    TopicClash(String),
+}
+
+impl fmt::Display for RobotError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RobotError::Setup(e) => write!(f, "{e}"),
+            RobotError::TopicClash(t) => {
+                write!(f, "two sensitivity parameters map to the topic {t}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for RobotError {}
+
+impl From<SetupError> for RobotError {
+    fn from(e: SetupError) -> Self {
+        RobotError::Setup(e)
+    }
+}
+impl From<ModelError> for RobotError {
+    fn from(e: ModelError) -> Self {
+        RobotError::Setup(e.into())
+    }
+}
+impl From<ParameterError> for RobotError {
+    fn from(e: ParameterError) -> Self {
+        RobotError::Setup(e.into())
+    }
+}
+impl From<UnusableParameter> for RobotError {
+    fn from(e: UnusableParameter) -> Self {
+        RobotError::Setup(e.into())
+    }
+}
+
+/// The robot description the settings name: `robot_description` text, else `urdf_path`, else
+/// none (the node then waits for the `robot_description` topic).
+pub(crate) fn description(settings: &Settings) -> Result<Option<Description>, ModelError> {
+    if !settings.robot_description.is_empty() {
+        return Description::from_str(&settings.robot_description, "robot_description (parameter)")
+            .map(Some);
+    }
+    if !settings.urdf_path.is_empty() {
+        return Description::from_file(std::path::Path::new(&settings.urdf_path)).map(Some);
+    }
+    Ok(None)
+}
+
+/// The sensitivity parameters of the settings, for `d`.
+pub(crate) fn sensitivity_ids(
+    d: &Description,
+    settings: &Settings,
+) -> Result<Vec<ParamId>, ParameterError> {
+    match &settings.sensitivity_parameters {
+        None => Ok(ParamId::masses(d)),
+        Some(names) => ParamId::parse_list(d, names),
+    }
+}
+
+/// The processor for `d` under `settings`: the model built and its loops checked, once.
+pub(crate) fn processor(d: &Description, settings: &Settings) -> Result<Processor, RobotError> {
+    let ids = sensitivity_ids(d, settings)?;
+    let mut topics: Vec<String> = ids
+        .iter()
+        .map(|p| sensitivity_topic(TORQUE, d, p))
+        .collect();
+    topics.sort();
+    if let Some(w) = topics.windows(2).find(|w| w[0] == w[1]) {
+        return Err(RobotError::TopicClash(w[0].clone()));
+    }
+    let pipeline = Pipeline::new(Model::with_gravity(d, settings.gravity)?, &ids)?;
+    let mut p = Processor::new(pipeline, settings.acceleration_source);
+    p.set_trajectory_sensitivity(settings.trajectory_sensitivity)?;
+    Ok(p)
+}

@@ -1,0 +1,265 @@
+//! The ROS 2 node over ros2-client: [`main`] sets it up, then hands every event — a joint
+//! state, a robot description, an accepted parameter, the diagnostics timer, a signal — to one
+//! handler of [`node::Node`]. The only files of loopdyn that speak DDS.
+
+mod log;
+mod node;
+mod outputs;
+mod parameters;
+mod qos;
+
+use std::process::ExitCode;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use futures::{FutureExt, StreamExt, future};
+use ros2_client::dds::Subscription;
+use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions};
+
+use self::log::Logger;
+use self::node::Node;
+use self::outputs::{Outputs, publisher};
+use self::parameters::{Shared, accept, to_ros, validate};
+pub use self::qos::{context_from_env, qos};
+use crate::model::ParamId;
+use crate::node::args::{DiscoveryRange, LogLevel, RosArgs, RosEnv};
+use crate::node::messages::{DiagnosticArray, JointState};
+use crate::node::names::Names;
+use crate::node::robot::{description, processor};
+use crate::node::settings::{ParameterValue, Settings, read_params_file};
+use crate::node::stats::Stats;
+
+/// Runs the node with the command line `argv` (`argv[0]` is the program), until SIGINT or
+/// SIGTERM.
+pub fn main(argv: Vec<String>) -> ExitCode {
+    match run(argv) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("[FATAL] [loopdyn]: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(argv: Vec<String>) -> Result<(), String> {
+    let args = RosArgs::parse(argv.get(1..).unwrap_or(&[]))?;
+    let env = RosEnv::from_vars(|k| std::env::var(k).ok())?;
+    let names = Names::new(
+        args.node_name.as_deref().unwrap_or("loopdyn"),
+        args.namespace.as_deref().unwrap_or("/"),
+        args.remaps.clone(),
+    )?;
+    let mut log = Logger::new(
+        args.log_level.unwrap_or(LogLevel::Info),
+        args.stdout,
+        &names.node,
+    );
+
+    // Parameters: defaults, then parameter files, then -p (rcl's precedence).
+    let mut settings = Settings::default();
+    let mut overrides = Vec::new();
+    for f in &args.params_files {
+        overrides.extend(read_params_file(f, &names.fully_qualified())?);
+    }
+    overrides.extend(args.params.iter().cloned());
+    let mut use_sim_time = false;
+    for (name, v) in &overrides {
+        settings.apply(name, v)?;
+        if name == "use_sim_time" {
+            use_sim_time = matches!(v, ParameterValue::Boolean(true));
+        }
+    }
+    let d = description(&settings).map_err(|e| e.to_string())?;
+    let robot = match &d {
+        Some(d) => Some(processor(d, &settings).map_err(|e| e.to_string())?),
+        None => None,
+    };
+    let default_params: Vec<String> = d
+        .as_ref()
+        .map(|d| ParamId::masses(d).iter().map(|p| p.name(d)).collect())
+        .unwrap_or_default();
+
+    if !env.static_peers.is_empty() {
+        let msg = format!(
+            "ROS_STATIC_PEERS={} is set, but RustDDS cannot add static peers: ignored",
+            env.static_peers.join(";")
+        );
+        log.log(None, LogLevel::Warn, &msg);
+    }
+    if env.range == DiscoveryRange::Off {
+        log.log(
+            None,
+            LogLevel::Warn,
+            "ROS_AUTOMATIC_DISCOVERY_RANGE=OFF: RustDDS cannot turn discovery off; discovering on loopback only",
+        );
+    }
+    let context =
+        Context::from_domain_participant(qos::participant(&env)?).map_err(|e| format!("{e:?}"))?;
+
+    let shared = Arc::new(Mutex::new(Shared {
+        started: false,
+        settings: settings.clone(),
+        description: d.clone(),
+        prepared: Vec::new(),
+    }));
+    let (param_tx, param_rx) = smol::channel::unbounded::<(String, ParameterValue)>();
+    let mut options = NodeOptions::new().enable_rosout(args.rosout);
+    for (n, v) in settings.declared(&default_params) {
+        options = options.declare_parameter(n, to_ros(v));
+    }
+    let (shared_v, shared_a) = (Arc::clone(&shared), Arc::clone(&shared));
+    options = options
+        .parameter_validator(Box::new(move |name, value| {
+            validate(&shared_v, name, value)
+        }))
+        .parameter_set_action(Box::new(move |name, value| {
+            accept(&shared_a, &param_tx, name, value)
+        }));
+    let node_name =
+        NodeName::new(&names.namespace, &names.node).map_err(|e| format!("node name: {e:?}"))?;
+    let mut ros = context
+        .new_node(node_name, options)
+        .map_err(|e| format!("cannot create the node: {e:?}"))?;
+    if use_sim_time {
+        ros.set_parameter("use_sim_time", ros2_client::ParameterValue::Boolean(true))?;
+    }
+    if let Ok(mut s) = shared.lock() {
+        s.started = true;
+    }
+
+    let executor = smol::LocalExecutor::new();
+    executor
+        .spawn(ros.spinner().map_err(|e| format!("{e:?}"))?.spin())
+        .detach();
+
+    let outputs = Outputs::new(
+        &mut ros,
+        &names,
+        qos(true, settings.joint_states_depth.max(10), false),
+    )?;
+    let (_, diagnostics) = publisher::<DiagnosticArray>(
+        &mut ros,
+        &names,
+        "/diagnostics",
+        ("diagnostic_msgs", "DiagnosticArray"),
+        &qos(true, 10, false),
+    )?;
+    let js_qos = qos(
+        settings.joint_states_reliability == crate::node::settings::Reliability::Reliable,
+        settings.joint_states_depth,
+        false,
+    );
+    let js_name = names.resolve("joint_states")?;
+    let js_topic = ros
+        .create_topic(
+            &Name::parse(&js_name).map_err(|e| format!("{js_name}: {e:?}"))?,
+            MessageTypeName::new("sensor_msgs", "JointState"),
+            &js_qos,
+        )
+        .map_err(|e| format!("{e:?}"))?;
+    let joint_states: Subscription<JointState> = ros
+        .create_subscription(&js_topic, None)
+        .map_err(|e| format!("{e:?}"))?;
+
+    let mut node = Node {
+        ros,
+        names,
+        log,
+        settings,
+        robot: None,
+        stats: Stats::default(),
+        outputs,
+        diagnostics,
+        robot_description: None,
+        robot_description_topic: String::new(),
+        shared,
+        use_sim_time,
+    };
+    node.robot_description_topic = node.names.resolve("robot_description")?;
+    let fqn = node.names.fully_qualified();
+    match robot {
+        Some(p) => {
+            let msg = format!(
+                "robot '{}' loaded from {}: {} actuated joints; subscribed to {js_name}; publishing {fqn}/torques",
+                p.pipeline.description().name(),
+                p.pipeline.description().source(),
+                p.torques().name.len(),
+            );
+            node.install(Some(p));
+            node.log.log(Some(&node.ros), LogLevel::Info, &msg);
+        }
+        None => {
+            node.subscribe_robot_description()?;
+            let msg = format!(
+                "no urdf_path or robot_description: waiting for the robot on {}",
+                node.robot_description_topic
+            );
+            node.log.log(Some(&node.ros), LogLevel::Info, &msg);
+        }
+    }
+
+    let (sig_tx, sig_rx) = smol::channel::bounded::<i32>(4);
+    let mut signals = signal_hook::iterator::Signals::new([
+        signal_hook::consts::SIGINT,
+        signal_hook::consts::SIGTERM,
+    ])
+    .map_err(|e| format!("signals: {e}"))?;
+    let sig_handle = signals.handle();
+    std::thread::spawn(move || {
+        for s in signals.forever() {
+            let _ = sig_tx.try_send(s);
+        }
+    });
+    let mut timer = smol::Timer::interval(Duration::from_secs(1));
+
+    smol::block_on(executor.run(async {
+        loop {
+            let robot_description = match &node.robot_description {
+                Some(s) => future::Either::Left(s.async_take()),
+                None => future::Either::Right(future::pending()),
+            };
+            futures::select! {
+                m = joint_states.async_take().fuse() => {
+                    if let Ok((msg, _)) = m {
+                        node.on_joint_state(&msg);
+                    }
+                }
+                m = robot_description.fuse() => {
+                    if let Ok((msg, _)) = m {
+                        node.on_robot_description(&msg);
+                    }
+                }
+                change = param_rx.recv().fuse() => {
+                    if let Ok((name, value)) = change {
+                        node.on_parameter(&name, value);
+                    }
+                }
+                _ = timer.next().fuse() => node.on_timer(),
+                s = sig_rx.recv().fuse() => {
+                    let msg = format!("signal {}: leaving the graph", s.unwrap_or(0));
+                    node.log.log(Some(&node.ros), LogLevel::Info, &msg);
+                    break;
+                }
+            }
+        }
+    }));
+    sig_handle.close();
+    node.ros.stop_spinner();
+    // Drop order matters for a clean goodbye to the other participants: endpoints, the
+    // node, its executor, then the context (RustDDS sends its leave messages then).
+    drop(joint_states);
+    let Node {
+        ros,
+        outputs,
+        diagnostics,
+        robot_description,
+        ..
+    } = node;
+    drop(outputs);
+    drop(diagnostics);
+    drop(robot_description);
+    drop(ros);
+    drop(executor);
+    drop(context);
+    Ok(())
+}

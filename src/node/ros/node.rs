@@ -1,0 +1,196 @@
+//! The running node: its state, and one handler per event.
+
+use ros2_client::dds::{Publisher, Subscription};
+use ros2_client::{MessageTypeName, Name, Node as RosNode};
+
+use super::log::Logger;
+use super::outputs::Outputs;
+use super::parameters::SharedRef;
+use super::qos::qos;
+use crate::model::Description;
+use crate::node::args::LogLevel;
+use crate::node::messages::{DiagnosticArray, JointState, StringMsg, Time};
+use crate::node::names::Names;
+use crate::node::processor::{Outcome, PASSIVE_TOLERANCE, Processor, Reject};
+use crate::node::robot::processor;
+use crate::node::settings::{ParameterValue, Settings};
+use crate::node::stats::Stats;
+
+pub(super) struct Node {
+    pub ros: RosNode,
+    pub names: Names,
+    pub log: Logger,
+    /// The settings the running robot and outputs follow.
+    pub settings: Settings,
+    pub robot: Option<Processor>,
+    pub stats: Stats,
+    pub outputs: Outputs,
+    pub diagnostics: Publisher<DiagnosticArray>,
+    /// The `robot_description` topic, subscribed while no robot is configured by parameters.
+    pub robot_description: Option<Subscription<StringMsg>>,
+    pub robot_description_topic: String,
+    pub shared: SharedRef,
+    pub use_sim_time: bool,
+}
+
+impl Node {
+    pub fn on_joint_state(&mut self, msg: &JointState) {
+        let Some(proc) = self.robot.as_mut() else {
+            self.stats.received += 1;
+            self.stats.rejected_no_model += 1;
+            self.log.warn_throttled(
+                Some(&self.ros),
+                "no_model",
+                "joint state ignored: no robot model loaded yet",
+            );
+            return;
+        };
+        match self.stats.process(proc, msg) {
+            Ok(Outcome::Primed) => {}
+            Ok(Outcome::Published) => {
+                self.outputs
+                    .publish(&self.ros, proc, self.settings.publish_tree_joint_states);
+                if let Some(why) = proc.trajectory.as_ref().and_then(|t| t.suspended.as_ref()) {
+                    self.log.warn_throttled(
+                        Some(&self.ros),
+                        "trajectory",
+                        &format!(
+                            "trajectory sensitivity suspended, nothing published for it: {why}"
+                        ),
+                    );
+                }
+                if proc.passive_deviation > PASSIVE_TOLERANCE {
+                    self.log.warn_throttled(
+                        Some(&self.ros),
+                        "passive",
+                        &format!(
+                            "given passive joint positions are {:.3e} from the loop solution (tolerance {PASSIVE_TOLERANCE:e})",
+                            proc.passive_deviation
+                        ),
+                    );
+                }
+            }
+            Err(r) => {
+                let why = match (&proc.last_error, r) {
+                    (Some(e), Reject::LoopNotClosed) => format!(": {e}"),
+                    _ => String::new(),
+                };
+                self.log.warn_throttled(
+                    Some(&self.ros),
+                    r.key(),
+                    &format!(
+                        "rejected a joint state (stamp {:.6}): {}{why} ({} so far)",
+                        msg.header.stamp.seconds(),
+                        r.key(),
+                        self.stats.rejected[r.index()]
+                    ),
+                );
+            }
+        }
+    }
+
+    pub fn on_robot_description(&mut self, msg: &StringMsg) {
+        let topic = &self.robot_description_topic;
+        let built = Description::from_str(&msg.data, &format!("{topic} (topic)"))
+            .map_err(|e| e.to_string())
+            .and_then(|d| processor(&d, &self.settings).map_err(|e| e.to_string()));
+        match built {
+            Ok(p) => {
+                let name = p.pipeline.description().name().to_string();
+                if let Ok(mut s) = self.shared.lock() {
+                    s.description = Some(p.pipeline.description().clone());
+                }
+                self.install(Some(p));
+                let msg = format!(
+                    "robot '{name}' loaded from {}",
+                    self.robot_description_topic
+                );
+                self.log.log(Some(&self.ros), LogLevel::Info, &msg);
+            }
+            Err(e) => {
+                let msg = format!("cannot use the robot from {topic}: {e}");
+                self.log.log(Some(&self.ros), LogLevel::Error, &msg);
+            }
+        }
+    }
+
+    /// A parameter value the parameter services accepted (the validator checked it, and built
+    /// the robot if it needs a new one).
+    pub fn on_parameter(&mut self, name: &str, value: ParameterValue) {
+        if let Err(e) = self.settings.apply(name, &value) {
+            self.log.log(Some(&self.ros), LogLevel::Error, &e);
+            return;
+        }
+        let prepared = self.shared.lock().ok().and_then(|mut s| {
+            let k = s
+                .prepared
+                .iter()
+                .position(|p| p.name == name && p.value == value)?;
+            Some(s.prepared.remove(k))
+        });
+        if let Some(p) = prepared {
+            if p.robot.is_none() && self.robot_description.is_none() {
+                if let Err(e) = self.subscribe_robot_description() {
+                    self.log.log(Some(&self.ros), LogLevel::Error, &e);
+                }
+            }
+            self.install(p.robot);
+        } else if name == "acceleration_source" {
+            if let Some(p) = self.robot.as_mut() {
+                p.set_acceleration_source(self.settings.acceleration_source);
+            }
+        }
+        let msg = format!("parameter {name} = {value:?}");
+        self.log.log(Some(&self.ros), LogLevel::Info, &msg);
+    }
+
+    /// Publishes `/diagnostics`.
+    pub fn on_timer(&mut self) {
+        let stamp = if self.use_sim_time {
+            Time::from_nanos(self.ros.time_now().to_nanos())
+        } else {
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap_or_default();
+            Time::from_nanos(now.as_nanos() as i64)
+        };
+        let robot = self.robot.as_ref().map_or(String::new(), |p| {
+            p.pipeline.description().name().to_string()
+        });
+        let report = self.stats.report(
+            stamp,
+            &self.names.fully_qualified(),
+            &robot,
+            self.robot.as_ref(),
+        );
+        let _ = self.diagnostics.publish(report);
+    }
+
+    /// Runs `robot` from the next sample on, with its sensitivity publishers.
+    pub fn install(&mut self, robot: Option<Processor>) {
+        if let Some(p) = &robot {
+            if let Err(e) = self.outputs.update(&mut self.ros, &self.names, p) {
+                self.log.log(Some(&self.ros), LogLevel::Error, &e);
+            }
+        }
+        self.robot = robot;
+    }
+
+    pub fn subscribe_robot_description(&mut self) -> Result<(), String> {
+        let name = &self.robot_description_topic;
+        let t = self
+            .ros
+            .create_topic(
+                &Name::parse(name).map_err(|e| format!("{name}: {e:?}"))?,
+                MessageTypeName::new("std_msgs", "String"),
+                &qos(true, 1, true),
+            )
+            .map_err(|e| format!("{name}: {e:?}"))?;
+        let sub = self
+            .ros
+            .create_subscription(&t, None)
+            .map_err(|e| format!("{name}: {e:?}"))?;
+        self.robot_description = Some(sub);
+        Ok(())
+    }
+}
