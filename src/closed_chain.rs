@@ -14,7 +14,7 @@ use crate::model::Model;
 use crate::scalar::Scalar;
 
 /// D_c is treated as singular below this ratio of its smallest to largest eigenvalue.
-pub const SINGULAR_RATIO: f64 = 1e-10;
+pub(crate) const SINGULAR_RATIO: f64 = 1e-10;
 
 /// A model with its assembly and everything one sample writes: the closure's results, the
 /// tree's workspace, τ of the virtual open tree and τ_c.

@@ -7,7 +7,7 @@ use crate::spatial::Transform;
 
 /// Every link's pose, for one configuration (per-link vectors, entry 0 the base).
 #[derive(Clone, Debug)]
-pub struct Poses<S: Scalar = f64> {
+pub(crate) struct Poses<S: Scalar = f64> {
     /// Pose of link `i` in its father's frame.
     pub(crate) x_up: Vec<Transform<S>>,
     /// Pose of link `i` in the base frame.
@@ -15,7 +15,7 @@ pub struct Poses<S: Scalar = f64> {
 }
 
 impl<S: Scalar> Poses<S> {
-    pub fn new(model: &Model<S>) -> Self {
+    pub(crate) fn new(model: &Model<S>) -> Self {
         Poses {
             x_up: vec![Transform::identity(); model.n() + 1],
             x_world: vec![Transform::identity(); model.n() + 1],
@@ -28,7 +28,7 @@ impl<S: Scalar> Poses<S> {
     not(feature = "portable"),
     multiversion::multiversion(targets("x86_64+avx2+fma"))
 )]
-pub fn forward_kinematics<S: Scalar>(model: &Model<S>, poses: &mut Poses<S>, q: &[S]) {
+pub(crate) fn forward_kinematics<S: Scalar>(model: &Model<S>, poses: &mut Poses<S>, q: &[S]) {
     for i in 1..=model.n() {
         poses.x_up[i] = model.joint_transform(i, q[i - 1]);
         poses.x_world[i] = poses.x_world[model.father[i]].compose(&poses.x_up[i]);

@@ -14,10 +14,11 @@
 //!    ([`scalar::Dual`]) for geometric ones. **Trajectory sensitivity** σ = ∂q_a/∂p (eq. 13)
 //!    integrates D_c σ̈ + (∂τ_c/∂q̇_a) σ̇ + (∂τ_c/∂q_a) σ = −η along a motion.
 //!
-//! The layers import one way: [`model`] (constant) → [`kinematics`] → [`closure`] and
+//! The layers import one way: [`model`] (constant) → `kinematics` → [`closure`] and
 //! [`dynamics`] (the open tree; neither knows the other) → [`closed_chain`] → [`sensitivity`] →
-//! [`pipeline`] → `io`, `cli`, [`node`]. The math knows nothing of ROS: without the default
-//! features (`cli`, `ros`) the crate builds with neither.
+//! [`pipeline`] → [`simulation`] → `node` → `io` → `cli` (`tests/layers.rs` checks it). The
+//! math knows nothing of ROS: without its default features (`cli`, `ros`) the crate is the
+//! dynamics alone.
 //!
 //! ```
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -36,7 +37,7 @@ pub mod closed_chain;
 pub mod closure;
 pub mod dynamics;
 mod interpolation;
-pub mod kinematics;
+mod kinematics;
 mod linalg;
 pub mod model;
 pub mod ode;

@@ -22,7 +22,7 @@ impl Default for Tolerances {
 }
 
 #[derive(Clone, Debug, PartialEq)]
-pub enum OdeError<E> {
+pub(crate) enum OdeError<E> {
     /// The right-hand side failed (e.g. a singular mass matrix) at time `t`.
     Rhs {
         t: f64,
@@ -89,7 +89,7 @@ const E: [f64; 7] = [
 ];
 
 /// The right-hand side y' = f(t, y), written into its third argument.
-pub type Rhs<'a, E> = dyn FnMut(f64, &[f64], &mut [f64]) -> Result<(), E> + 'a;
+pub(crate) type Rhs<'a, E> = dyn FnMut(f64, &[f64], &mut [f64]) -> Result<(), E> + 'a;
 
 /// Dormand–Prince 5(4) with its stage buffers, sized once for a state of `n` values.
 ///
@@ -98,7 +98,7 @@ pub type Rhs<'a, E> = dyn FnMut(f64, &[f64], &mut [f64]) -> Result<(), E> + 'a;
 /// must then be the same function at that point (as when one trajectory is integrated window
 /// by window); otherwise call [`Dopri5::forget`] first.
 #[derive(Clone, Debug, Default)]
-pub struct Dopri5 {
+pub(crate) struct Dopri5 {
     k: Vec<Vec<f64>>,
     tmp: Vec<f64>,
     /// Where the last call ended, and whether `k[0]` holds f there.
@@ -107,7 +107,7 @@ pub struct Dopri5 {
 }
 
 impl Dopri5 {
-    pub fn new(n: usize) -> Self {
+    pub(crate) fn new(n: usize) -> Self {
         Dopri5 {
             k: vec![vec![0.0; n]; 7],
             tmp: vec![0.0; n],
@@ -117,13 +117,13 @@ impl Dopri5 {
     }
 
     /// The right-hand side changed: evaluate it afresh at the next start.
-    pub fn forget(&mut self) {
+    pub(crate) fn forget(&mut self) {
         self.end = None;
     }
 
     /// Integrates y' = f(t, y) from `t0` to `t1` in place, starting with step `h` (updated to
     /// the last accepted step, to continue with).
-    pub fn integrate<Err>(
+    pub(crate) fn integrate<Err>(
         &mut self,
         f: &mut Rhs<'_, Err>,
         t0: f64,

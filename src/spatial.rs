@@ -290,13 +290,13 @@ impl<S: Scalar> Inertia<S> {
 
     /// This inertia (given in a child frame) expressed in the parent frame of `x`.
     #[inline(always)]
-    pub fn to_parent(&self, x: &Transform<S>) -> Inertia<S> {
+    pub fn to_parent(self, x: &Transform<S>) -> Inertia<S> {
         self.rotated(&x.rot).translated(&x.pos)
     }
 
     /// `[m, hx, hy, hz, ixx, ixy, ixz, iyy, iyz, izz]`, the body's block of the regressor.
     #[inline]
-    pub fn to_params(&self) -> [S; N_INERTIAL] {
+    pub fn to_params(self) -> [S; N_INERTIAL] {
         let i = &self.i;
         [
             self.m,

@@ -115,6 +115,17 @@ fn a_cycle() {
 }
 
 #[test]
+fn a_cycle_beside_the_tree() {
+    let t = MINI.replace(
+        "</robot>",
+        r#"<link name="c"/><link name="d"/>
+  <joint name="k" type="fixed"><parent link="c"/><child link="d"/></joint>
+  <joint name="l" type="fixed"><parent link="d"/><child link="c"/></joint></robot>"#,
+    );
+    expect(&t, &["bad.urdf:7", "links c, d form a cycle", "root 'a'"]);
+}
+
+#[test]
 fn two_roots() {
     let t = MINI.replace("</robot>", r#"<link name="c"/></robot>"#);
     expect(&t, &["2 root links", "a", "c"]);

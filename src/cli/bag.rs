@@ -66,7 +66,10 @@ pub(super) fn bag(
     let mut next_report = messages[0].0;
     for (k, (log_time, msg)) in messages.iter().enumerate() {
         bar.inc(1);
-        if let Ok(Outcome::Published) = stats.process(&mut proc, msg) {
+        let started = std::time::Instant::now();
+        let result = proc.process(msg);
+        stats.count(&result, &proc, started.elapsed());
+        if let Ok(Outcome::Published) = result {
             out.write(&torques, JOINT_STATE, *log_time, &proc.torques)?;
             if settings.publish_tree_joint_states {
                 out.write(&tree, JOINT_STATE, *log_time, &proc.tree)?;

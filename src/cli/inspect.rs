@@ -41,7 +41,7 @@ pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
             json!({
                 "name": j.name,
                 "type": j.kind,
-                "role": number.map_or("fixed", |i| role(&m, i)),
+                "role": number.map_or("fixed", |i| role(m, i)),
                 "number": number,
                 "parent": d.links[j.parent].name,
                 "child": d.links[j.child].name,
@@ -64,12 +64,13 @@ pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
     let couplings: Vec<_> = m
         .couplings()
         .into_iter()
-        .map(|(joint, offset, terms)| {
-            let terms: Vec<_> = terms
+        .map(|c| {
+            let terms: Vec<_> = c
+                .terms
                 .into_iter()
                 .map(|(j, k)| json!({"joint": name(j), "coefficient": k}))
                 .collect();
-            json!({"joint": name(joint), "offset": offset, "terms": terms})
+            json!({"joint": name(c.joint), "offset": c.offset, "terms": terms})
         })
         .collect();
     let mut o = String::new();

@@ -26,7 +26,7 @@ pub(super) fn solve(
     let mut sigma = if trajectory {
         Some(
             p.streaming_trajectory(None)
-                .map_err(crate::SetupError::from)?,
+                .map_err(crate::pipeline::SetupError::from)?,
         )
     } else {
         None

@@ -33,7 +33,7 @@ pub(super) fn terms(
             return Err(Error::Argument(format!("{name} has a non-finite value")));
         }
     }
-    let mut ws = Workspace::new(&m);
+    let mut ws = Workspace::new(m);
     let mut tau = vec![0.0; n];
     rnea(m, &mut ws, q, dq, ddq, &m.gravity, &mut tau);
     let mut dm = DMatrix::zeros(n, n);

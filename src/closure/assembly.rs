@@ -13,7 +13,7 @@ use crate::model::Model;
 
 /// What the check at load finds (constant afterwards).
 #[derive(Clone, Debug)]
-pub struct Assembly {
+pub(crate) struct Assembly {
     /// The loops closed at the reference configuration: where every stream's first sample
     /// starts, so that every stream follows the assembly branch the URDF describes.
     pub(crate) reference_q: Vec<f64>,
@@ -95,7 +95,7 @@ impl std::error::Error for AssemblyError {}
 impl Assembly {
     /// Closes the loops at the model's reference configuration and checks the joints' roles
     /// there; finds whether the closure is affine.
-    pub fn check(model: &Model) -> Result<Assembly, AssemblyError> {
+    pub(crate) fn check(model: &Model) -> Result<Assembly, AssemblyError> {
         let unchecked = Assembly {
             reference_q: model.reference_q.clone(),
             affine: None,
@@ -167,7 +167,7 @@ impl Assembly {
 
     /// Whether the loops' solution is affine in the actuated joints (W constant; samples skip
     /// Newton's method).
-    pub fn is_affine(&self) -> bool {
+    pub(crate) fn is_affine(&self) -> bool {
         self.affine.is_some()
     }
 

@@ -6,7 +6,7 @@
 //! every tree joint's q, q̇, q̈ and W = ∂q/∂q_a (eq. 6), and projects tree torques onto the
 //! actuated joints, τ_c = Wᵀ τ (eq. 7).
 //!
-//! By lifetime: [`Assembly`] is checked once, when a closed chain is set up; `solve.rs` runs
+//! By lifetime: `assembly.rs` is checked once, when a closed chain is set up; `solve.rs` runs
 //! per sample; `workspace.rs` holds its results; `constraint.rs` is one loop joint's residual.
 
 mod assembly;
@@ -14,10 +14,10 @@ mod constraint;
 mod solve;
 mod workspace;
 
-pub use assembly::{Assembly, AssemblyError, AssemblyErrorKind};
-pub use solve::Guess;
-pub(crate) use solve::solve;
-pub use workspace::ClosureWorkspace;
+pub(crate) use assembly::Assembly;
+pub use assembly::{AssemblyError, AssemblyErrorKind};
+pub(crate) use solve::{Guess, solve};
+pub(crate) use workspace::ClosureWorkspace;
 
 use std::fmt;
 

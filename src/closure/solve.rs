@@ -22,12 +22,10 @@ const CONTINUATION_STEP: f64 = 0.2;
 
 /// Where Newton starts.
 #[derive(Clone, Copy, Debug)]
-pub enum Guess<'a> {
+pub(crate) enum Guess<'a> {
     /// From the previous sample of this workspace, extrapolated along W (a stream), or, for the
     /// first sample, by continuation from the configuration found closed at load.
     Stream,
-    /// From these passive positions (a full joint vector; only passive entries are read).
-    Passive(&'a [f64]),
     /// From a solution already found: for `S = Dual`, Newton's steps then carry the tangent.
     Exact(&'a [f64]),
     /// At a solution already found whose positions carry no tangent (only velocities or
@@ -85,22 +83,11 @@ pub(crate) fn solve<S: Scalar>(
         return Ok(());
     } else {
         match guess {
-            Guess::Exact(q0) | Guess::Passive(q0) => {
+            Guess::Exact(q0) => {
                 start_at(&model.actuated, q0, qa, &mut cws.q);
                 // From a converged value, one Newton step makes the tangent exact:
                 // x' = −J⁺ ∂r/∂p up to the (rounding-level) residual.
-                let polish = if matches!(guess, Guess::Exact(_)) {
-                    1
-                } else {
-                    0
-                };
-                let r = newton(model, cws, poses, polish);
-                match r {
-                    Err(_) if matches!(guess, Guess::Passive(_)) => {
-                        continuation(model, cws, poses, &assembly.reference_q, None, qa)?;
-                    }
-                    r => r?,
-                }
+                newton(model, cws, poses, 1)?;
             }
             Guess::Solved(q0) => {
                 start_at(&model.actuated, q0, qa, &mut cws.q);

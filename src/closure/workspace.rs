@@ -9,7 +9,7 @@ use crate::spatial::Motion;
 
 /// Results and scratch of [`super::solve`]; holds the previous sample of a stream.
 #[derive(Clone, Debug)]
-pub struct ClosureWorkspace<S: Scalar = f64> {
+pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     /// Every tree joint's position, velocity and acceleration.
     pub(crate) q: Vec<S>,
     pub(crate) qd: Vec<S>,
@@ -51,7 +51,7 @@ pub struct ClosureWorkspace<S: Scalar = f64> {
 }
 
 impl<S: Scalar> ClosureWorkspace<S> {
-    pub fn new(model: &Model<S>) -> Self {
+    pub(crate) fn new(model: &Model<S>) -> Self {
         let (n, na, np) = (model.n(), model.actuated.len(), model.passive.len());
         let rows: usize = model.loop_joints.iter().map(|l| l.rows()).sum();
         ClosureWorkspace {
@@ -86,7 +86,7 @@ impl<S: Scalar> ClosureWorkspace<S> {
     }
 
     /// Forgets the stream: the next [`super::Guess::Stream`] starts again from the reference.
-    pub fn reset(&mut self) {
+    pub(crate) fn reset(&mut self) {
         self.has_prev = false;
     }
 

@@ -27,6 +27,16 @@ pub use urdf::{Description, JointType};
 
 pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 
+/// An explicit relation q_joint = offset + Σ coefficient · q_term, on tree numbers, with every
+/// term an independent (actuated or passive) joint.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Coupling {
+    pub joint: usize,
+    pub offset: f64,
+    /// `(term joint, coefficient)`.
+    pub terms: Vec<(usize, f64)>,
+}
+
 /// What a tree joint is in the closed chain.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -302,20 +312,21 @@ impl<S: Scalar> Model<S> {
         self.kind[i]
     }
 
-    /// The explicit relations, flattened: `(joint, offset, [(independent joint, coefficient)])`
-    /// with q_joint = offset + Σ coefficient · q_independent (tree numbers).
-    pub fn couplings(&self) -> Vec<(usize, f64, Vec<(usize, f64)>)> {
+    /// The explicit relations, flattened onto the independent joints: q_joint = offset + Σ
+    /// coefficient · q_term.
+    pub fn couplings(&self) -> Vec<Coupling> {
         self.coupled
             .iter()
-            .map(|c| {
-                let terms = c
+            .map(|c| Coupling {
+                joint: c.joint,
+                offset: c.offset,
+                terms: c
                     .coef
                     .iter()
                     .zip(&self.independent)
                     .filter(|(k, _)| **k != 0.0)
                     .map(|(k, &j)| (j, *k))
-                    .collect();
-                (c.joint, c.offset, terms)
+                    .collect(),
             })
             .collect()
     }

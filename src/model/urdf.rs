@@ -302,6 +302,30 @@ impl Description {
                 },
             ));
         }
+        // One root does not make a tree: links on a cycle of their own are reached from no root.
+        let root = (0..links.len())
+            .find(|i| !parent_of.contains_key(i))
+            .expect("one root");
+        let mut reached = vec![false; links.len()];
+        let mut stack = vec![root];
+        while let Some(l) = stack.pop() {
+            reached[l] = true;
+            stack.extend(joints.iter().filter(|j| j.parent == l).map(|j| j.child));
+        }
+        if let Some(l) = reached.iter().position(|r| !r) {
+            let cycle: Vec<&str> = (0..links.len())
+                .filter(|&k| !reached[k])
+                .map(|k| links[k].name.as_str())
+                .collect();
+            return Err(err(
+                joints[parent_of[&l]].line,
+                format!(
+                    "links {} form a cycle apart from the root '{}' (close a loop with <loop:loop_joint>, not a second parent)",
+                    cycle.join(", "),
+                    links[root].name
+                ),
+            ));
+        }
         let annotation = annotation::parse(&doc, source)?;
         Ok(Description {
             name: robot.name.clone(),

@@ -3,7 +3,8 @@
 
 use std::path::PathBuf;
 
-use super::settings::ParameterValue;
+use super::names::Remap;
+use super::settings::{ParameterValue, yaml_value};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub(crate) enum LogLevel {
@@ -29,14 +30,6 @@ impl LogLevel {
     }
 }
 
-/// A remapping rule `from:=to`, optionally only for the node named `node` (`node:from:=to`).
-#[derive(Clone, Debug, PartialEq)]
-pub(crate) struct Remap {
-    pub(crate) node: Option<String>,
-    pub(crate) from: String,
-    pub(crate) to: String,
-}
-
 #[derive(Clone, Debug, PartialEq, Default)]
 pub(crate) struct RosArgs {
     pub(crate) node_name: Option<String>,
@@ -50,68 +43,6 @@ pub(crate) struct RosArgs {
     pub(crate) stdout: bool,
     /// Arguments outside `--ros-args`.
     pub(crate) user: Vec<String>,
-}
-
-/// A parameter value in the YAML syntax of `-p name:=value` and parameter files.
-pub(crate) fn yaml_value(v: &yaml_serde::Value) -> Result<ParameterValue, String> {
-    use yaml_serde::Value as Y;
-    Ok(match v {
-        Y::Bool(b) => ParameterValue::Boolean(*b),
-        Y::Number(n) if n.is_i64() => ParameterValue::Integer(n.as_i64().expect("checked")),
-        Y::Number(n) => ParameterValue::Double(n.as_f64().ok_or("number out of range")?),
-        Y::String(s) => ParameterValue::String(s.clone()),
-        Y::Sequence(items) if items.is_empty() => ParameterValue::StringArray(Vec::new()),
-        Y::Sequence(items) => {
-            let vals: Vec<ParameterValue> =
-                items.iter().map(yaml_value).collect::<Result<_, _>>()?;
-            let all = |f: fn(&ParameterValue) -> bool| vals.iter().all(f);
-            if all(|v| matches!(v, ParameterValue::Boolean(_))) {
-                ParameterValue::BooleanArray(
-                    vals.iter()
-                        .map(|v| matches!(v, ParameterValue::Boolean(true)))
-                        .collect(),
-                )
-            } else if all(|v| matches!(v, ParameterValue::Integer(_))) {
-                ParameterValue::IntegerArray(
-                    vals.iter()
-                        .map(|v| {
-                            if let ParameterValue::Integer(i) = v {
-                                *i
-                            } else {
-                                0
-                            }
-                        })
-                        .collect(),
-                )
-            } else if all(|v| matches!(v, ParameterValue::Integer(_) | ParameterValue::Double(_))) {
-                ParameterValue::DoubleArray(
-                    vals.iter()
-                        .map(|v| match v {
-                            ParameterValue::Integer(i) => *i as f64,
-                            ParameterValue::Double(d) => *d,
-                            _ => 0.0,
-                        })
-                        .collect(),
-                )
-            } else if all(|v| matches!(v, ParameterValue::String(_))) {
-                ParameterValue::StringArray(
-                    vals.into_iter()
-                        .map(|v| {
-                            if let ParameterValue::String(s) = v {
-                                s
-                            } else {
-                                String::new()
-                            }
-                        })
-                        .collect(),
-                )
-            } else {
-                return Err("an array must hold values of one type".into());
-            }
-        }
-        Y::Null => return Err("empty value".into()),
-        other => return Err(format!("unsupported value {other:?}")),
-    })
 }
 
 fn split_assign(s: &str) -> Option<(&str, &str)> {

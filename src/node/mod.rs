@@ -5,6 +5,7 @@
 //! so the offline bag tool (`loopdyn bag`) runs exactly the node's code. `ros/` is the only
 //! place that speaks DDS (ros2-client): the node's handlers, publishers, QoS and logging.
 
+#[cfg(feature = "ros")]
 pub(crate) mod args;
 mod estimator;
 mod live_trajectory;

@@ -1,7 +1,13 @@
 //! ROS 2 name resolution: `~/x` (private), `x` (relative), `/x` (absolute), then remapping, as
 //! in rcl. And the one rule that turns a link or joint name into a valid topic token.
 
-use super::args::Remap;
+/// A remapping rule `from:=to`, optionally only for the node named `node` (`node:from:=to`).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Remap {
+    pub(crate) node: Option<String>,
+    pub(crate) from: String,
+    pub(crate) to: String,
+}
 
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct Names {

@@ -90,6 +90,8 @@ pub struct Processor {
     /// Whether the last published sample also has σ in `trajectory.messages`.
     pub(crate) trajectory_ready: bool,
     restarts_seen: u64,
+    /// Whether the last message restarted the stream (a gap, a jump back in time).
+    restarted: bool,
 }
 
 impl Processor {
@@ -131,6 +133,7 @@ impl Processor {
             trajectory: None,
             trajectory_ready: false,
             restarts_seen: 0,
+            restarted: false,
             pipeline,
         };
         p.size_sensitivity();
@@ -159,6 +162,11 @@ impl Processor {
             .as_ref()
             .filter(|_| self.trajectory_ready)
             .map(|t| &t.messages[..])
+    }
+
+    /// Whether the last message restarted the stream (it only primed the estimator again).
+    pub(crate) fn restarted(&self) -> bool {
+        self.restarted
     }
 
     /// Samples for which the live trajectory sensitivity published nothing (a singular D_c).
@@ -198,6 +206,7 @@ impl Processor {
         Ok(())
     }
 
+    #[cfg(feature = "ros")]
     pub(crate) fn set_acceleration_source(&mut self, source: AccelerationSource) {
         self.estimator.source = source;
         self.estimator.reset();
@@ -214,6 +223,7 @@ impl Processor {
 
     pub fn process(&mut self, msg: &JointState) -> Result<Outcome, Reject> {
         self.trajectory_ready = false;
+        self.restarted = false;
         let n_names = msg.name.len();
         if msg.position.len() != n_names
             || !(msg.velocity.is_empty() || msg.velocity.len() == n_names)
@@ -246,9 +256,11 @@ impl Processor {
             self.qda[a] = if has_qd { msg.velocity[k] } else { 0.0 };
         }
         let t = msg.header.stamp.seconds();
+        let before = self.estimator.restarts;
         let step = self
             .estimator
             .push(t, &self.qa, if has_qd { Some(&self.qda) } else { None });
+        self.restarted = self.estimator.restarts != before;
         if step == Step::NotIncreasing {
             return Err(Reject::NonIncreasingStamp);
         }

@@ -3,7 +3,6 @@
 
 use std::path::Path;
 
-use super::args::yaml_value;
 use super::estimator::AccelerationSource;
 
 /// A ROS 2 parameter value (rcl_interfaces/ParameterValue, without `not set` and byte arrays,
@@ -42,6 +41,7 @@ pub(crate) struct Settings {
 }
 
 /// Parameters that only take effect at start-up.
+#[cfg(feature = "ros")]
 pub(crate) const STARTUP_ONLY: [&str; 2] = ["joint_states_reliability", "joint_states_depth"];
 
 pub(crate) fn bundled_urdf() -> String {
@@ -75,12 +75,75 @@ impl Default for Settings {
     }
 }
 
+/// A parameter value in the YAML syntax of `-p name:=value` and parameter files.
+pub(crate) fn yaml_value(v: &yaml_serde::Value) -> Result<ParameterValue, String> {
+    use yaml_serde::Value as Y;
+    Ok(match v {
+        Y::Bool(b) => ParameterValue::Boolean(*b),
+        Y::Number(n) if n.is_i64() => ParameterValue::Integer(n.as_i64().expect("checked")),
+        Y::Number(n) => ParameterValue::Double(n.as_f64().ok_or("number out of range")?),
+        Y::String(s) => ParameterValue::String(s.clone()),
+        Y::Sequence(items) if items.is_empty() => ParameterValue::StringArray(Vec::new()),
+        Y::Sequence(items) => {
+            let vals: Vec<ParameterValue> =
+                items.iter().map(yaml_value).collect::<Result<_, _>>()?;
+            let all = |f: fn(&ParameterValue) -> bool| vals.iter().all(f);
+            if all(|v| matches!(v, ParameterValue::Boolean(_))) {
+                ParameterValue::BooleanArray(
+                    vals.iter()
+                        .map(|v| matches!(v, ParameterValue::Boolean(true)))
+                        .collect(),
+                )
+            } else if all(|v| matches!(v, ParameterValue::Integer(_))) {
+                ParameterValue::IntegerArray(
+                    vals.iter()
+                        .map(|v| {
+                            if let ParameterValue::Integer(i) = v {
+                                *i
+                            } else {
+                                0
+                            }
+                        })
+                        .collect(),
+                )
+            } else if all(|v| matches!(v, ParameterValue::Integer(_) | ParameterValue::Double(_))) {
+                ParameterValue::DoubleArray(
+                    vals.iter()
+                        .map(|v| match v {
+                            ParameterValue::Integer(i) => *i as f64,
+                            ParameterValue::Double(d) => *d,
+                            _ => 0.0,
+                        })
+                        .collect(),
+                )
+            } else if all(|v| matches!(v, ParameterValue::String(_))) {
+                ParameterValue::StringArray(
+                    vals.into_iter()
+                        .map(|v| {
+                            if let ParameterValue::String(s) = v {
+                                s
+                            } else {
+                                String::new()
+                            }
+                        })
+                        .collect(),
+                )
+            } else {
+                return Err("an array must hold values of one type".into());
+            }
+        }
+        Y::Null => return Err("empty value".into()),
+        other => return Err(format!("unsupported value {other:?}")),
+    })
+}
+
 fn type_error(name: &str, want: &str, v: &ParameterValue) -> String {
     format!("parameter '{name}' must be {want}, not {v:?}")
 }
 
 impl Settings {
     /// The declared parameters and their current values (the order `ros2 param list` shows).
+    #[cfg(feature = "ros")]
     pub(crate) fn declared(
         &self,
         default_params: &[String],

@@ -1,6 +1,5 @@
 //! What the node counts, and its `/diagnostics` message.
 
-use super::messages::JointState;
 use super::messages::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
 use super::processor::{Outcome, PASSIVE_TOLERANCE, Processor, Reject};
 
@@ -43,17 +42,16 @@ impl Default for Stats {
 }
 
 impl Stats {
-    /// Runs one message through `proc` and counts what happened (the node and the bag tool).
-    pub(crate) fn process(
+    /// Counts what one message came to: `result` of [`Processor::process`] on `proc`, which
+    /// took `elapsed` (the node and the bag tool).
+    pub(crate) fn count(
         &mut self,
-        proc: &mut Processor,
-        msg: &JointState,
-    ) -> Result<Outcome, Reject> {
-        let started = std::time::Instant::now();
-        let restarts = proc.estimator.restarts;
+        result: &Result<Outcome, Reject>,
+        proc: &Processor,
+        elapsed: std::time::Duration,
+    ) {
         self.received += 1;
-        let result = proc.process(msg);
-        match result {
+        match *result {
             Ok(Outcome::Primed) => self.primed += 1,
             Ok(Outcome::Published) => {
                 self.published += 1;
@@ -64,9 +62,10 @@ impl Stats {
             }
             Err(r) => self.rejected[r.index()] += 1,
         }
-        self.restarts += proc.estimator.restarts - restarts;
-        self.record_time(started.elapsed().as_nanos() as u64);
-        result
+        if proc.restarted() {
+            self.restarts += 1;
+        }
+        self.record_time(elapsed.as_nanos() as u64);
     }
 
     /// The `/diagnostics` message for the node's current state.

@@ -8,6 +8,7 @@ mod outputs;
 mod parameters;
 mod qos;
 
+use std::fmt;
 use std::process::ExitCode;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -25,9 +26,29 @@ use crate::model::ParamId;
 use crate::node::args::{DiscoveryRange, LogLevel, RosArgs, RosEnv};
 use crate::node::messages::{DiagnosticArray, JointState};
 use crate::node::names::Names;
-use crate::node::robot::{description, processor};
+use crate::node::robot::{RobotError, description, processor};
 use crate::node::settings::{ParameterValue, Settings, read_params_file};
 use crate::node::stats::Stats;
+
+/// Why the node could not start.
+#[derive(Debug)]
+enum StartError {
+    /// The command line, the environment, a parameter file or value.
+    Arguments(String),
+    /// The robot the parameters name.
+    Robot(RobotError),
+    /// DDS: the participant, the node or one of its endpoints.
+    Dds(String),
+}
+
+impl fmt::Display for StartError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StartError::Arguments(e) | StartError::Dds(e) => write!(f, "{e}"),
+            StartError::Robot(e) => write!(f, "{e}"),
+        }
+    }
+}
 
 /// Runs the node with the command line `argv` (`argv[0]` is the program), until SIGINT or
 /// SIGTERM.
@@ -41,14 +62,16 @@ pub fn main(argv: Vec<String>) -> ExitCode {
     }
 }
 
-fn run(argv: Vec<String>) -> Result<(), String> {
-    let args = RosArgs::parse(argv.get(1..).unwrap_or(&[]))?;
-    let env = RosEnv::from_vars(|k| std::env::var(k).ok())?;
+fn run(argv: Vec<String>) -> Result<(), StartError> {
+    use StartError::{Arguments, Dds, Robot};
+    let args = RosArgs::parse(argv.get(1..).unwrap_or(&[])).map_err(Arguments)?;
+    let env = RosEnv::from_vars(|k| std::env::var(k).ok()).map_err(Arguments)?;
     let names = Names::new(
         args.node_name.as_deref().unwrap_or("loopdyn"),
         args.namespace.as_deref().unwrap_or("/"),
         args.remaps.clone(),
-    )?;
+    )
+    .map_err(Arguments)?;
     let mut log = Logger::new(
         args.log_level.unwrap_or(LogLevel::Info),
         args.stdout,
@@ -59,19 +82,19 @@ fn run(argv: Vec<String>) -> Result<(), String> {
     let mut settings = Settings::default();
     let mut overrides = Vec::new();
     for f in &args.params_files {
-        overrides.extend(read_params_file(f, &names.fully_qualified())?);
+        overrides.extend(read_params_file(f, &names.fully_qualified()).map_err(Arguments)?);
     }
     overrides.extend(args.params.iter().cloned());
     let mut use_sim_time = false;
     for (name, v) in &overrides {
-        settings.apply(name, v)?;
+        settings.apply(name, v).map_err(Arguments)?;
         if name == "use_sim_time" {
             use_sim_time = matches!(v, ParameterValue::Boolean(true));
         }
     }
-    let d = description(&settings).map_err(|e| e.to_string())?;
+    let d = description(&settings).map_err(|e| Robot(e.into()))?;
     let robot = match &d {
-        Some(d) => Some(processor(d, &settings).map_err(|e| e.to_string())?),
+        Some(d) => Some(processor(d, &settings).map_err(Robot)?),
         None => None,
     };
     let default_params: Vec<String> = d
@@ -93,8 +116,8 @@ fn run(argv: Vec<String>) -> Result<(), String> {
             "ROS_AUTOMATIC_DISCOVERY_RANGE=OFF: RustDDS cannot turn discovery off; discovering on loopback only",
         );
     }
-    let context =
-        Context::from_domain_participant(qos::participant(&env)?).map_err(|e| format!("{e:?}"))?;
+    let context = Context::from_domain_participant(qos::participant(&env).map_err(Dds)?)
+        .map_err(|e| Dds(format!("{e:?}")))?;
 
     let shared = Arc::new(Mutex::new(Shared {
         started: false,
@@ -115,13 +138,14 @@ fn run(argv: Vec<String>) -> Result<(), String> {
         .parameter_set_action(Box::new(move |name, value| {
             accept(&shared_a, &param_tx, name, value)
         }));
-    let node_name =
-        NodeName::new(&names.namespace, &names.node).map_err(|e| format!("node name: {e:?}"))?;
+    let node_name = NodeName::new(&names.namespace, &names.node)
+        .map_err(|e| Arguments(format!("node name: {e:?}")))?;
     let mut ros = context
         .new_node(node_name, options)
-        .map_err(|e| format!("cannot create the node: {e:?}"))?;
+        .map_err(|e| Dds(format!("cannot create the node: {e:?}")))?;
     if use_sim_time {
-        ros.set_parameter("use_sim_time", ros2_client::ParameterValue::Boolean(true))?;
+        ros.set_parameter("use_sim_time", ros2_client::ParameterValue::Boolean(true))
+            .map_err(Arguments)?;
     }
     if let Ok(mut s) = shared.lock() {
         s.started = true;
@@ -129,37 +153,39 @@ fn run(argv: Vec<String>) -> Result<(), String> {
 
     let executor = smol::LocalExecutor::new();
     executor
-        .spawn(ros.spinner().map_err(|e| format!("{e:?}"))?.spin())
+        .spawn(ros.spinner().map_err(|e| Dds(format!("{e:?}")))?.spin())
         .detach();
 
     let outputs = Outputs::new(
         &mut ros,
         &names,
         qos(true, settings.joint_states_depth.max(10), false),
-    )?;
+    )
+    .map_err(Dds)?;
     let (_, diagnostics) = publisher::<DiagnosticArray>(
         &mut ros,
         &names,
         "/diagnostics",
         ("diagnostic_msgs", "DiagnosticArray"),
         &qos(true, 10, false),
-    )?;
+    )
+    .map_err(Dds)?;
     let js_qos = qos(
         settings.joint_states_reliability == crate::node::settings::Reliability::Reliable,
         settings.joint_states_depth,
         false,
     );
-    let js_name = names.resolve("joint_states")?;
+    let js_name = names.resolve("joint_states").map_err(Arguments)?;
     let js_topic = ros
         .create_topic(
-            &Name::parse(&js_name).map_err(|e| format!("{js_name}: {e:?}"))?,
+            &Name::parse(&js_name).map_err(|e| Arguments(format!("{js_name}: {e:?}")))?,
             MessageTypeName::new("sensor_msgs", "JointState"),
             &js_qos,
         )
-        .map_err(|e| format!("{e:?}"))?;
+        .map_err(|e| Dds(format!("{js_name}: {e:?}")))?;
     let joint_states: Subscription<JointState> = ros
         .create_subscription(&js_topic, None)
-        .map_err(|e| format!("{e:?}"))?;
+        .map_err(|e| Dds(format!("{js_name}: {e:?}")))?;
 
     let mut node = Node {
         ros,
@@ -175,7 +201,7 @@ fn run(argv: Vec<String>) -> Result<(), String> {
         shared,
         use_sim_time,
     };
-    node.robot_description_topic = node.names.resolve("robot_description")?;
+    node.robot_description_topic = node.names.resolve("robot_description").map_err(Arguments)?;
     let fqn = node.names.fully_qualified();
     match robot {
         Some(p) => {
@@ -189,7 +215,7 @@ fn run(argv: Vec<String>) -> Result<(), String> {
             node.log.log(Some(&node.ros), LogLevel::Info, &msg);
         }
         None => {
-            node.subscribe_robot_description()?;
+            node.subscribe_robot_description().map_err(Dds)?;
             let msg = format!(
                 "no urdf_path or robot_description: waiting for the robot on {}",
                 node.robot_description_topic
@@ -203,7 +229,7 @@ fn run(argv: Vec<String>) -> Result<(), String> {
         signal_hook::consts::SIGINT,
         signal_hook::consts::SIGTERM,
     ])
-    .map_err(|e| format!("signals: {e}"))?;
+    .map_err(|e| Arguments(format!("signals: {e}")))?;
     let sig_handle = signals.handle();
     std::thread::spawn(move || {
         for s in signals.forever() {

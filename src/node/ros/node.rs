@@ -45,7 +45,10 @@ impl Node {
             );
             return;
         };
-        match self.stats.process(proc, msg) {
+        let started = std::time::Instant::now();
+        let result = proc.process(msg);
+        self.stats.count(&result, proc, started.elapsed());
+        match result {
             Ok(Outcome::Primed) => {}
             Ok(Outcome::Published) => {
                 self.outputs
@@ -129,16 +132,17 @@ impl Node {
             Some(s.prepared.remove(k))
         });
         if let Some(p) = prepared {
-            if p.robot.is_none() && self.robot_description.is_none() {
-                if let Err(e) = self.subscribe_robot_description() {
-                    self.log.log(Some(&self.ros), LogLevel::Error, &e);
-                }
+            if p.robot.is_none()
+                && self.robot_description.is_none()
+                && let Err(e) = self.subscribe_robot_description()
+            {
+                self.log.log(Some(&self.ros), LogLevel::Error, &e);
             }
             self.install(p.robot);
-        } else if name == "acceleration_source" {
-            if let Some(p) = self.robot.as_mut() {
-                p.set_acceleration_source(self.settings.acceleration_source);
-            }
+        } else if name == "acceleration_source"
+            && let Some(p) = self.robot.as_mut()
+        {
+            p.set_acceleration_source(self.settings.acceleration_source);
         }
         let msg = format!("parameter {name} = {value:?}");
         self.log.log(Some(&self.ros), LogLevel::Info, &msg);
@@ -168,10 +172,10 @@ impl Node {
 
     /// Runs `robot` from the next sample on, with its sensitivity publishers.
     pub fn install(&mut self, robot: Option<Processor>) {
-        if let Some(p) = &robot {
-            if let Err(e) = self.outputs.update(&mut self.ros, &self.names, p) {
-                self.log.log(Some(&self.ros), LogLevel::Error, &e);
-            }
+        if let Some(p) = &robot
+            && let Err(e) = self.outputs.update(&mut self.ros, &self.names, p)
+        {
+            self.log.log(Some(&self.ros), LogLevel::Error, &e);
         }
         self.robot = robot;
     }
