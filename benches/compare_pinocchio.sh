@@ -7,7 +7,9 @@
 # is the median. Table: model, algorithm, loopdyn ns, both Pinocchio ns, ratio to the better
 # one; then the closed-chain line (five-link τ_c + η for every mass, warm-started as in a
 # stream, against 1.5 × Pinocchio's tree RNEA); last line `worst ratio R (model, algorithm)`.
-# Not a test (speed is measured here, never asserted). usage: benches/compare_pinocchio.sh [ROUNDS]
+# The same table, with the date, the machine and the command, is written to
+# docs/speed/pinocchio.md. Not a test (speed is measured here, never asserted).
+# usage: benches/compare_pinocchio.sh [ROUNDS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROUNDS=${1:-5}
@@ -48,14 +50,17 @@ done
 cargo build --release --bench compare --quiet 2>/dev/null || cargo build --release --bench compare
 LOOPDYN=$(ls -t target/release/deps/compare-* | grep -v '\.d$' | head -1)
 OUT=$(mktemp -d)
+mkdir -p docs/speed
 for r in $(seq "$ROUNDS"); do
   "$LOOPDYN" "${MODELS[@]}" > "$OUT/loopdyn.$r"
   "$WHEEL" "${MODELS[@]}" > "$OUT/wheel.$r"
   "$NATIVE" "${DUMPS[@]}" > "$OUT/native.$r"
 done
-python3 - "$OUT" "$ROUNDS" <<'PY'
-import statistics, sys
-out, rounds = sys.argv[1], int(sys.argv[2])
+CPU=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
+MACHINE="$CPU, $(nproc) cores, Linux $(uname -r)"
+python3 - "$OUT" "$ROUNDS" "$MACHINE" <<'PY'
+import datetime, statistics, sys
+out, rounds, machine = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 def read(who):
     t = {}
     for r in range(1, rounds + 1):
@@ -67,6 +72,7 @@ mine, wheel, native = read("loopdyn"), read("wheel"), read("native")
 for k in wheel:
     if k[1] == "check" and abs(wheel[k] - native[k]) > 1e-9 * max(1.0, abs(wheel[k])):
         sys.exit(f"{k[0]}: the native build's model differs from the wheel's (sum of tau {native[k]} vs {wheel[k]})")
+rows, lines = [], []
 print(f"{'model':<12} {'algorithm':<17} {'loopdyn ns':>10} {'Pin. wheel':>11} {'Pin. native':>12} {'ratio':>6}")
 worst = None
 for k in mine:
@@ -75,6 +81,7 @@ for k in mine:
     best = min(wheel[k], native[k])
     ratio = mine[k] / best
     print(f"{k[0]:<12} {k[1]:<17} {mine[k]:>10.0f} {wheel[k]:>11.0f} {native[k]:>12.0f} {ratio:>6.2f}")
+    rows.append(f"| {k[0]} | {k[1]} | {mine[k]:.0f} | {wheel[k]:.0f} | {native[k]:.0f} | {ratio:.2f} |")
     if worst is None or ratio > worst[0]:
         worst = (ratio, k)
 for k in mine:
@@ -83,6 +90,20 @@ for k in mine:
         # Every robot with passive joints (loops, or mimic joints as in Panda's and Talos's
         # grippers) gets this line; the target is the five-link robot's.
         target = "; target <= 1.5" if k[0] == "five_link" else ""
-        print(f"constrained {k[0]}: tau_c + eta(all masses) {mine[k]:.0f} ns = {mine[k] / base:.2f} x Pinocchio's tree RNEA ({base:.0f} ns{target})")
-print(f"worst ratio {worst[0]:.2f} ({worst[1][0]}, {worst[1][1]})")
+        line = f"constrained {k[0]}: tau_c + eta(all masses) {mine[k]:.0f} ns = {mine[k] / base:.2f} x Pinocchio's tree RNEA ({base:.0f} ns{target})"
+        print(line)
+        lines.append(line)
+last = f"worst ratio {worst[0]:.2f} ({worst[1][0]}, {worst[1][1]})"
+print(last)
+date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+with open("docs/speed/pinocchio.md", "w") as f:
+    f.write("# loopdyn and Pinocchio, side by side\n\n")
+    f.write("Written by `benches/compare_pinocchio.sh`; do not edit by hand.\n\n")
+    f.write(f"- date: {date}\n- machine: {machine}\n- command: `bash benches/compare_pinocchio.sh {rounds}`\n")
+    f.write(f"- method: {rounds} rounds alternating the three programs; in each, 15 batches of 2000 calls on one state, median batch; the table gives medians over the rounds, in ns per call. The ratio is loopdyn over the faster Pinocchio build.\n\n")
+    f.write("| model | algorithm | loopdyn ns | Pinocchio wheel ns | Pinocchio native ns | ratio |\n|---|---|---:|---:|---:|---:|\n")
+    f.write("\n".join(rows) + "\n\n")
+    for line in lines:
+        f.write(f"- {line}\n")
+    f.write(f"\n`{last}`\n")
 PY

@@ -12,6 +12,7 @@
 #   2. the highest rate of SWEEP each target sustains with zero loss (2 s per rate);
 #   3. LONG messages (default 10⁶) at LONG_RATE (default 10000) Hz through loopdyn: RSS every
 #      10⁵ messages (must stay flat), loss, CPU.
+# The output, with the date, the machine and the command, is written to docs/speed/node.md.
 # usage: benches/node_latency.sh [RATE] [COUNT] [LONG]     (LONG=0 skips part 3)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -27,7 +28,8 @@ cargo build --release --bin loopdyn_node --bench relay --bench probe --quiet
 bin() { ls -t target/release/deps/"$1"-* | grep -v '\.d$' | head -1; }
 export RATE COUNT REPS LONG LONG_RATE SWEEP RELAY=$(bin relay) PROBE=$(bin probe) PY="$VENV/bin/python"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-exec unshare -n bash -c '
+RESULT=$(mktemp)
+unshare -n bash -c '
   ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo
   target() { # name -> topic and command
     case $1 in
@@ -69,4 +71,20 @@ exec unshare -n bash -c '
     j=$(probe loopdyn "$LONG_RATE" "$LONG" --warmup 2 --rss-every 100000)
     echo "$j"
   fi
-'
+' | tee "$RESULT"
+mkdir -p docs/speed
+{
+  echo "# The node's latency, throughput, CPU and memory"
+  echo
+  echo "Written by \`benches/node_latency.sh\`; do not edit by hand."
+  echo
+  echo "- date: $(date -u '+%Y-%m-%d %H:%M UTC')"
+  echo "- machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//'), $(nproc) cores, Linux $(uname -r)"
+  echo "- command: \`bash benches/node_latency.sh $RATE $COUNT $LONG\` (REPS=$REPS)"
+  echo "- targets: relay = a bare ros2-client node republishing /joint_states (the DDS floor); loopdyn = loopdyn_node on the five-link robot (τ_c, tree joint states, 5 mass η); pinocchio = an rclpy node computing τ_c with Pinocchio. Latency = receive time − send stamp, in µs; CPU in µs per message."
+  echo
+  echo '```'
+  cat "$RESULT"
+  echo '```'
+} > docs/speed/node.md
+rm -f "$RESULT"

@@ -27,8 +27,7 @@ impl Convention {
     /// (time, x86-64-v3 build), Local is faster by 29 % on the palletizer (1.9 entries per
     /// link), 22 % on UR5 (2.5), 16 % on Panda (3.9) and 10 % on Talos (5.4); the two are level
     /// on a 12-link serial chain (5.5); World is faster by 25 % on a 30-link chain (14.5) and by
-    /// 40 % on a 60-link one (29.5). (Before the quarter-turn and one-axis-offset crossings
-    /// made Local's per-entry step cheap, World won from 3 : 1.)
+    /// 40 % on a 60-link one (29.5).
     pub fn for_model<S: Scalar>(model: &Model<S>) -> Convention {
         if model.topology.ancestor_pairs >= 6 * model.n() {
             Convention::World
@@ -59,7 +58,7 @@ pub fn crba_in<S: Scalar>(
     }
 }
 
-/// One body for both conventions, compiled once for each (a runtime flag cost 5 %).
+/// One body for both conventions, compiled once for each (a runtime flag costs 5 %).
 #[cfg_attr(
     not(feature = "portable"),
     multiversion::multiversion(targets("x86_64+avx2+fma"))
@@ -72,8 +71,8 @@ fn crba_with<S: Scalar, const WORLD: bool>(
 ) {
     let n = model.n();
     // All angles at once where nothing else is done per link in this pass; in World, each one
-    // next to its pose, whose work hides the call's latency (measured: the batch first was 6 %
-    // slower on Panda).
+    // next to its pose, whose work hides the call's latency (the batch first is 6 % slower on
+    // Panda).
     if !WORLD {
         model.joint_sin_cos_all(q, &mut ws.sin_cos);
     }

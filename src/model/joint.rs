@@ -2,8 +2,9 @@
 //! it (poses, inertias, forces), each in its cheapest form: a joint axis along ±x, ±y or ±z and
 //! an origin rotated about at most one principal axis (nearly every URDF joint) turn two
 //! coordinates, not three. The form is decided once at load ([`JointForm`]) and every crossing
-//! dispatches on it once, into straight-line code with constant indices (runtime axis indices
-//! made the CRBA 2× slower; three nested matches per crossing cost 5–8 % of its instructions).
+//! dispatches on it once, into straight-line code with constant indices (with runtime axis
+//! indices the CRBA takes twice as long; three nested matches per crossing would add 5–8 % to
+//! its instructions).
 
 use nalgebra::Vector3;
 
@@ -443,8 +444,8 @@ fn power_to_father_of<S: Scalar, const J: u8, const O: u8>(
     sc: (S, S),
     f: &Force<S>,
 ) -> (S, Force<S>) {
-    // Model::joint_power with J known: calling it (a runtime match on the joint kind) or
-    // dispatching it on the form cost the CRBA 2–5 % of its instructions (callgrind).
+    // Model::joint_power with J known: calling it (a runtime match on the joint kind), or
+    // dispatching it on the form, adds 2–5 % to the CRBA's instructions (callgrind).
     let power = match J {
         0..=2 => m.axis[i][J as usize] * f.n[J as usize],
         4 => m.axis[i].dot(&f.f),
