@@ -5,7 +5,7 @@ use std::fmt;
 
 use nalgebra::DMatrix;
 
-use crate::closed_chain::{ClosedChain, ForwardError, ForwardWorkspace};
+use crate::closed_chain::ClosedChain;
 use crate::closure::{AssemblyError, ClosureError, Guess};
 use crate::model::{Description, JointType, Model, ModelError, ParamId, ParameterError};
 use crate::ode::Tolerances;
@@ -62,7 +62,7 @@ impl From<UnusableParameter> for SetupError {
 /// A closed-chain robot ready for a stream of samples: its loops checked once, its torque
 /// sensitivities set up for a list of parameters, every buffer sized.
 pub struct Pipeline {
-    chain: ClosedChain,
+    pub(crate) chain: ClosedChain,
     sensitivity: TorqueSensitivity,
 }
 
@@ -207,16 +207,5 @@ impl Pipeline {
             self.parameters(),
             tolerances,
         )
-    }
-
-    /// Closed-chain forward dynamics at a stream's next state: q̈_a from q_a, q̇_a and τ_c.
-    pub(crate) fn forward_dynamics(
-        &mut self,
-        fws: &mut ForwardWorkspace,
-        (qa, qda): (&[f64], &[f64]),
-        tau_c: &[f64],
-        qdda: &mut [f64],
-    ) -> Result<(), ForwardError> {
-        self.chain.forward_dynamics(fws, (qa, qda), tau_c, qdda)
     }
 }

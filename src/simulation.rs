@@ -28,7 +28,9 @@ pub fn simulate(
             torque(t, &mut tau);
             dy[..na].copy_from_slice(&y[na..]);
             let (q, v) = y.split_at(na);
-            pipeline.forward_dynamics(&mut fws, (q, v), &tau, &mut dy[na..])
+            pipeline
+                .chain
+                .forward_dynamics(&mut fws, (q, v), &tau, &mut dy[na..])
         };
         match ode.integrate(&mut f, w[0], w[1], &mut y, &mut h, tol) {
             Ok(()) => {}
@@ -38,6 +40,7 @@ pub fn simulate(
                 let mut qdd = vec![0.0; na];
                 torque(t, &mut tau);
                 let there = pipeline
+                    .chain
                     .forward_dynamics(&mut fws, (q, v), &tau, &mut qdd)
                     .map(|()| fws.ratio);
                 return (out, Err(IntegrationError::StepTooSmall { t, h, there }));

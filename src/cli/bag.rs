@@ -47,18 +47,13 @@ pub(super) fn bag(
         topic("~/tree_joint_states")?,
         topic("/diagnostics")?,
     );
-    let sens: Vec<String> = proc
-        .pipeline
-        .parameters()
-        .iter()
-        .map(|p| topic(&sensitivity_topic(TORQUE, &d, p)))
-        .collect::<Result<_>>()?;
-    let traj: Vec<String> = proc
-        .pipeline
-        .parameters()
-        .iter()
-        .map(|p| topic(&sensitivity_topic(TRAJECTORY, &d, p)))
-        .collect::<Result<_>>()?;
+    let topics = |prefix: &str| -> Result<Vec<String>> {
+        let params = proc.pipeline.parameters().iter();
+        params
+            .map(|p| topic(&sensitivity_topic(prefix, &d, p)))
+            .collect()
+    };
+    let (sens, traj) = (topics(TORQUE)?, topics(TRAJECTORY)?);
 
     let mut out = BagWriter::create(output)?;
     let mut stats = Stats::default();

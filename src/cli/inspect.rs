@@ -142,8 +142,11 @@ pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
     for l in &d.annotation.loops {
         let _ = writeln!(
             o,
-            "loop joint '{}' ({:?}): {} ↔ {}",
-            l.name, l.kind, l.parent.link, l.child.link
+            "loop joint '{}' ({}): {} ↔ {}",
+            l.name,
+            format!("{:?}", l.kind).to_lowercase(),
+            l.parent.link,
+            l.child.link
         );
     }
     if p.is_affine() {

@@ -88,7 +88,8 @@ impl fmt::Display for ParameterError {
 
 impl std::error::Error for ParameterError {}
 
-/// A parameter of the description: indices into [`INERTIAL_KINDS`] / [`ORIGIN_KINDS`].
+/// A parameter of the description (named `<link>/<kind>` or `<joint>/<kind>`): a link and one of
+/// its ten inertial numbers, or a joint and one of its six origin numbers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ParamId {
     Inertial { link: usize, kind: usize },

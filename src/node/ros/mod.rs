@@ -1,6 +1,6 @@
 //! The ROS 2 node over ros2-client: [`main`] sets it up, then hands every event — a joint
 //! state, a robot description, an accepted parameter, the diagnostics timer, a signal — to one
-//! handler of [`node::Node`]. The only files of loopdyn that speak DDS.
+//! handler of `node::Node`. The only files of loopdyn that speak DDS.
 
 mod log;
 mod node;
