@@ -410,6 +410,50 @@ fn plot_writes_png_and_svg_of_the_requested_size() {
     );
 }
 
+/// `loopdyn plot` of `csv`'s columns `ys` to a PNG, decoded.
+fn plot_png(csv: &std::path::Path, ys: &str, name: &str) -> resvg::tiny_skia::Pixmap {
+    let out = std::env::temp_dir().join(format!("loopdyn-{}-{name}.png", std::process::id()));
+    cli(&[
+        "plot",
+        csv.to_str().unwrap(),
+        "--y",
+        ys,
+        "-o",
+        out.to_str().unwrap(),
+        "--width",
+        "640",
+        "--height",
+        "400",
+    ]);
+    resvg::tiny_skia::Pixmap::decode_png(&std::fs::read(&out).unwrap()).unwrap()
+}
+
+#[test]
+fn plot_png_draws_the_tail_of_j() {
+    // Three plots that differ only in the second legend entry: 20 j, 20 l, or one x. The first
+    // entry, 30 m, sets the legend's width whatever the widths of j and l. The ink an entry adds
+    // over the x is then its text's; plotters' bitmap text drew only the j's dots.
+    let (m, j, l) = ("m".repeat(30), "j".repeat(20), "l".repeat(20));
+    let csv = write_temp(
+        "plot_j.csv",
+        &format!("t,{m},{j},{l},x\n0,0,0,0,0\n1,1,1,1,1\n"),
+    );
+    let ink = |p: &resvg::tiny_skia::Pixmap| -> f64 {
+        p.pixels()
+            .iter()
+            .map(|c| 765.0 - (c.red() as f64 + c.green() as f64 + c.blue() as f64))
+            .sum()
+    };
+    let base = ink(&plot_png(&csv, &format!("{m},x"), "plot_x"));
+    let ink_j = ink(&plot_png(&csv, &format!("{m},{j}"), "plot_j")) - base;
+    let ink_l = ink(&plot_png(&csv, &format!("{m},{l}"), "plot_l")) - base;
+    assert!(ink_l > 20.0 * 255.0, "{ink_l}");
+    assert!(
+        ink_j > 0.6 * ink_l,
+        "ink of 20 j: {ink_j}, of 20 l: {ink_l}"
+    );
+}
+
 #[test]
 fn simulate_stops_at_trajectory_17s_singular_instant() {
     // Trajectory 17's torques (from solve), then forward dynamics from its initial state: every

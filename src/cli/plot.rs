@@ -1,9 +1,16 @@
 //! `loopdyn plot`: CSV columns as lines, to PNG or SVG (plotters), with axis labels and a legend.
+//!
+//! Both formats are drawn by plotters' SVG backend; a PNG is that SVG rasterized by resvg.
+//! plotters' own bitmap backend rasterizes each glyph into a canvas that starts at the pen
+//! position, so the part of a glyph left of its origin (a negative left side bearing, as the
+//! tail of DejaVu Sans' "j") is cut off: "joint1" came out as "oint1". resvg shapes and draws
+//! the text whole, with the system font that plotters measured it with (font-kit's sans-serif).
 
 use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use resvg::{tiny_skia, usvg};
 
 use super::{Error, Result, error::read};
 use crate::io::csv::{CsvError, Table};
@@ -59,6 +66,11 @@ pub(super) fn plot(
         .map(str::to_ascii_lowercase);
     let lines = Lines {
         x,
+        y_desc: &if ys.len() == 1 {
+            ys[0].clone()
+        } else {
+            "value".to_string()
+        },
         xs: &xs,
         ys,
         yc: &yc,
@@ -66,22 +78,58 @@ pub(super) fn plot(
         xr: (x0, x1),
         yr: (y0, y1),
     };
-    match ext.as_deref() {
-        Some("png") => chart(
-            BitMapBackend::new(output, (width, height)).into_drawing_area(),
-            title,
-            &lines,
-        ),
-        Some("svg") => chart(
-            SVGBackend::new(output, (width, height)).into_drawing_area(),
-            title,
-            &lines,
-        ),
-        _ => Err(Error::Argument(format!(
-            "{}: the output must end in .png or .svg",
-            output.display()
-        ))),
+    let png = match ext.as_deref() {
+        Some("png") => true,
+        Some("svg") => false,
+        _ => {
+            return Err(Error::Argument(format!(
+                "{}: the output must end in .png or .svg",
+                output.display()
+            )));
+        }
+    };
+    let mut svg = String::new();
+    chart(
+        SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area(),
+        title,
+        &lines,
+    )?;
+    let bytes = if png {
+        rasterize(&svg, width, height)?
+    } else {
+        svg.into_bytes()
+    };
+    std::fs::write(output, bytes).map_err(|error| Error::Io {
+        path: output.display().to_string(),
+        error,
+    })
+}
+
+/// The PNG of an SVG, `width` × `height` pixels.
+fn rasterize(svg: &str, width: u32, height: u32) -> Result<Vec<u8>> {
+    let failed = |why: String| Error::Argument(format!("rendering the PNG failed: {why}"));
+    let mut options = usvg::Options::default();
+    let fonts = options.fontdb_mut();
+    fonts.load_system_fonts();
+    // fontdb's own "sans-serif" is Arial, often absent; plotters laid the text out with
+    // fontconfig's choice (through font-kit), so draw it with that one.
+    if let Some(family) = sans_serif_family() {
+        fonts.set_sans_serif_family(family);
     }
+    let tree = usvg::Tree::from_str(svg, &options).map_err(|e| failed(e.to_string()))?;
+    let mut pixmap =
+        tiny_skia::Pixmap::new(width, height).ok_or_else(|| failed("no pixmap".into()))?;
+    resvg::render(&tree, tiny_skia::Transform::default(), &mut pixmap.as_mut());
+    pixmap.encode_png().map_err(|e| failed(e.to_string()))
+}
+
+/// The family the system gives for "sans-serif", as plotters asks for it.
+fn sans_serif_family() -> Option<String> {
+    use font_kit::{family_name::FamilyName, properties::Properties, source::SystemSource};
+    let handle = SystemSource::new()
+        .select_best_match(&[FamilyName::SansSerif], &Properties::new())
+        .ok()?;
+    Some(handle.load().ok()?.family_name())
 }
 
 fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -98,6 +146,7 @@ fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
 /// What to draw: x values, the y columns and their names, the axis ranges.
 struct Lines<'a> {
     x: &'a str,
+    y_desc: &'a str,
     xs: &'a [f64],
     ys: &'a [String],
     yc: &'a [usize],
@@ -112,6 +161,7 @@ where
 {
     let Lines {
         x,
+        y_desc,
         xs,
         ys,
         yc,
@@ -130,11 +180,6 @@ where
         .y_label_area_size(70)
         .build_cartesian_2d(xr.0..xr.1, (yr.0 - pad)..(yr.1 + pad))
         .map_err(err)?;
-    let y_desc = if ys.len() == 1 {
-        ys[0].clone()
-    } else {
-        "value".to_string()
-    };
     c.configure_mesh()
         .x_desc(x)
         .y_desc(y_desc)
