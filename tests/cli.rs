@@ -455,6 +455,47 @@ fn plot_png_draws_the_tail_of_j() {
 }
 
 #[test]
+fn plot_labels_the_y_axis_with_the_unit() {
+    let csv = write_temp(
+        "plot_units.csv",
+        "t,tau:joint1,tree_tau:joint3,eta:link2/mass:joint1,eta:link2/com_x:joint1,a\n\
+         0,0,1,2,3,4\n1,1,2,3,4,5\n",
+    );
+    let out = std::env::temp_dir().join(format!("loopdyn-{}-units.svg", std::process::id()));
+    let texts = |ys: &str| -> Vec<String> {
+        cli(&[
+            "plot",
+            csv.to_str().unwrap(),
+            "--y",
+            ys,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        let text = std::fs::read_to_string(&out).unwrap();
+        let doc = roxmltree::Document::parse(&text).unwrap();
+        doc.descendants()
+            .filter(|n| n.has_tag_name("text"))
+            .filter_map(|n| n.text())
+            .map(|t| t.trim().to_string())
+            .collect()
+    };
+    for (ys, label) in [
+        ("tau:joint1,tree_tau:joint3", "τ (N·m)"),
+        ("eta:link2/mass:joint1", "eta:link2/mass:joint1 (N·m/kg)"),
+        ("eta:link2/mass:joint1,eta:link2/com_x:joint1", "∂τ/∂p"),
+        ("tau:joint1,eta:link2/mass:joint1", "value"),
+        ("tau:joint1,a", "value"),
+        ("a", "a"),
+    ] {
+        let t = texts(ys);
+        assert!(
+            t.iter().any(|t| t == label),
+            "--y {ys}: {label} not in {t:?}"
+        );
+    }
+}
+
+#[test]
 fn simulate_stops_at_trajectory_17s_singular_instant() {
     // Trajectory 17's torques (from solve), then forward dynamics from its initial state: every
     // mass reaches the joint-1 axis at t = π/2, where D_c is singular.

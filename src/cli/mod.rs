@@ -86,6 +86,11 @@ enum Command {
         namespace: String,
     },
     /// Plot CSV columns against one another, to PNG or SVG.
+    ///
+    /// The y axis is labelled from `solve`'s column names: the quantity and its unit when every
+    /// column shares them (τ in N·m, q in rad, ∂τ/∂p in N·m per the parameter's unit, ...).
+    /// Revolute joints are assumed: a prismatic joint's torque is a force in N and its position
+    /// in m.
     Plot {
         csv: PathBuf,
         #[arg(long, default_value = "t")]

@@ -66,11 +66,7 @@ pub(super) fn plot(
         .map(str::to_ascii_lowercase);
     let lines = Lines {
         x,
-        y_desc: &if ys.len() == 1 {
-            ys[0].clone()
-        } else {
-            "value".to_string()
-        },
+        y_desc: &y_label(ys),
         xs: &xs,
         ys,
         yc: &yc,
@@ -203,4 +199,149 @@ where
         .draw()
         .map_err(err)?;
     area.present().map_err(err)
+}
+
+/// The y axis's label for these columns (`loopdyn solve`'s names, revolute joints): the one
+/// column's name, or the quantity all of them are, with the unit if they share it.
+fn y_label(ys: &[String]) -> String {
+    let known: Option<Vec<(&str, String)>> = ys.iter().map(|y| quantity(y)).collect();
+    match (ys, known) {
+        ([y], Some(q)) => format!("{y} ({})", q[0].1),
+        ([y], None) => y.clone(),
+        (_, Some(q)) => {
+            let same_symbol = q.iter().all(|(s, _)| *s == q[0].0);
+            let same_unit = q.iter().all(|(_, u)| *u == q[0].1);
+            match (same_symbol, same_unit) {
+                (true, true) => format!("{} ({})", q[0].0, q[0].1),
+                (true, false) => q[0].0.to_string(),
+                (false, true) => format!("value ({})", q[0].1),
+                (false, false) => "value".into(),
+            }
+        }
+        (_, None) => "value".into(),
+    }
+}
+
+/// The symbol and unit of a column of `loopdyn solve`'s output.
+fn quantity(column: &str) -> Option<(&'static str, String)> {
+    if column == "passive_deviation" {
+        return Some(("|Δq|", "rad".into()));
+    }
+    let (kind, rest) = column.split_once(':')?;
+    let (symbol, unit) = match kind {
+        "tau" | "tree_tau" => ("τ", "N·m"),
+        "q" => ("q", "rad"),
+        "dq" => ("q̇", "rad/s"),
+        "ddq" => ("q̈", "rad/s²"),
+        "eta" => ("∂τ/∂p", "N·m"),
+        "sigma" => ("∂q/∂p", "rad"),
+        "dsigma" => ("∂q̇/∂p", "rad/s"),
+        _ => return None,
+    };
+    if rest.is_empty() {
+        return None;
+    }
+    if !symbol.contains('∂') {
+        return Some((symbol, unit.into()));
+    }
+    // `<owner>/<kind>:<joint>`; the first split that gives a parameter kind.
+    let parameter = rest
+        .match_indices(':')
+        .filter(|&(i, _)| i + 1 < rest.len())
+        .find_map(|(i, _)| parameter_unit(rest[..i].rsplit_once('/')?.1))?;
+    Some((symbol, per(unit, parameter)))
+}
+
+/// The unit of a parameter kind (`model::parameters`).
+fn parameter_unit(kind: &str) -> Option<&'static str> {
+    Some(match kind {
+        "mass" => "kg",
+        "com_x" | "com_y" | "com_z" | "origin_x" | "origin_y" | "origin_z" => "m",
+        "ixx" | "ixy" | "ixz" | "iyy" | "iyz" | "izz" => "kg·m²",
+        "origin_roll" | "origin_pitch" | "origin_yaw" => "rad",
+        _ => return None,
+    })
+}
+
+/// `num` / `den`, one slash: "rad/s" per "kg" is "rad/(s·kg)".
+fn per(num: &str, den: &str) -> String {
+    let (n, d) = match num.split_once('/') {
+        Some((n, d)) => (n, format!("{d}·{den}")),
+        None => (num, den.to_string()),
+    };
+    if d.contains('·') {
+        format!("{n}/({d})")
+    } else {
+        format!("{n}/{d}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::y_label;
+
+    fn label(ys: &[&str]) -> String {
+        y_label(&ys.iter().map(|y| y.to_string()).collect::<Vec<_>>())
+    }
+
+    #[test]
+    fn y_label_names_the_common_quantity_and_unit() {
+        assert_eq!(label(&["tau:joint1", "tree_tau:joint3"]), "τ (N·m)");
+        assert_eq!(label(&["q:joint3", "q:joint5"]), "q (rad)");
+        assert_eq!(label(&["dq:joint3", "dq:joint5"]), "q̇ (rad/s)");
+        assert_eq!(label(&["ddq:a", "ddq:b"]), "q̈ (rad/s²)");
+        assert_eq!(
+            label(&["eta:link2/mass:joint1", "eta:link3/mass:joint2"]),
+            "∂τ/∂p (N·m/kg)"
+        );
+        assert_eq!(
+            label(&["eta:link2/ixx:joint1", "eta:link2/iyz:joint2"]),
+            "∂τ/∂p (N·m/(kg·m²))"
+        );
+        assert_eq!(
+            label(&["sigma:link2/mass:joint1", "sigma:link3/mass:joint4"]),
+            "∂q/∂p (rad/kg)"
+        );
+        assert_eq!(
+            label(&["dsigma:joint3/origin_x:joint1", "dsigma:link1/com_z:joint4"]),
+            "∂q̇/∂p (rad/(s·m))"
+        );
+        assert_eq!(
+            label(&["sigma:joint3/origin_yaw:joint1"]),
+            "sigma:joint3/origin_yaw:joint1 (rad/rad)"
+        );
+        assert_eq!(
+            label(&["eta:link2/mass:joint1"]),
+            "eta:link2/mass:joint1 (N·m/kg)"
+        );
+        assert_eq!(label(&["passive_deviation"]), "passive_deviation (rad)");
+        // Names with ':' and '/' in them.
+        assert_eq!(
+            label(&["eta:arm:2/mass:wrist/j1"]),
+            "eta:arm:2/mass:wrist/j1 (N·m/kg)"
+        );
+    }
+
+    #[test]
+    fn y_label_falls_back_to_what_the_columns_share() {
+        // Same quantity, different units.
+        assert_eq!(
+            label(&["eta:link2/mass:joint1", "eta:link2/com_x:joint1"]),
+            "∂τ/∂p"
+        );
+        // Different quantities, one unit.
+        assert_eq!(label(&["q:joint3", "passive_deviation"]), "value (rad)");
+        assert_eq!(label(&["tau:joint1", "q:joint3"]), "value");
+        assert_eq!(label(&["tau:joint1", "a"]), "value");
+        assert_eq!(label(&["a", "b"]), "value");
+        assert_eq!(label(&["a"]), "a");
+        // Not a parameter, not a known prefix, no joint.
+        assert_eq!(
+            label(&["eta:link2/volume:joint1"]),
+            "eta:link2/volume:joint1"
+        );
+        assert_eq!(label(&["theta:joint1"]), "theta:joint1");
+        assert_eq!(label(&["tau:"]), "tau:");
+        assert_eq!(label(&["eta:link2/mass:"]), "eta:link2/mass:");
+    }
 }
