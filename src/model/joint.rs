@@ -239,27 +239,33 @@ impl<S: Scalar> Model<S> {
         by_form!(self.form[i], power_to_father_of::<S>(self, i, q, sc, f))
     }
 
+    // What a joint's kind makes of its velocity is decided here, in these two functions side
+    // by side (the CRBA's joint_power and power_to_father_of use the same rule with the kind
+    // known): a revolute joint turns about its axis, a prismatic one moves along it. Each keeps
+    // its own match: routing world_axis through joint_motion's costs the regressor and the RNEA
+    // derivatives 4–8 %.
+
     /// Motion subspace of joint `i` in its link's frame, times `qd`.
     #[inline]
     pub(crate) fn joint_motion(&self, i: usize, qd: S) -> Motion<S> {
-        self.motion_along(i, self.axis[i] * qd)
+        let s = self.axis[i] * qd;
+        match self.kind[i] {
+            JointType::Prismatic => Motion {
+                w: V3::zeros(),
+                v: s,
+            },
+            _ => Motion {
+                w: s,
+                v: V3::zeros(),
+            },
+        }
     }
 
     /// Base-coordinate motion of joint `i`'s unit velocity, its link being at pose `x` (base
     /// frame): the axis as a screw through the link's origin.
     #[inline]
     pub(crate) fn world_axis(&self, i: usize, x: &Transform<S>) -> Motion<S> {
-        let m = self.motion_along(i, x.rot * self.axis[i]);
-        Motion {
-            w: m.w,
-            v: m.v + x.pos.cross(&m.w),
-        }
-    }
-
-    /// A turn about `a` (revolute) or a move along it (prismatic): the one place the joint's
-    /// kind decides what its velocity is.
-    #[inline(always)]
-    fn motion_along(&self, i: usize, a: V3<S>) -> Motion<S> {
+        let a = x.rot * self.axis[i];
         match self.kind[i] {
             JointType::Prismatic => Motion {
                 w: V3::zeros(),
@@ -267,7 +273,7 @@ impl<S: Scalar> Model<S> {
             },
             _ => Motion {
                 w: a,
-                v: V3::zeros(),
+                v: x.pos.cross(&a),
             },
         }
     }
