@@ -409,3 +409,163 @@ fn cli_unknown_parameter_and_missing_file() {
         "{err}"
     );
 }
+
+#[test]
+fn urdf_rs_failures_name_their_line_and_element() {
+    expect(
+        &MINI.replace(
+            r#"<axis xyz="0 0 1"/>"#,
+            r#"<origin xyz="1 2"/><axis xyz="0 0 1"/>"#,
+        ),
+        &[
+            "bad.urdf:4",
+            "joint 'j'",
+            "<origin xyz=\"1 2\">",
+            "3 numbers",
+        ],
+    );
+    expect(
+        &MINI.replace(r#"<mass value="1"/>"#, r#"<mass value="abc"/>"#),
+        &["bad.urdf:3", "link 'b'", "<mass value=\"abc\">", "a number"],
+    );
+    expect(
+        &MINI.replace(
+            r#"<axis xyz="0 0 1"/>"#,
+            "<origin xyz=\"0 0 1\"/>\n<origin xyz=\"0 0 2\"/><axis xyz=\"0 0 1\"/>",
+        ),
+        &["bad.urdf:5", "joint 'j'", "second <origin>"],
+    );
+    expect(
+        &MINI.replace(r#"<parent link="a"/>"#, "<parent/>"),
+        &["bad.urdf:4", "<parent> has no 'link'"],
+    );
+}
+
+/// Nesting that would overflow a recursive parser's stack is refused before one sees it, by
+/// the library and by the command line (no abort).
+#[test]
+fn deeply_nested_xml_is_refused() {
+    let deep = format!(
+        "<robot name=\"r\">\n<link name=\"a\">{}{}</link></robot>",
+        "<x>".repeat(14_000),
+        "</x>".repeat(14_000)
+    );
+    expect(&deep, &["bad.urdf:2", "nested deeper than"]);
+    let dir = std::env::temp_dir().join(format!("loopdyn-deep-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("deep.urdf");
+    std::fs::write(&path, &deep).unwrap();
+    let (ok, _, err) = cli(&["inspect", path.to_str().unwrap()]);
+    assert!(!ok && err.contains("nested deeper than"), "{err}");
+}
+
+fn temp(name: &str, text: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("loopdyn-huge-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn csv_with_a_byte_order_mark_is_read() {
+    let csv = temp(
+        "bom.csv",
+        &format!("\u{feff}{HEAD}\n0,0,1.5,0,1,2,1,0,0,0\n"),
+    );
+    let urdf = common::urdf("five_link.urdf");
+    let (ok, out, err) = cli(&[
+        "solve",
+        urdf.to_str().unwrap(),
+        "--states",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.starts_with("t,tau:joint1"), "{out}");
+}
+
+/// Finite but huge inputs: an error naming the row and column, never a NaN with exit 0.
+#[test]
+fn huge_inputs_give_an_error_not_a_nan() {
+    let urdf = common::urdf("five_link.urdf");
+    let csv = temp("huge.csv", &format!("{HEAD}\n0,0,1.5,0,1e200,2,1,0,0,0\n"));
+    let (ok, out, err) = cli(&[
+        "solve",
+        urdf.to_str().unwrap(),
+        "--states",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains(":2:") && err.contains("not finite"),
+        "{err}"
+    );
+    assert!(!out.to_lowercase().contains("nan"), "{out}");
+    let (ok, out, err) = cli(&[
+        "terms",
+        urdf.to_str().unwrap(),
+        "--q",
+        "0,1.5,0,0,0",
+        "--dq",
+        "1e200,0,0,0,0",
+        "--ddq",
+        "0,0,0,0,0",
+    ]);
+    assert!(!ok && err.contains("not finite"), "{err}");
+    assert!(!out.to_lowercase().contains("nan"), "{out}");
+}
+
+#[test]
+fn simulate_overrides_are_checked_as_the_file_is() {
+    let urdf = common::urdf("five_link.urdf");
+    let torques = temp(
+        "tau.csv",
+        "t,tau:joint1,tau:joint2,tau:joint4\n0,0,0,0\n0.1,0,0,0\n",
+    );
+    let (ok, _, err) = cli(&[
+        "simulate",
+        urdf.to_str().unwrap(),
+        "--torques",
+        torques.to_str().unwrap(),
+        "--params-override",
+        "link2/mass=-1",
+    ]);
+    assert!(
+        !ok && err.contains("link 'link2'") && err.contains("negative mass"),
+        "{err}"
+    );
+}
+
+#[test]
+fn plot_of_values_at_the_ends_of_the_doubles_returns() {
+    let csv = temp("extreme.csv", "t,y\n0,-1e308\n1,1e308\n");
+    let out = std::env::temp_dir().join(format!("loopdyn-extreme-{}.svg", std::process::id()));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_loopdyn"))
+        .args([
+            "plot",
+            csv.to_str().unwrap(),
+            "--y",
+            "y",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("plot did not return within 60 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(
+        !status.success() && err.contains("no axis can be drawn"),
+        "{err}"
+    );
+}

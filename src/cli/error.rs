@@ -33,6 +33,12 @@ pub(crate) enum Error {
         what: &'static str,
         error: IntegrationError,
     },
+    /// A result that is not finite although every input was (inputs finite but too large).
+    NonFinite {
+        source: String,
+        line: usize,
+        column: String,
+    },
     /// A file that cannot be read or written.
     Io {
         path: String,
@@ -66,6 +72,14 @@ impl fmt::Display for Error {
                 Some(line) => write!(f, "{source}:{line}: {what} stopped {error}"),
                 None => write!(f, "{source}: {what} stopped {error}"),
             },
+            Error::NonFinite {
+                source,
+                line,
+                column,
+            } => write!(
+                f,
+                "{source}:{line}: column '{column}': the result is not finite (the inputs are finite, but too large for it)"
+            ),
             Error::Io { path, error } => write!(f, "{path}: {error}"),
             Error::Argument(why) => write!(f, "{why}"),
         }

@@ -52,13 +52,24 @@ pub(super) fn plot(
         ));
     }
     let xs: Vec<f64> = table.rows.iter().map(|r| r[xc]).collect();
-    let (x0, x1) = span(xs.iter().copied());
+    let axis_error = |what: &str| {
+        Error::Csv(CsvError {
+            source: src.clone(),
+            line: 1,
+            column: None,
+            message: format!(
+                "the {what} values span more than a double can hold with a margin: no axis can be drawn"
+            ),
+        })
+    };
+    let (x0, x1) = span(xs.iter().copied()).ok_or_else(|| axis_error("x"))?;
     let (y0, y1) = span(
         table
             .rows
             .iter()
             .flat_map(|r| yc.iter().map(move |&c| r[c])),
-    );
+    )
+    .ok_or_else(|| axis_error("y"))?;
     let title = title.unwrap_or("");
     let ext = output
         .extension()
@@ -128,15 +139,21 @@ fn sans_serif_family() -> Option<String> {
     Some(handle.load().ok()?.family_name())
 }
 
-fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
+/// The axis range of `v`: its extent, or a unit around a constant; `None` when the extent
+/// (with the 5 % margin the chart adds) overflows, where an axis has no finite ticks.
+fn span(v: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
         (l.min(x), h.max(x))
     });
-    if hi > lo {
+    let (lo, hi) = if hi > lo {
         (lo, hi)
     } else {
-        (lo - 1.0, hi + 1.0)
-    }
+        let d = (lo.abs() * 1e-9).max(1.0);
+        (lo - d, hi + d)
+    };
+    let margin = (hi - lo) * 0.05;
+    (lo - margin).is_finite().then_some(())?;
+    (hi + margin).is_finite().then_some((lo, hi))
 }
 
 /// What to draw: x values, the y columns and their names, the axis ranges.

@@ -36,6 +36,8 @@ pub(super) fn simulate(
             })?;
         d = id.with_value(&d, v);
     }
+    // An override is held to what the file itself would be.
+    d.check_inertials()?;
     if !(rtol > 0.0 && atol > 0.0) {
         return Err(Error::Argument("--rtol and --atol must be positive".into()));
     }
@@ -122,17 +124,27 @@ pub(super) fn simulate(
     };
     let states = integrate(&mut p, &mut torque, &q0, &v0, &times, &tol);
     bar.finish_and_clear();
-    let mut out = String::from("t");
-    for j in &act {
-        out += &format!(",q:{j}");
-    }
-    for j in &act {
-        out += &format!(",dq:{j}");
-    }
+    let mut columns = vec!["t".to_string()];
+    columns.extend(act.iter().map(|j| format!("q:{j}")));
+    columns.extend(act.iter().map(|j| format!("dq:{j}")));
+    let mut out = columns.join(",");
     out.push('\n');
     let (states, result) = states;
-    let failure = result.err();
-    for (t, s) in times.iter().zip(&states) {
+    let mut failure = result.err().map(|error| Error::Integration {
+        source: src.clone(),
+        line: None,
+        what: "simulation",
+        error,
+    });
+    for ((t, s), &line) in times.iter().zip(&states).zip(&table.lines) {
+        if let Some(k) = s.iter().position(|v| !v.is_finite()) {
+            failure = Some(Error::NonFinite {
+                source: src.clone(),
+                line,
+                column: columns[k + 1].clone(),
+            });
+            break;
+        }
         out += &fmt_f64(*t);
         for v in s {
             out += ",";
@@ -142,12 +154,7 @@ pub(super) fn simulate(
     }
     emit(&out);
     match failure {
-        Some(error) => Err(Error::Integration {
-            source: src,
-            line: None,
-            what: "simulation",
-            error,
-        }),
+        Some(e) => Err(e),
         None => Ok(()),
     }
 }

@@ -177,6 +177,14 @@ pub(super) fn solve(
             worst = worst.max(dev);
             cells.push(dev);
         }
+        if let Some(k) = cells.iter().position(|v| !v.is_finite()) {
+            failure = Some(Error::NonFinite {
+                source: src.clone(),
+                line,
+                column: header[k].clone(),
+            });
+            break;
+        }
         for (k, v) in cells.iter().enumerate() {
             if k > 0 {
                 out.push(',');

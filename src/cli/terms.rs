@@ -58,6 +58,19 @@ pub(super) fn terms(
             .map(move |k| format!("{link}/{k}"))
         })
         .collect();
+    let all = tau
+        .iter()
+        .chain(&c)
+        .chain(&g)
+        .chain(dm.iter())
+        .chain(y.iter())
+        .chain(der.dtau_dq.iter())
+        .chain(der.dtau_dqd.iter());
+    if let Some(v) = all.into_iter().find(|v| !v.is_finite()) {
+        return Err(Error::Argument(format!(
+            "the terms at this state are not finite ({v}): the inputs are finite, but too large for them"
+        )));
+    }
     let out = json!({
         "joints": m.joint_names(),
         "tau": tau, "D": rows(&dm), "C": c, "G": g,

@@ -38,15 +38,45 @@ const CDR_LE: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
 
 /// Decodes a serialized ROS 2 message (encapsulation header, then CDR).
 pub(crate) fn from_cdr<T: DeserializeOwned>(data: &[u8]) -> Result<T, String> {
-    match data.get(..2) {
-        Some([0x00, 0x01]) => cdr_encoding::from_bytes::<T, LittleEndian>(&data[4..])
+    let Some((header, body)) = data.split_at_checked(4) else {
+        return Err(format!(
+            "{} bytes: shorter than the 4-byte CDR encapsulation header",
+            data.len()
+        ));
+    };
+    match header[..2] {
+        [0x00, 0x01] => cdr_encoding::from_bytes::<T, LittleEndian>(body)
             .map(|(v, _)| v)
             .map_err(|e| format!("bad CDR: {e}")),
-        Some([0x00, 0x00]) => cdr_encoding::from_bytes::<T, byteorder::BigEndian>(&data[4..])
+        [0x00, 0x00] => cdr_encoding::from_bytes::<T, byteorder::BigEndian>(body)
             .map(|(v, _)| v)
             .map_err(|e| format!("bad CDR: {e}")),
         _ => Err("not a CDR-encapsulated message".into()),
     }
+}
+
+/// Largest `metadata.yaml` read (a real one is a few kB).
+const MAX_METADATA: u64 = 1 << 20;
+/// Largest `.mcap` file read (each is read whole).
+const MAX_MCAP: u64 = 8 << 30;
+
+/// `path`'s size, if it is a regular file of at most `max` bytes: a bag's own files only, never
+/// a device or a pipe that would read forever.
+fn regular_file(path: &Path, max: u64) -> Result<u64, BagError> {
+    let meta = std::fs::metadata(path).map_err(|e| bag_error(path, e))?;
+    if !meta.is_file() {
+        return Err(bag_error(path, "not a regular file"));
+    }
+    if meta.len() > max {
+        return Err(bag_error(
+            path,
+            format!(
+                "{} bytes: larger than the {max} this tool reads",
+                meta.len()
+            ),
+        ));
+    }
+    Ok(meta.len())
 }
 
 pub(crate) fn to_cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>, String> {
@@ -61,7 +91,9 @@ fn mcap_files(bag: &Path) -> Result<Vec<PathBuf>, BagError> {
         return Ok(vec![bag.to_path_buf()]);
     }
     let meta = bag.join("metadata.yaml");
-    if let Ok(text) = std::fs::read_to_string(&meta) {
+    if meta.exists() {
+        regular_file(&meta, MAX_METADATA)?;
+        let text = std::fs::read_to_string(&meta).map_err(|e| bag_error(&meta, e))?;
         let v: yaml_serde::Value = yaml_serde::from_str(&text).map_err(|e| bag_error(&meta, e))?;
         let info = &v["rosbag2_bagfile_information"];
         if let Some(id) = info["storage_identifier"].as_str().filter(|s| *s != "mcap") {
@@ -71,11 +103,21 @@ fn mcap_files(bag: &Path) -> Result<Vec<PathBuf>, BagError> {
             ));
         }
         if let Some(files) = info["relative_file_paths"].as_sequence() {
-            return Ok(files
-                .iter()
-                .filter_map(|f| f.as_str())
-                .map(|f| bag.join(f))
-                .collect());
+            let mut out = Vec::new();
+            for f in files.iter().filter_map(|f| f.as_str()) {
+                // The bag's own files: a plain name inside its directory.
+                let own = Path::new(f)
+                    .components()
+                    .all(|c| matches!(c, std::path::Component::Normal(_)));
+                if !own {
+                    return Err(bag_error(
+                        &meta,
+                        format!("relative_file_paths names '{f}', which is not a file of the bag"),
+                    ));
+                }
+                out.push(bag.join(f));
+            }
+            return Ok(out);
         }
     }
     let mut files: Vec<PathBuf> = std::fs::read_dir(bag)
@@ -100,10 +142,9 @@ pub(crate) fn read_topic<T: DeserializeOwned>(
 ) -> Result<Vec<(u64, T)>, BagError> {
     let mut out = Vec::new();
     for file in mcap_files(bag)? {
+        regular_file(&file, MAX_MCAP)?;
         let bytes = std::fs::read(&file).map_err(|e| bag_error(&file, e))?;
-        let stream = mcap::MessageStream::new(&bytes).map_err(|e| bag_error(&file, e))?;
-        for (k, m) in stream.enumerate() {
-            let m = m.map_err(|e| bag_error(&file, e))?;
+        for (k, m) in mcap_records(&bytes).map_err(|e| bag_error(&file, e))? {
             if m.channel.topic != topic {
                 continue;
             }
@@ -124,6 +165,48 @@ pub(crate) fn read_topic<T: DeserializeOwned>(
         }
     }
     Ok(out)
+}
+
+/// Every message of an MCAP file's bytes, with its index. Read through the mcap crate's
+/// sans-IO `MessageReader` with a bound on record lengths: its `MessageStream` sets none, so a
+/// corrupt length (in a record or a zstd frame) makes it allocate exabytes and abort. A panic of
+/// the reader on a corrupt file is caught and reported as the file's error, so that no input
+/// file ends the tool.
+fn mcap_records(bytes: &[u8]) -> Result<Vec<(usize, mcap::Message<'static>)>, String> {
+    let read = || -> Result<Vec<(usize, mcap::Message<'static>)>, String> {
+        let limit = bytes.len().saturating_mul(100).clamp(16 << 20, 1 << 30);
+        let options = mcap::sans_io::LinearReaderOptions::default().with_record_length_limit(limit);
+        let mut reader = mcap::sans_io::MessageReader::new_with_options(options);
+        let mut rest = bytes;
+        let mut out = Vec::new();
+        while let Some(event) = reader.next_event() {
+            match event.map_err(|e| format!("record {}: {e}", out.len()))? {
+                mcap::sans_io::MessageReadEvent::ReadRequest(n) => {
+                    let n = n.min(rest.len());
+                    reader.insert(n).copy_from_slice(&rest[..n]);
+                    reader.notify_read(n);
+                    rest = &rest[n..];
+                }
+                mcap::sans_io::MessageReadEvent::Message(m) => out.push((out.len(), m)),
+            }
+        }
+        Ok(out)
+    };
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(read));
+    std::panic::set_hook(hook);
+    match result {
+        Ok(r) => r,
+        Err(panic) => {
+            let why = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_default();
+            Err(format!("corrupt MCAP data (the reader failed: {why})"))
+        }
+    }
 }
 
 /// Message definitions (rosbag2's `ros2msg` schema text: the type, then each dependency).
@@ -332,6 +415,58 @@ mod tests {
         w.finish().unwrap();
         let back: Vec<(u64, JointState)> = read_topic(&dir, "/js").unwrap();
         assert_eq!(back, vec![(10, m.clone()), (20, m)]);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// A message shorter than its encapsulation header, and every single overwritten byte of
+    /// a bag: an error or the messages, never a panic.
+    #[test]
+    fn corrupt_messages_and_files_are_errors() {
+        for short in [&[][..], &[0x00], &[0x00, 0x01], &[0x00, 0x01, 0x00]] {
+            assert!(from_cdr::<JointState>(short).is_err());
+        }
+        let m = JointState {
+            name: vec!["joint1".into()],
+            position: vec![0.5],
+            ..Default::default()
+        };
+        let dir = std::env::temp_dir().join(format!("loopdyn-corrupt-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut w = BagWriter::create(&dir).unwrap();
+        for k in 0..3 {
+            w.write("/js", "sensor_msgs/msg/JointState", k, &m).unwrap();
+        }
+        w.finish().unwrap();
+        let file = dir.join(format!(
+            "{}_0.mcap",
+            dir.file_name().unwrap().to_str().unwrap()
+        ));
+        let good = std::fs::read(&file).unwrap();
+        let corrupt = dir.join("corrupt.mcap");
+        for k in 0..good.len() {
+            for v in [0x00, 0xff, good[k] ^ 0x40] {
+                let mut bytes = good.clone();
+                bytes[k] = v;
+                std::fs::write(&corrupt, &bytes).unwrap();
+                let _ = read_topic::<JointState>(&corrupt, "/js");
+            }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn metadata_names_only_the_bags_own_files() {
+        let dir = std::env::temp_dir().join(format!("loopdyn-meta-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        for path in ["/dev/zero", "../elsewhere.mcap"] {
+            let meta = format!(
+                "rosbag2_bagfile_information:\n  storage_identifier: mcap\n  relative_file_paths: [{path}]\n"
+            );
+            std::fs::write(dir.join("metadata.yaml"), meta).unwrap();
+            let e = read_topic::<JointState>(&dir, "/js").unwrap_err();
+            assert!(e.message.contains("not a file of the bag"), "{e}");
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -40,6 +40,8 @@ impl Table {
             column,
             message,
         };
+        // A byte-order mark, as spreadsheet programs write one, is not part of the header.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut lines = text
             .lines()
             .enumerate()

@@ -346,6 +346,23 @@ impl Description {
         &self.source
     }
 
+    /// Every link's inertial checked again (as when it was read): for a description whose
+    /// values were changed after reading (`ParamId::with_value`).
+    pub(crate) fn check_inertials(&self) -> Result<(), ModelError> {
+        for link in &self.links {
+            if let Some(i) = &link.inertial {
+                check_inertial(i).map_err(|why| {
+                    ModelError::at(
+                        &self.source,
+                        link.line,
+                        format!("link '{}': {why}", link.name),
+                    )
+                })?;
+            }
+        }
+        Ok(())
+    }
+
     pub(crate) fn link(&self, name: &str) -> Option<usize> {
         self.links.iter().position(|l| l.name == name)
     }
@@ -416,6 +433,36 @@ fn check_values(doc: &roxmltree::Document, top: roxmltree::Node) -> Result<(), (
         }
         if node == top && is_joint {
             required("type")?;
+        }
+        // Elements that urdf-rs takes once per parent (it refuses a second without a line).
+        let once: &[&str] = match tag {
+            "joint" => &[
+                "origin",
+                "axis",
+                "parent",
+                "child",
+                "limit",
+                "dynamics",
+                "mimic",
+                "calibration",
+                "safety_controller",
+            ],
+            "inertial" => &["origin", "mass", "inertia"],
+            "link" => &["inertial"],
+            "visual" | "collision" => &["origin", "geometry", "material"],
+            _ => &[],
+        };
+        for t in once {
+            let mut same = node
+                .children()
+                .filter(|c| c.is_element() && c.tag_name().name() == *t)
+                .filter(|c| c.tag_name().namespace().is_none());
+            if let (Some(_), Some(second)) = (same.next(), same.next()) {
+                return Err((
+                    line_of(doc, second),
+                    format!("{what}: <{tag}> has a second <{t}>"),
+                ));
+            }
         }
         for (_, attr, count) in NUMBERS.iter().filter(|(t, _, _)| *t == tag) {
             let Some(text) = node.attribute(*attr) else {
