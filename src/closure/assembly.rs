@@ -135,8 +135,13 @@ impl Assembly {
                     needed,
                 },
             ),
+            // From an exact start no continuation runs: only Newton's own failures remain.
             ClosureError::NoConvergence { residual, .. }
-            | ClosureError::OpensLoop { rate: residual } => error(
+            | ClosureError::OpensLoop { rate: residual }
+            | ClosureError::TooFar { span: residual }
+            | ClosureError::AngleTooLarge {
+                value: residual, ..
+            } => error(
                 first.line,
                 AssemblyErrorKind::DoesNotClose {
                     loops: model.loop_joints.iter().map(|l| l.name.clone()).collect(),

@@ -35,6 +35,12 @@ pub enum ClosureError {
     /// The seeded parameter cannot change without opening a loop (say, an out-of-plane offset
     /// of a planar loop): ∂r/∂p is not in the span of the passive joints' constraint Jacobian.
     OpensLoop { rate: f64 },
+    /// The actuated joints are further from the last closed configuration than continuation
+    /// walks in one sample (m, or rad with angles modulo 2π).
+    TooFar { span: f64 },
+    /// An actuated angle beyond ±1e9 rad, where a double no longer resolves it to 1e-7 rad
+    /// (tree joint `joint`).
+    AngleTooLarge { joint: usize, value: f64 },
 }
 
 impl fmt::Display for ClosureError {
@@ -54,6 +60,14 @@ impl fmt::Display for ClosureError {
             } => write!(
                 f,
                 "the loops do not close: residual {residual:.3e} after {iterations} Newton iterations"
+            ),
+            ClosureError::TooFar { span } => write!(
+                f,
+                "the actuated joints are {span:.3e} (m, or rad modulo 2π) from the last closed configuration: further than one sample may move (100)"
+            ),
+            ClosureError::AngleTooLarge { joint, value } => write!(
+                f,
+                "tree joint {joint}'s angle {value:e} rad is beyond ±1e9 rad, where a double no longer resolves an angle to 1e-7 rad"
             ),
             ClosureError::OpensLoop { rate } => write!(
                 f,

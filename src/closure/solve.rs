@@ -6,7 +6,7 @@ use nalgebra::DMatrix;
 use super::constraint::{Part, write_rows};
 use super::{Assembly, ClosureError, ClosureWorkspace};
 use crate::kinematics::{Poses, forward_kinematics};
-use crate::model::{Coupled, Model};
+use crate::model::{Coupled, JointType, Model};
 use crate::scalar::Scalar;
 use crate::spatial::Motion;
 
@@ -19,6 +19,10 @@ const NEARLY_CLOSED: f64 = 1e-10;
 const MAX_STEP: f64 = 0.5;
 /// Largest change of an actuated joint per continuation step from the reference configuration.
 const CONTINUATION_STEP: f64 = 0.2;
+/// Farthest (m, or rad modulo 2π) one solve walks by continuation: 500 steps.
+const MAX_SPAN: f64 = 100.0;
+/// Beyond this a double resolves an angle to no better than 1e-7 rad.
+pub(super) const MAX_ANGLE: f64 = 1e9;
 
 /// Where Newton starts.
 #[derive(Clone, Copy, Debug)]
@@ -154,12 +158,29 @@ fn continuation<S: Scalar>(
     x_start: Option<&DMatrix<f64>>,
     qa: &[S],
 ) -> Result<(), ClosureError> {
-    let span = model
-        .actuated
-        .iter()
-        .enumerate()
-        .map(|(k, &j)| (qa[k].re() - start[j - 1]).abs())
-        .fold(0.0, f64::max);
+    // A revolute joint's q and q + 2π are one configuration: the walk takes the short way round,
+    // unless an explicit relation turns that joint's angle into another's (a gear ratio).
+    let mut span = 0.0f64;
+    for (k, &j) in model.actuated.iter().enumerate() {
+        let d = qa[k].re() - start[j - 1];
+        let coupled = model.coupled.iter().any(|c| c.coef[k] != 0.0);
+        let turns = if model.kind[j] == JointType::Revolute && !coupled {
+            if qa[k].re().abs() > MAX_ANGLE {
+                return Err(ClosureError::AngleTooLarge {
+                    joint: j,
+                    value: qa[k].re(),
+                });
+            }
+            std::f64::consts::TAU * (d / std::f64::consts::TAU).round()
+        } else {
+            0.0
+        };
+        cws.qa_turns[k] = turns;
+        span = span.max((d - turns).abs());
+    }
+    if span > MAX_SPAN {
+        return Err(ClosureError::TooFar { span });
+    }
     let steps = ((span / CONTINUATION_STEP).ceil() as usize).max(1);
     for (v, x) in cws.q.iter_mut().zip(start) {
         *v = S::from_f64(*x);
@@ -178,7 +199,8 @@ fn continuation<S: Scalar>(
     for s in 1..=steps {
         let t = s as f64 / steps as f64;
         for (k, &j) in model.actuated.iter().enumerate() {
-            cws.qa_step[k] = S::from_f64(start[j - 1]) + (qa[k] - S::from_f64(start[j - 1])) * t;
+            let from = S::from_f64(start[j - 1]);
+            cws.qa_step[k] = from + (qa[k] - S::from_f64(cws.qa_turns[k]) - from) * t;
         }
         if s > 1 {
             velocity_map(model, cws)?;
@@ -192,6 +214,13 @@ fn continuation<S: Scalar>(
         }
         for (k, &j) in model.actuated.iter().enumerate() {
             cws.q[j - 1] = cws.qa_step[k];
+        }
+        newton(model, cws, poses, 0)?;
+    }
+    if cws.qa_turns.iter().any(|&t| t != 0.0) {
+        // At the angles given, whole turns away: closed again to rounding.
+        for (k, &j) in model.actuated.iter().enumerate() {
+            cws.q[j - 1] = qa[k];
         }
         newton(model, cws, poses, 0)?;
     }

@@ -48,6 +48,8 @@ pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     pub(super) prev_x: DMatrix<f64>,
     pub(super) has_prev: bool,
     pub(super) qa_step: Vec<S>,
+    /// Whole turns (2π k) continuation leaves out of each actuated joint's way.
+    pub(super) qa_turns: Vec<f64>,
 }
 
 impl<S: Scalar> ClosureWorkspace<S> {
@@ -82,6 +84,7 @@ impl<S: Scalar> ClosureWorkspace<S> {
             prev_x: DMatrix::zeros(np, na),
             has_prev: false,
             qa_step: vec![S::zero(); na],
+            qa_turns: vec![0.0; na],
         }
     }
 
