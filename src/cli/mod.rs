@@ -16,7 +16,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use crate::model::{DEFAULT_GRAVITY, Description, Model};
+use crate::model::{DEFAULT_GRAVITY, Description, MAX_GRAVITY, Model, gravity_is_plausible};
 use crate::pipeline::Pipeline;
 pub(crate) use error::{Error, Result};
 
@@ -200,9 +200,11 @@ fn load(path: &Path, gravity: Option<Vec<f64>>) -> Result<Pipeline> {
 fn gravity_arg(gravity: Option<Vec<f64>>) -> Result<[f64; 3]> {
     match gravity {
         None => Ok(DEFAULT_GRAVITY),
-        Some(g) if g.len() == 3 && g.iter().all(|v| v.is_finite()) => Ok([g[0], g[1], g[2]]),
+        Some(g) if g.len() == 3 && gravity_is_plausible([g[0], g[1], g[2]]) => {
+            Ok([g[0], g[1], g[2]])
+        }
         Some(g) => Err(Error::Argument(format!(
-            "--gravity takes three finite numbers X,Y,Z (got {g:?})"
+            "--gravity takes three finite numbers X,Y,Z (m/s²) of norm at most {MAX_GRAVITY} (got {g:?})"
         ))),
     }
 }

@@ -27,6 +27,15 @@ pub use urdf::{Description, JointType};
 
 pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 
+/// The largest gravity (m/s², its norm) a model takes: 100 g, beyond any robot's world.
+pub const MAX_GRAVITY: f64 = 1e3;
+
+/// Whether `g` is a gravity a model takes: finite, of norm at most [`MAX_GRAVITY`].
+pub fn gravity_is_plausible(g: [f64; 3]) -> bool {
+    g.iter().all(|x| x.is_finite())
+        && (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt() <= MAX_GRAVITY
+}
+
 /// An explicit relation q_joint = offset + Σ coefficient · q_term, on tree numbers, with every
 /// term an independent (actuated or passive) joint.
 #[derive(Clone, Debug, PartialEq)]
@@ -97,11 +106,13 @@ impl Model<f64> {
 
     /// The model of `d` with gravity `gravity` (base coordinates, m/s²).
     pub fn with_gravity(d: &Description, gravity: [f64; 3]) -> Result<Model, ModelError> {
-        if !gravity.iter().all(|g| g.is_finite()) {
+        if !gravity_is_plausible(gravity) {
             return Err(ModelError::at(
                 &d.source,
                 1,
-                format!("gravity {gravity:?} is not three finite numbers"),
+                format!(
+                    "gravity {gravity:?} is not three finite numbers of norm at most {MAX_GRAVITY} m/s²"
+                ),
             ));
         }
         let topology = Topology::new(d);

@@ -348,6 +348,7 @@ impl Description {
 
     /// Every link's inertial checked again (as when it was read): for a description whose
     /// values were changed after reading (`ParamId::with_value`).
+    #[cfg(feature = "cli")]
     pub(crate) fn check_inertials(&self) -> Result<(), ModelError> {
         for link in &self.links {
             if let Some(i) = &link.inertial {

@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use super::estimator::AccelerationSource;
+use crate::model::{MAX_GRAVITY, gravity_is_plausible};
 
 /// A ROS 2 parameter value (rcl_interfaces/ParameterValue, without `not set` and byte arrays,
 /// which no loopdyn parameter takes).
@@ -204,14 +205,21 @@ impl Settings {
         match (name, v) {
             ("urdf_path", P::String(s)) => self.urdf_path = s.clone(),
             ("robot_description", P::String(s)) => self.robot_description = s.clone(),
-            ("gravity", P::DoubleArray(g)) if g.len() == 3 && g.iter().all(|x| x.is_finite()) => {
+            ("gravity", P::DoubleArray(g))
+                if g.len() == 3 && gravity_is_plausible([g[0], g[1], g[2]]) =>
+            {
                 self.gravity = [g[0], g[1], g[2]]
             }
-            ("gravity", P::IntegerArray(g)) if g.len() == 3 => {
+            ("gravity", P::IntegerArray(g))
+                if g.len() == 3
+                    && gravity_is_plausible([g[0] as f64, g[1] as f64, g[2] as f64]) =>
+            {
                 self.gravity = [g[0] as f64, g[1] as f64, g[2] as f64]
             }
             ("gravity", P::DoubleArray(_) | P::IntegerArray(_)) => {
-                return Err("parameter 'gravity' must be three finite numbers [x, y, z]".into());
+                return Err(format!(
+                    "parameter 'gravity' must be three finite numbers [x, y, z] (m/s²) of norm at most {MAX_GRAVITY}"
+                ));
             }
             ("gravity", v) => return Err(type_error(name, "a double array [x, y, z]", v)),
             ("sensitivity_parameters", P::StringArray(s)) => {
@@ -409,6 +417,12 @@ mod tests {
             s.apply("nope", &ParameterValue::Integer(1))
                 .unwrap_err()
                 .contains("not a parameter")
+        );
+        let huge = ParameterValue::DoubleArray(vec![0.0, 0.0, 1e308]);
+        assert!(
+            s.apply("gravity", &huge)
+                .unwrap_err()
+                .contains("norm at most")
         );
         s.apply("gravity", &ParameterValue::IntegerArray(vec![0, 0, -10]))
             .unwrap();
