@@ -569,3 +569,10 @@ fn plot_of_values_at_the_ends_of_the_doubles_returns() {
         "{err}"
     );
 }
+
+/// A device or a FIFO would be read forever: only a regular file is a robot description.
+#[test]
+fn only_regular_files_are_read() {
+    let e = Description::from_file(std::path::Path::new("/dev/zero")).unwrap_err();
+    assert!(e.to_string().contains("not a regular file"), "{e}");
+}

@@ -9,6 +9,9 @@ use std::collections::HashMap;
 use super::ModelError;
 use super::annotation::{self, Annotation};
 
+/// Larger than any URDF (a 10 000-link robot's is a few MB).
+pub(crate) const MAX_SIZE: u64 = 64 << 20;
+
 /// Deeper than any URDF (robot / link / visual / geometry / mesh is 5): refused before a
 /// recursive parser sees it.
 const MAX_DEPTH: usize = 32;
@@ -74,6 +77,24 @@ pub struct Description {
 impl Description {
     /// Reads a URDF file with its loop annotation.
     pub fn from_file(path: &std::path::Path) -> Result<Description, ModelError> {
+        let unreadable = |why: String| ModelError {
+            source: path.display().to_string(),
+            line: None,
+            message: why,
+        };
+        // Only a regular file of bounded size: a FIFO or a device would block or never end.
+        let meta = std::fs::metadata(path).map_err(|e| ModelError::unreadable(path, &e))?;
+        if !meta.is_file() {
+            return Err(unreadable(
+                "not a regular file (a robot description is read whole)".into(),
+            ));
+        }
+        if meta.len() > MAX_SIZE {
+            return Err(unreadable(format!(
+                "{} bytes: larger than the {MAX_SIZE} a robot description may have",
+                meta.len()
+            )));
+        }
         let text = std::fs::read_to_string(path).map_err(|e| ModelError::unreadable(path, &e))?;
         Self::from_str(&text, &path.display().to_string())
     }
@@ -81,6 +102,15 @@ impl Description {
     /// Reads URDF text; `source` names it in errors (a file name, `robot_description (topic)`).
     pub fn from_str(text: &str, source: &str) -> Result<Description, ModelError> {
         let err = |line: u32, msg: String| ModelError::at(source, line, msg);
+        if text.len() as u64 > MAX_SIZE {
+            return Err(err(
+                1,
+                format!(
+                    "{} bytes: larger than the {MAX_SIZE} a robot description may have",
+                    text.len()
+                ),
+            ));
+        }
         let doc = roxmltree::Document::parse(text).map_err(|e| {
             let p = e.pos();
             ModelError::at(

@@ -30,6 +30,9 @@ pub(crate) enum RobotError {
     Setup(SetupError),
     /// Two parameters whose topics would be the same.
     TopicClash(String),
+    /// Loading and checking the robot took longer than this.
+    #[cfg_attr(not(feature = "ros"), allow(dead_code))]
+    TooSlow(std::time::Duration),
 }
 
 impl fmt::Display for RobotError {
@@ -39,6 +42,11 @@ impl fmt::Display for RobotError {
             RobotError::TopicClash(t) => {
                 write!(f, "two sensitivity parameters map to the topic {t}")
             }
+            RobotError::TooSlow(limit) => write!(
+                f,
+                "loading and checking the robot took longer than {} s: refused (the running robot stays)",
+                limit.as_secs_f64()
+            ),
         }
     }
 }

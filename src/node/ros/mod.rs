@@ -2,6 +2,7 @@
 //! state, a robot description, an accepted parameter, the diagnostics timer, a signal — to one
 //! handler of `node::Node`. The only files of loopdyn that speak DDS.
 
+mod load;
 mod log;
 mod node;
 mod outputs;
@@ -26,7 +27,7 @@ use crate::model::ParamId;
 use crate::node::args::{DiscoveryRange, LogLevel, RosArgs, RosEnv};
 use crate::node::messages::{DiagnosticArray, JointState};
 use crate::node::names::Names;
-use crate::node::robot::{RobotError, description, processor};
+use crate::node::robot::RobotError;
 use crate::node::settings::{ParameterValue, Settings, read_params_file};
 use crate::node::stats::Stats;
 
@@ -92,11 +93,9 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
             use_sim_time = matches!(v, ParameterValue::Boolean(true));
         }
     }
-    let d = description(&settings).map_err(|e| Robot(e.into()))?;
-    let robot = match &d {
-        Some(d) => Some(processor(d, &settings).map_err(Robot)?),
-        None => None,
-    };
+    let robot =
+        load::within(load::Source::Settings, settings.clone(), load::LOAD_LIMIT).map_err(Robot)?;
+    let d = robot.as_ref().map(|p| p.pipeline.description().clone());
     let default_params: Vec<String> = d
         .as_ref()
         .map(|d| ParamId::masses(d).iter().map(|p| p.name(d)).collect())
@@ -151,10 +150,14 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
         s.started = true;
     }
 
-    let executor = smol::LocalExecutor::new();
-    executor
-        .spawn(ros.spinner().map_err(|e| Dds(format!("{e:?}")))?.spin())
-        .detach();
+    // The parameter services (and the validator, which may load a robot) run on their own
+    // thread: a slow set never stops the event loop below.
+    let spinner = ros.spinner().map_err(|e| Dds(format!("{e:?}")))?;
+    let (spun_tx, spun_rx) = std::sync::mpsc::channel::<()>();
+    std::thread::spawn(move || {
+        let _ = smol::block_on(spinner.spin());
+        let _ = spun_tx.send(());
+    });
 
     let outputs = Outputs::new(
         &mut ros,
@@ -187,6 +190,7 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
         .create_subscription(&js_topic, None)
         .map_err(|e| Dds(format!("{js_name}: {e:?}")))?;
 
+    let (loaded_tx, loaded_rx) = smol::channel::bounded(4);
     let mut node = Node {
         ros,
         names,
@@ -200,6 +204,7 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
         robot_description_topic: String::new(),
         shared,
         use_sim_time,
+        loaded: loaded_tx,
     };
     node.robot_description_topic = node.names.resolve("robot_description").map_err(Arguments)?;
     let fqn = node.names.fully_qualified();
@@ -238,7 +243,7 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
     });
     let mut timer = smol::Timer::interval(Duration::from_secs(1));
 
-    smol::block_on(executor.run(async {
+    smol::block_on(async {
         loop {
             let robot_description = match &node.robot_description {
                 Some(s) => future::Either::Left(s.async_take()),
@@ -255,6 +260,11 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
                         node.on_robot_description(&msg);
                     }
                 }
+                built = loaded_rx.recv().fuse() => {
+                    if let Ok(built) = built {
+                        node.on_robot_loaded(built);
+                    }
+                }
                 change = param_rx.recv().fuse() => {
                     if let Ok((name, value)) = change {
                         node.on_parameter(&name, value);
@@ -268,11 +278,13 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
                 }
             }
         }
-    }));
+    });
     sig_handle.close();
     node.ros.stop_spinner();
+    // The spinner's thread holds the DDS context too: let it end (it may be in a slow set).
+    let _ = spun_rx.recv_timeout(Duration::from_millis(500));
     // Drop order matters for a clean goodbye to the other participants: endpoints, the
-    // node, its executor, then the context (RustDDS sends its leave messages then).
+    // node, then the context (RustDDS sends its leave messages then).
     drop(joint_states);
     let Node {
         ros,
@@ -285,7 +297,6 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
     drop(diagnostics);
     drop(robot_description);
     drop(ros);
-    drop(executor);
     drop(context);
     Ok(())
 }

@@ -3,16 +3,16 @@
 use ros2_client::dds::{Publisher, Subscription};
 use ros2_client::{MessageTypeName, Name, Node as RosNode};
 
+use super::load::{self, LOAD_LIMIT, Source};
 use super::log::Logger;
 use super::outputs::Outputs;
 use super::parameters::SharedRef;
 use super::qos::qos;
-use crate::model::Description;
 use crate::node::args::LogLevel;
 use crate::node::messages::{DiagnosticArray, JointState, StringMsg, Time};
 use crate::node::names::Names;
 use crate::node::processor::{Outcome, PASSIVE_TOLERANCE, Processor, Reject};
-use crate::node::robot::processor;
+use crate::node::robot::RobotError;
 use crate::node::settings::{ParameterValue, Settings};
 use crate::node::stats::Stats;
 
@@ -31,6 +31,8 @@ pub(super) struct Node {
     pub robot_description_topic: String,
     pub shared: SharedRef,
     pub use_sim_time: bool,
+    /// Where robots loaded off the event loop (from the `robot_description` topic) arrive.
+    pub loaded: smol::channel::Sender<Result<Option<Processor>, RobotError>>,
 }
 
 impl Node {
@@ -92,13 +94,24 @@ impl Node {
         }
     }
 
+    /// A robot description on the topic: loaded and checked off the event loop (the running
+    /// robot stays meanwhile); [`Node::on_robot_loaded`] gets the result.
     pub fn on_robot_description(&mut self, msg: &StringMsg) {
+        let name = format!("{} (topic)", self.robot_description_topic);
+        let source = Source::Text(msg.data.clone(), name);
+        load::in_background(
+            source,
+            self.settings.clone(),
+            LOAD_LIMIT,
+            self.loaded.clone(),
+        );
+    }
+
+    pub fn on_robot_loaded(&mut self, built: Result<Option<Processor>, RobotError>) {
         let topic = &self.robot_description_topic;
-        let built = Description::from_str(&msg.data, &format!("{topic} (topic)"))
-            .map_err(|e| e.to_string())
-            .and_then(|d| processor(&d, &self.settings).map_err(|e| e.to_string()));
         match built {
-            Ok(p) => {
+            Ok(None) => {}
+            Ok(Some(p)) => {
                 let name = p.pipeline.description().name().to_string();
                 if let Ok(mut s) = self.shared.lock() {
                     s.description = Some(p.pipeline.description().clone());

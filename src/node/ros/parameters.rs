@@ -7,9 +7,10 @@ use std::sync::{Arc, Mutex};
 
 use ros2_client::ParameterValue as Ros;
 
+use super::load::{self, LOAD_LIMIT, Source};
 use crate::model::Description;
 use crate::node::Processor;
-use crate::node::robot::{RobotError, description, processor};
+use crate::node::robot::RobotError;
 use crate::node::settings::{ParameterValue, STARTUP_ONLY, Settings};
 use crate::pipeline::SetupError;
 
@@ -76,33 +77,35 @@ pub(super) fn to_ros(v: ParameterValue) -> Ros {
 /// Checks a new value; for a parameter that changes the robot, builds that robot and keeps it
 /// for the event loop. The error is what `ros2 param set` shows.
 pub(super) fn validate(shared: &SharedRef, name: &str, value: &Ros) -> Result<(), String> {
-    let mut s = shared.lock().map_err(|_| "internal error".to_string())?;
-    if !s.started {
-        return Ok(());
-    }
-    if STARTUP_ONLY.contains(&name) {
-        return Err(format!(
-            "parameter '{name}' takes effect only at start-up (pass it with -p or --params-file)"
-        ));
-    }
+    let lock = || shared.lock().map_err(|_| "internal error".to_string());
+    let (next, running) = {
+        let s = lock()?;
+        if !s.started {
+            return Ok(());
+        }
+        if STARTUP_ONLY.contains(&name) {
+            return Err(format!(
+                "parameter '{name}' takes effect only at start-up (pass it with -p or --params-file)"
+            ));
+        }
+        (s.settings.clone(), s.description.clone())
+    };
     let value = from_ros(value).ok_or_else(|| format!("parameter '{name}': unsupported type"))?;
-    let mut next = s.settings.clone();
+    let mut next = next;
     next.apply(name, &value)?;
     if REBUILDS.contains(&name) {
-        let d = match name {
-            "urdf_path" | "robot_description" => description(&next).map_err(|e| e.to_string())?,
-            _ => s.description.clone(),
+        // Built without holding the lock, on a thread of its own, within a time limit.
+        let source = match (name, running) {
+            ("urdf_path" | "robot_description", _) | (_, None) => Source::Settings,
+            (_, Some(d)) => Source::Given(d),
         };
-        let robot = match &d {
-            Some(d) => Some(processor(d, &next).map_err(|e| match (&e, name) {
-                (
-                    RobotError::Setup(SetupError::Parameter(_)),
-                    "urdf_path" | "robot_description",
-                ) => format!("the new robot does not have every sensitivity parameter: {e}"),
-                _ => e.to_string(),
-            })?),
-            None => None,
-        };
+        let robot = load::within(source, next, LOAD_LIMIT).map_err(|e| match (&e, name) {
+            (RobotError::Setup(SetupError::Parameter(_)), "urdf_path" | "robot_description") => {
+                format!("the new robot does not have every sensitivity parameter: {e}")
+            }
+            _ => e.to_string(),
+        })?;
+        let mut s = lock()?;
         if s.prepared.len() >= MAX_PREPARED {
             // Accepted by the validator, then refused by the parameter store (a later value
             // of the same atomic set): never installed.
