@@ -69,3 +69,41 @@ def test_slow_or_blocking_robots_never_stop_the_node(start_node, domain, tmp_pat
     start = time.monotonic()
     assert node.stop(signal.SIGTERM) == 0
     assert time.monotonic() - start < 1.0
+
+
+def test_a_parameter_sequence_never_ends_the_node(bags, start_node, replay, domain):
+    """A geometric sensitivity on an explicit closure, a URDF that fails to load, a mass: each
+    answered, the node alive and answering joint states after them."""
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    import rclpy
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    from conftest import REPO
+
+    node = start_node("-p", f"urdf_path:={REPO / 'urdf' / 'five_link_explicit.urdf'}")
+    rclpy.init()
+    try:
+        probe = rclpy.create_node("loopdyn_probe")
+        cli = probe.create_client(SetParameters, "/loopdyn/set_parameters")
+        assert cli.wait_for_service(timeout_sec=20)
+
+        def set_(param):
+            fut = cli.call_async(SetParameters.Request(parameters=[param.to_parameter_msg()]))
+            rclpy.spin_until_future_complete(probe, fut, timeout_sec=30)
+            assert fut.done()
+            return fut.result().results[0]
+
+        r = set_(Parameter("sensitivity_parameters", Parameter.Type.STRING_ARRAY, ["joint3/origin_y"]))
+        assert r.successful, r.reason
+        r = set_(Parameter("urdf_path", Parameter.Type.STRING, "/nonexistent.urdf"))
+        assert not r.successful and "nonexistent" in r.reason, r.reason
+        r = set_(Parameter("sensitivity_parameters", Parameter.Type.STRING_ARRAY, ["link5/mass"]))
+        assert r.successful, r.reason
+        probe.destroy_node()
+    finally:
+        rclpy.shutdown()
+    assert node.proc.poll() is None, node.output()
+    summary, rec = replay(bags / "traj17_actuated")
+    assert len(rec["/loopdyn/torques"]) > 0 and "/loopdyn/torque_sensitivity/link5/mass" in rec
+    assert node.proc.poll() is None, node.output()
