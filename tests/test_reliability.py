@@ -8,11 +8,13 @@ import time
 
 
 def chain_urdf(n):
-    """A serial chain of n revolute joints, each link with mass."""
+    """A serial chain of n revolute joints; only the last link has mass, so that the default
+    sensitivity parameters (every link mass) are one topic, not n."""
     parts = ['<robot name="chain">', '<link name="l0"/>']
     for i in range(1, n + 1):
-        parts.append(f'<link name="l{i}"><inertial><mass value="1"/><origin xyz="0.05 0 0"/>'
-                     '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>')
+        inertial = ('<inertial><mass value="1"/><origin xyz="0.05 0 0"/>'
+                    '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>') if i == n else ""
+        parts.append(f'<link name="l{i}">{inertial}</link>')
         parts.append(f'<joint name="j{i}" type="revolute"><parent link="l{i - 1}"/><child link="l{i}"/>'
                      f'<origin xyz="0.1 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>')
     parts.append("</robot>")
@@ -29,7 +31,7 @@ def test_slow_or_blocking_robots_never_stop_the_node(start_node, domain, tmp_pat
     fifo = tmp_path / "robot.urdf"
     os.mkfifo(fifo)
     chain = tmp_path / "chain.urdf"
-    chain.write_text(chain_urdf(1500))
+    chain.write_text(chain_urdf(2200))
     node = start_node()
     rclpy.init()
     try:
@@ -55,7 +57,7 @@ def test_slow_or_blocking_robots_never_stop_the_node(start_node, domain, tmp_pat
         r, took = set_("urdf_path", str(fifo))
         assert not r.successful and "not a regular file" in r.reason, r.reason
         assert took < 5, took
-        # A long chain takes a while to check: /diagnostics goes on meanwhile.
+        # A long chain (2200 joints) takes seconds to check: /diagnostics goes on meanwhile.
         before = len(stamps)
         t0 = time.monotonic()
         r, took = set_("urdf_path", str(chain))
