@@ -28,6 +28,9 @@ impl AccelerationSource {
 /// right after a (re)start, a step longer than `GAP_FACTOR · GAP_MIN` is.
 pub(crate) const GAP_FACTOR: f64 = 10.0;
 pub(crate) const GAP_MIN: f64 = 0.1;
+/// Stamps closer than this (a 100 kHz stream's step) cannot be differentiated: such a sample is
+/// refused, not divided by.
+pub(crate) const MIN_STEP: f64 = 1e-5;
 /// A step back in time at least this long restarts the stream (a replayed bag looping);
 /// a shorter one, or a repeated stamp, is a bad sample.
 pub(crate) const RESTART_BACK: f64 = 1.0;
@@ -48,6 +51,8 @@ pub(crate) enum Step {
     Primed,
     /// The stamp does not increase (and is not a restart).
     NotIncreasing,
+    /// The stamp is less than [`MIN_STEP`] after the last one.
+    TooClose,
 }
 
 /// Keeps the last three samples (preallocated) and estimates derivatives.
@@ -61,6 +66,11 @@ pub(crate) struct Estimator {
     pub(crate) qdd: Vec<f64>,
     /// Number of restarts (gaps, jumps back).
     pub(crate) restarts: u64,
+    /// After a gap forward: the length of the stream before it, whose last two samples are
+    /// still in the history behind the sample that jumped.
+    before_jump: Option<usize>,
+    /// Whether the last push dropped the sample before it as stamped from the future.
+    pub(crate) dropped_outlier: bool,
 }
 
 impl Estimator {
@@ -79,15 +89,34 @@ impl Estimator {
             qd: vec![0.0; n],
             qdd: vec![0.0; n],
             restarts: 0,
+            before_jump: None,
+            dropped_outlier: false,
         }
     }
 
     pub(crate) fn reset(&mut self) {
         self.len = 0;
+        self.before_jump = None;
     }
 
     /// Feeds one sample; `qd` is `None` when the message had no velocities.
     pub(crate) fn push(&mut self, t: f64, q: &[f64], qd: Option<&[f64]>) -> Step {
+        self.dropped_outlier = false;
+        if let Some(old) = self.before_jump.take() {
+            // The sample after a gap forward. Back before the jump, but continuing the stream
+            // from before it: the jump was one sample stamped from the future. Drop it.
+            let (jump, last) = (self.hist[0].t, self.hist[1].t);
+            let step = if old > 1 {
+                last - self.hist[2].t
+            } else {
+                GAP_MIN
+            };
+            if t < jump && t > last && t - last <= GAP_MIN.max(GAP_FACTOR * step) {
+                self.hist.rotate_left(1);
+                self.len = old.min(2);
+                self.dropped_outlier = true;
+            }
+        }
         if self.len > 0 {
             let last = &self.hist[0];
             let dt = t - last.t;
@@ -96,6 +125,8 @@ impl Estimator {
                 self.len = 0;
             } else if dt <= 0.0 {
                 return Step::NotIncreasing;
+            } else if dt < MIN_STEP {
+                return Step::TooClose;
             } else {
                 let limit = if self.len > 1 {
                     GAP_MIN.max(GAP_FACTOR * (last.t - self.hist[1].t))
@@ -104,6 +135,7 @@ impl Estimator {
                 };
                 if dt > limit {
                     self.restarts += 1;
+                    self.before_jump = Some(self.len);
                     self.len = 0;
                 }
             }
@@ -251,5 +283,53 @@ mod tests {
             "a jump back restarts"
         );
         assert_eq!(e.restarts, 2);
+    }
+
+    #[test]
+    fn stamps_too_close_are_refused() {
+        let mut e = Estimator::new(1, AccelerationSource::Backward);
+        assert_eq!(e.push(1.0, &[0.0], Some(&[0.0])), Step::Primed);
+        assert_eq!(e.push(1.0 + 1e-9, &[0.0], Some(&[1.0])), Step::TooClose);
+        assert_eq!(e.push(1.001, &[0.0], Some(&[1.0])), Step::Ready { lag: 0 });
+        assert!((e.qdd[0] - 1000.0).abs() < 1e-6, "{}", e.qdd[0]);
+    }
+
+    /// One sample stamped 0.5 s ahead: the next one, continuing the stream, drops it, and the
+    /// stream goes on as if it had not come (no run of refused samples).
+    #[test]
+    fn one_sample_from_the_future_is_dropped() {
+        for source in [AccelerationSource::Backward, AccelerationSource::Central] {
+            let mut e = Estimator::new(1, source);
+            let q = |t: f64| [t * t];
+            let v = |t: f64| [2.0 * t];
+            let mut ready = 0;
+            for k in 0..10 {
+                let t = 1.0 + 1e-3 * k as f64;
+                if let Step::Ready { .. } = e.push(t, &q(t), Some(&v(t))) {
+                    ready += 1;
+                }
+            }
+            assert_eq!(
+                e.push(1.5, &[7.0], Some(&[0.0])),
+                Step::Primed,
+                "a gap restarts"
+            );
+            for k in 10..20 {
+                let t = 1.0 + 1e-3 * k as f64;
+                let step = e.push(t, &q(t), Some(&v(t)));
+                assert!(
+                    matches!(step, Step::Ready { .. }),
+                    "{source:?} at {t}: {step:?}"
+                );
+                assert!(
+                    (e.qdd[0] - 2.0).abs() < 1e-6,
+                    "{source:?} at {t}: {}",
+                    e.qdd[0]
+                );
+                ready += 1;
+            }
+            assert!(ready >= 18, "{source:?}");
+            assert_eq!(e.restarts, 1);
+        }
     }
 }

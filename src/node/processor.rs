@@ -20,17 +20,19 @@ pub enum Reject {
     MissingJoint,
     NonFinite,
     NonIncreasingStamp,
+    StampTooClose,
     LoopNotClosed,
     NonFiniteResult,
 }
 
 impl Reject {
-    pub const ALL: [Reject; 7] = [
+    pub const ALL: [Reject; 8] = [
         Reject::LengthMismatch,
         Reject::DuplicateJoint,
         Reject::MissingJoint,
         Reject::NonFinite,
         Reject::NonIncreasingStamp,
+        Reject::StampTooClose,
         Reject::LoopNotClosed,
         Reject::NonFiniteResult,
     ];
@@ -43,6 +45,7 @@ impl Reject {
             Reject::MissingJoint => "missing_joint",
             Reject::NonFinite => "non_finite",
             Reject::NonIncreasingStamp => "non_increasing_stamp",
+            Reject::StampTooClose => "stamp_too_close",
             Reject::LoopNotClosed => "loop_not_closed",
             Reject::NonFiniteResult => "non_finite_result",
         }
@@ -169,6 +172,12 @@ impl Processor {
         self.restarted
     }
 
+    /// Whether the last message showed the one before it to be stamped from the future (that
+    /// one was dropped, and the stream before it goes on).
+    pub(crate) fn dropped_outlier(&self) -> bool {
+        self.estimator.dropped_outlier
+    }
+
     /// Samples for which the live trajectory sensitivity published nothing (a singular D_c).
     pub fn trajectory_suspended_samples(&self) -> u64 {
         self.trajectory.as_ref().map_or(0, |t| t.suspended_samples)
@@ -261,14 +270,19 @@ impl Processor {
             .estimator
             .push(t, &self.qa, if has_qd { Some(&self.qda) } else { None });
         self.restarted = self.estimator.restarts != before;
-        if step == Step::NotIncreasing {
-            return Err(Reject::NonIncreasingStamp);
+        match step {
+            Step::NotIncreasing => return Err(Reject::NonIncreasingStamp),
+            Step::TooClose => return Err(Reject::StampTooClose),
+            _ => {}
         }
-        // Keep the header and passive positions of this sample for a lagged publication.
-        self.headers.swap(0, 1);
+        // Keep the header and passive positions of this sample for a lagged publication; they
+        // replace those of a sample the estimator just dropped as stamped from the future.
+        if !self.estimator.dropped_outlier {
+            self.headers.swap(0, 1);
+            self.passive_given.swap(0, 1);
+        }
         self.headers[0].stamp = msg.header.stamp;
         self.headers[0].frame_id.clone_from(&msg.header.frame_id);
-        self.passive_given.swap(0, 1);
         for i in 1..self.found.len() {
             let k = self.found[i];
             self.passive_given[0][i - 1] = if k == usize::MAX || actuated.contains(&i) {
@@ -337,5 +351,64 @@ impl Processor {
         }
         self.restarts_seen = self.estimator.restarts;
         Ok(Outcome::Published)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::node::messages::Time;
+
+    fn message(t_ns: i64, q: [f64; 3]) -> JointState {
+        JointState {
+            header: Header {
+                stamp: Time::from_nanos(t_ns),
+                frame_id: "base".into(),
+            },
+            name: vec!["joint1".into(), "joint2".into(), "joint4".into()],
+            position: q.to_vec(),
+            velocity: vec![],
+            effort: vec![],
+        }
+    }
+
+    /// A sample stamped 0.5 s ahead: dropped when the next one continues the stream, which
+    /// goes on with the right stamps on every output (the central difference's lag included).
+    #[test]
+    fn a_sample_from_the_future_leaves_the_stream_whole() {
+        let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/five_link.urdf");
+        for source in [AccelerationSource::Backward, AccelerationSource::Central] {
+            let pipeline = Pipeline::from_urdf_file(urdf, &["link2/mass"]).unwrap();
+            let mut p = Processor::new(pipeline, source);
+            let q = |k: i64| [0.3, 1.2 + 1e-3 * k as f64, 0.2];
+            let at = |k: i64| 1_000_000_000 + k * 1_000_000;
+            for k in 0..10 {
+                p.process(&message(at(k), q(k))).unwrap();
+            }
+            assert_eq!(
+                p.process(&message(at(500), [0.0, 0.0, 0.0])),
+                Ok(Outcome::Primed)
+            );
+            let lag = if source == AccelerationSource::Central {
+                1
+            } else {
+                0
+            };
+            for k in 10..20 {
+                assert_eq!(p.process(&message(at(k), q(k))), Ok(Outcome::Published));
+                assert_eq!(p.dropped_outlier(), k == 10);
+                // The sample published is k − lag, with its own stamp and position.
+                let out = p.torques();
+                assert_eq!(
+                    out.header.stamp,
+                    Time::from_nanos(at(k - lag)),
+                    "{source:?}"
+                );
+                assert!(
+                    (out.position[1] - q(k - lag)[1]).abs() < 1e-15,
+                    "{source:?}"
+                );
+            }
+        }
     }
 }

@@ -16,6 +16,8 @@ pub(crate) struct Stats {
     pub(crate) rejected_no_model: u64,
     pub(crate) passive_mismatch: u64,
     pub(crate) restarts: u64,
+    /// Samples stamped from the future (a jump ahead the next sample did not follow), dropped.
+    pub(crate) stamp_outliers: u64,
     /// Largest loop-closure residual of any published sample (m or rad).
     pub(crate) worst_residual: f64,
     times_ns: Vec<u64>,
@@ -33,6 +35,7 @@ impl Default for Stats {
             rejected_no_model: 0,
             passive_mismatch: 0,
             restarts: 0,
+            stamp_outliers: 0,
             worst_residual: 0.0,
             times_ns: Vec::with_capacity(WINDOW),
             next: 0,
@@ -64,6 +67,9 @@ impl Stats {
         }
         if proc.restarted() {
             self.restarts += 1;
+        }
+        if proc.dropped_outlier() {
+            self.stamp_outliers += 1;
         }
         self.record_time(elapsed.as_nanos() as u64);
     }
@@ -163,6 +169,7 @@ impl Stats {
         values.push(kv("rejected_no_model", self.rejected_no_model));
         values.push(kv("passive_mismatch", self.passive_mismatch));
         values.push(kv("stream_restarts", self.restarts));
+        values.push(kv("stamp_outliers", self.stamp_outliers));
         values.push(KeyValue {
             key: "processing_time_p50_us".into(),
             value: format!("{p50:.1}"),
