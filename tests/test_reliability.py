@@ -109,3 +109,37 @@ def test_a_parameter_sequence_never_ends_the_node(bags, start_node, replay, doma
     summary, rec = replay(bags / "traj17_actuated")
     assert len(rec["/loopdyn/torques"]) > 0 and "/loopdyn/torque_sensitivity/link5/mass" in rec
     assert node.proc.poll() is None, node.output()
+
+
+def test_a_stopped_and_continued_node_exits_for_a_respawn(start_node, domain):
+    """SIGSTOP then SIGCONT ends RustDDS's threads (their poll returns EINTR): the node cannot
+    get back into the graph, so it says why and exits non-zero within 2 s, for a launch
+    file's respawn to restart it."""
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    for pause in (0.3, 2.0):
+        node = start_node()
+        rclpy.init()
+        try:
+            probe = rclpy.create_node("loopdyn_probe")
+            seen = []
+            probe.create_subscription(DiagnosticArray, "/diagnostics", lambda m: seen.append(m), 10)
+            deadline = time.monotonic() + 20
+            while not seen and time.monotonic() < deadline:
+                rclpy.spin_once(probe, timeout_sec=0.1)
+            assert seen, "no /diagnostics"
+            probe.destroy_node()
+        finally:
+            rclpy.shutdown()
+        node.proc.send_signal(signal.SIGSTOP)
+        time.sleep(pause)
+        node.proc.send_signal(signal.SIGCONT)
+        start = time.monotonic()
+        while node.proc.poll() is None and time.monotonic() - start < 10:
+            time.sleep(0.05)
+        assert node.proc.poll() is not None, "still running, cut off from DDS"
+        assert time.monotonic() - start < 2.0 + 1.0, time.monotonic() - start
+        assert node.proc.returncode != 0
+        assert "DDS has stopped" in node.output(), node.output()

@@ -2,6 +2,7 @@
 //! state, a robot description, an accepted parameter, the diagnostics timer, a signal — to one
 //! handler of `node::Node`. The only files of loopdyn that speak DDS.
 
+mod liveness;
 mod load;
 mod log;
 mod node;
@@ -205,6 +206,7 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
         shared,
         use_sim_time,
         loaded: loaded_tx,
+        liveness: liveness::Liveness::new(),
     };
     node.robot_description_topic = node.names.resolve("robot_description").map_err(Arguments)?;
     let fqn = node.names.fully_qualified();
@@ -243,6 +245,7 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
     });
     let mut timer = smol::Timer::interval(Duration::from_secs(1));
 
+    let mut stopped = None;
     smol::block_on(async {
         loop {
             let robot_description = match &node.robot_description {
@@ -270,7 +273,12 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
                         node.on_parameter(&name, value);
                     }
                 }
-                _ = timer.next().fuse() => node.on_timer(),
+                _ = timer.next().fuse() => {
+                    if let Err(e) = node.on_timer() {
+                        stopped = Some(e);
+                        break;
+                    }
+                }
                 s = sig_rx.recv().fuse() => {
                     let msg = format!("signal {}: leaving the graph", s.unwrap_or(0));
                     node.log.log(Some(&node.ros), LogLevel::Info, &msg);
@@ -298,5 +306,8 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
     drop(robot_description);
     drop(ros);
     drop(context);
-    Ok(())
+    match stopped {
+        Some(e) => Err(Dds(e)),
+        None => Ok(()),
+    }
 }

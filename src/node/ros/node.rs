@@ -3,6 +3,7 @@
 use ros2_client::dds::{Publisher, Subscription};
 use ros2_client::{MessageTypeName, Name, Node as RosNode};
 
+use super::liveness::Liveness;
 use super::load::{self, LOAD_LIMIT, Source};
 use super::log::Logger;
 use super::outputs::Outputs;
@@ -33,6 +34,7 @@ pub(super) struct Node {
     pub use_sim_time: bool,
     /// Where robots loaded off the event loop (from the `robot_description` topic) arrive.
     pub loaded: smol::channel::Sender<Result<Option<Processor>, RobotError>>,
+    pub liveness: Liveness,
 }
 
 impl Node {
@@ -161,8 +163,16 @@ impl Node {
         self.log.log(Some(&self.ros), LogLevel::Info, &msg);
     }
 
-    /// Publishes `/diagnostics`.
-    pub fn on_timer(&mut self) {
+    /// Publishes `/diagnostics`; an error when DDS has stopped under the node, which must then
+    /// end (there is no way back into the graph for this process).
+    pub fn on_timer(&mut self) -> Result<(), String> {
+        if let Some(thread) = self.liveness.lost() {
+            let msg = format!(
+                "DDS has stopped under the node: RustDDS's thread '{thread}…' ended (as it does after a stop and continue of the process); exiting, for a respawn to restart the node"
+            );
+            self.log.log(None, LogLevel::Error, &msg);
+            return Err(msg);
+        }
         let stamp = if self.use_sim_time {
             Time::from_nanos(self.ros.time_now().to_nanos())
         } else {
@@ -181,6 +191,7 @@ impl Node {
             self.robot.as_ref(),
         );
         let _ = self.diagnostics.publish(report);
+        Ok(())
     }
 
     /// Runs `robot` from the next sample on, with its sensitivity publishers.
