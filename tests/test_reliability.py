@@ -143,3 +143,181 @@ def test_a_stopped_and_continued_node_exits_for_a_respawn(start_node, domain):
         assert time.monotonic() - start < 2.0 + 1.0, time.monotonic() - start
         assert node.proc.returncode != 0
         assert "DDS has stopped" in node.output(), node.output()
+
+
+def test_a_gravity_set_at_run_time_is_what_runs(bags, start_node, replay, domain):
+    """Set gravity to the Moon's: get_parameters shows it, and the torques follow it. Checked
+    without loopdyn: between two replays of one bag, τ_c changes by Wᵀ (G(q; g_moon) −
+    G(q; g_earth)), Pinocchio's generalized gravity of the open tree."""
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    import numpy as np
+    import pinocchio as pin
+    import rclpy
+    from rcl_interfaces.srv import GetParameters, SetParameters
+    from rclpy.parameter import Parameter
+
+    from reference import TREE, W, FiveLinkTree, closed
+
+    # q̈ = 0: every answer depends on its own message alone, whatever either replay lost.
+    start_node("-p", "acceleration_source:=zero")
+    _, before = replay(bags / "traj17_actuated")
+    moon = [0.0, 0.0, -1.62]
+    rclpy.init()
+    try:
+        probe = rclpy.create_node("loopdyn_probe")
+
+        def call(srv, name, req):
+            cli = probe.create_client(srv, f"/loopdyn/{name}")
+            assert cli.wait_for_service(timeout_sec=20)
+            fut = cli.call_async(req)
+            rclpy.spin_until_future_complete(probe, fut, timeout_sec=30)
+            return fut.result()
+
+        r = call(SetParameters, "set_parameters",
+                 SetParameters.Request(parameters=[Parameter("gravity", Parameter.Type.DOUBLE_ARRAY, moon).to_parameter_msg()]))
+        assert r.results[0].successful, r.results[0].reason
+        got = call(GetParameters, "get_parameters", GetParameters.Request(names=["gravity"])).values[0]
+        assert list(got.double_array_value) == moon
+        probe.destroy_node()
+    finally:
+        rclpy.shutdown()
+    _, after = replay(bags / "traj17_actuated")
+    ref = FiveLinkTree()
+    earth_model, moon_model = ref.model.copy(), ref.model.copy()
+    moon_model.gravity.linear = np.array(moon)
+
+    def gravity_torque(model, q):
+        data = model.createData()
+        qp = np.zeros(model.nq)
+        for k, n in enumerate(TREE):
+            j = model.joints[model.getJointId(n)]
+            if j.nq == 2:
+                qp[j.idx_q:j.idx_q + 2] = np.cos(q[k]), np.sin(q[k])
+            else:
+                qp[j.idx_q] = q[k]
+        g = pin.computeGeneralizedGravity(model, data, qp)
+        return np.array([g[model.joints[model.getJointId(n)].idx_v] for n in TREE])
+
+    first = {(m.header.stamp.sec, m.header.stamp.nanosec): m for _, m in before["/loopdyn/torques"]}
+    compared = 0
+    for _, m in after["/loopdyn/torques"]:
+        key = (m.header.stamp.sec, m.header.stamp.nanosec)
+        if key not in first:
+            continue
+        q, _, _ = closed(list(m.position), [0, 0, 0], [0, 0, 0])
+        want = W.T @ (gravity_torque(moon_model, q) - gravity_torque(earth_model, q))
+        got = np.array(m.effort) - np.array(first[key].effort)
+        assert np.allclose(got, want, atol=1e-9 * max(1.0, float(np.abs(want).max()))), (key, got, want)
+        compared += 1
+    assert compared > 1000, compared
+
+
+def test_a_set_is_all_or_nothing_and_get_shows_what_runs(start_node, domain):
+    """An atomic set is checked as a whole (each value together with the ones before it); a
+    plain set value by value. Either way get_parameters shows what runs: the robot's name on
+    /diagnostics and its sensitivity topics."""
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    from pathlib import Path
+
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
+    from rclpy.parameter import Parameter
+
+    urdf = Path(__file__).resolve().parent.parent / "urdf"
+    start_node()
+    rclpy.init()
+    try:
+        probe = rclpy.create_node("loopdyn_probe")
+        robots = []
+        probe.create_subscription(DiagnosticArray, "/diagnostics",
+                                  lambda m: robots.append(m.status[0].hardware_id), 10)
+
+        def call(srv, name, req):
+            cli = probe.create_client(srv, f"/loopdyn/{name}")
+            assert cli.wait_for_service(timeout_sec=20)
+            fut = cli.call_async(req)
+            rclpy.spin_until_future_complete(probe, fut, timeout_sec=30)
+            assert fut.done(), name
+            return fut.result()
+
+        def params(*pairs):
+            out = []
+            for name, value in pairs:
+                kind = Parameter.Type.STRING if isinstance(value, str) else Parameter.Type.STRING_ARRAY
+                out.append(Parameter(name, kind, value).to_parameter_msg())
+            return out
+
+        def shown():
+            v = call(GetParameters, "get_parameters",
+                     GetParameters.Request(names=["urdf_path", "sensitivity_parameters"])).values
+            return v[0].string_value, list(v[1].string_array_value)
+
+        def running():
+            """The robot on /diagnostics once it has settled, and the sensitivity topics."""
+            deadline = time.monotonic() + 10
+            robots.clear()
+            while len(robots) < 2 and time.monotonic() < deadline:
+                rclpy.spin_once(probe, timeout_sec=0.1)
+            topics = {t for t, _ in probe.get_topic_names_and_types()
+                      if t.startswith("/loopdyn/torque_sensitivity/")}
+            return robots[-1], topics
+
+        def wait_for_topics(want):
+            # Appear in the graph: rclpy's graph keeps a removed topic for a while.
+            deadline = time.monotonic() + 10
+            while time.monotonic() < deadline:
+                rclpy.spin_once(probe, timeout_sec=0.1)
+                if want <= running()[1]:
+                    return
+            assert want <= running()[1], running()[1]
+
+        start = shown()
+        assert start[0].endswith("five_link.urdf") and "link5/mass" in start[1]
+        # Atomic, and link5 is not a link of two_link: refused as a whole, nothing changes.
+        r = call(SetParametersAtomically, "set_parameters_atomically", SetParametersAtomically.Request(
+            parameters=params(("urdf_path", str(urdf / "two_link.urdf")), ("sensitivity_parameters", ["link5/mass"])))).result
+        assert not r.successful and "link5" in r.reason, r.reason
+        assert shown() == start
+        assert running()[0] == "five_link"
+        # Atomic and consistent as a whole: both run.
+        r = call(SetParametersAtomically, "set_parameters_atomically", SetParametersAtomically.Request(
+            parameters=params(("urdf_path", str(urdf / "four_bar.urdf")), ("sensitivity_parameters", ["coupler/mass"])))).result
+        assert r.successful, r.reason
+        assert shown() == (str(urdf / "four_bar.urdf"), ["coupler/mass"])
+        wait_for_topics({"/loopdyn/torque_sensitivity/coupler/mass"})
+        assert running()[0] == "four_bar"
+        # Value by value: each is checked against the values applied before it.
+        rs = call(SetParameters, "set_parameters", SetParameters.Request(
+            parameters=params(("urdf_path", str(urdf / "two_link.urdf")), ("sensitivity_parameters", ["rocker/mass"])))).results
+        assert not rs[0].successful and "coupler" in rs[0].reason, rs[0].reason
+        assert rs[1].successful, rs[1].reason
+        assert shown() == (str(urdf / "four_bar.urdf"), ["rocker/mass"])
+        rs = call(SetParameters, "set_parameters", SetParameters.Request(
+            parameters=params(("sensitivity_parameters", ["link2/mass"]), ("urdf_path", str(urdf / "two_link.urdf"))))).results
+        assert not rs[0].successful and "link2" in rs[0].reason, rs[0].reason
+        assert not rs[1].successful and "rocker" in rs[1].reason, rs[1].reason
+        rs = call(SetParameters, "set_parameters", SetParameters.Request(
+            parameters=params(("sensitivity_parameters", ["crank/mass"]), ("urdf_path", str(urdf / "two_link.urdf"))))).results
+        assert rs[0].successful, rs[0].reason
+        assert not rs[1].successful and "crank" in rs[1].reason, rs[1].reason
+        assert shown() == (str(urdf / "four_bar.urdf"), ["crank/mass"])
+        wait_for_topics({"/loopdyn/torque_sensitivity/crank/mass"})
+        assert running()[0] == "four_bar"
+        # An atomic set the parameter store refuses itself (an undeclared name) after the
+        # validator accepted its first value: nothing of it runs later.
+        r = call(SetParametersAtomically, "set_parameters_atomically", SetParametersAtomically.Request(
+            parameters=params(("sensitivity_parameters", ["crank/com_x"]), ("no_such_parameter", "x")))).result
+        assert not r.successful
+        earth = Parameter("gravity", Parameter.Type.DOUBLE_ARRAY, [0.0, 0.0, -9.81]).to_parameter_msg()
+        r = call(SetParameters, "set_parameters", SetParameters.Request(parameters=[earth])).results[0]
+        assert r.successful, r.reason
+        assert shown() == (str(urdf / "four_bar.urdf"), ["crank/mass"])
+        deadline = time.monotonic() + 3
+        while time.monotonic() < deadline:
+            rclpy.spin_once(probe, timeout_sec=0.1)
+        robot, topics = running()
+        assert robot == "four_bar" and "/loopdyn/torque_sensitivity/crank/com_x" not in topics, topics
+        probe.destroy_node()
+    finally:
+        rclpy.shutdown()

@@ -22,7 +22,7 @@ use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions};
 use self::log::Logger;
 use self::node::Node;
 use self::outputs::{Outputs, publisher};
-use self::parameters::{Shared, accept, to_ros, validate};
+use self::parameters::{Accepted, Shared, accept, to_ros, validate};
 pub use self::qos::{context_from_env, qos};
 use crate::model::ParamId;
 use crate::node::args::{DiscoveryRange, LogLevel, RosArgs, RosEnv};
@@ -123,9 +123,9 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
         started: false,
         settings: settings.clone(),
         description: d.clone(),
-        prepared: Vec::new(),
+        checked: Vec::new(),
     }));
-    let (param_tx, param_rx) = smol::channel::unbounded::<(String, ParameterValue)>();
+    let (param_tx, param_rx) = smol::channel::unbounded::<Accepted>();
     let mut options = NodeOptions::new().enable_rosout(args.rosout);
     for (n, v) in settings.declared(&default_params) {
         options = options.declare_parameter(n, to_ros(v));
@@ -269,8 +269,8 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
                     }
                 }
                 change = param_rx.recv().fuse() => {
-                    if let Ok((name, value)) = change {
-                        node.on_parameter(&name, value);
+                    if let Ok(change) = change {
+                        node.on_parameter(change);
                     }
                 }
                 _ = timer.next().fuse() => {

@@ -7,14 +7,14 @@ use super::liveness::Liveness;
 use super::load::{self, LOAD_LIMIT, Source};
 use super::log::Logger;
 use super::outputs::Outputs;
-use super::parameters::SharedRef;
+use super::parameters::{Accepted, SharedRef};
 use super::qos::qos;
 use crate::node::args::LogLevel;
 use crate::node::messages::{DiagnosticArray, JointState, StringMsg, Time};
 use crate::node::names::Names;
 use crate::node::processor::{Outcome, PASSIVE_TOLERANCE, Processor, Reject};
 use crate::node::robot::RobotError;
-use crate::node::settings::{ParameterValue, Settings};
+use crate::node::settings::Settings;
 use crate::node::stats::Stats;
 
 pub(super) struct Node {
@@ -134,26 +134,20 @@ impl Node {
 
     /// A parameter value the parameter services accepted (the validator checked it, and built
     /// the robot if it needs a new one).
-    pub fn on_parameter(&mut self, name: &str, value: ParameterValue) {
-        if let Err(e) = self.settings.apply(name, &value) {
+    pub fn on_parameter(&mut self, change: Accepted) {
+        let Accepted { name, value, robot } = change;
+        if let Err(e) = self.settings.apply(&name, &value) {
             self.log.log(Some(&self.ros), LogLevel::Error, &e);
             return;
         }
-        let prepared = self.shared.lock().ok().and_then(|mut s| {
-            let k = s
-                .prepared
-                .iter()
-                .position(|p| p.name == name && p.value == value)?;
-            Some(s.prepared.remove(k))
-        });
-        if let Some(p) = prepared {
-            if p.robot.is_none()
+        if let Some(robot) = robot {
+            if robot.is_none()
                 && self.robot_description.is_none()
                 && let Err(e) = self.subscribe_robot_description()
             {
                 self.log.log(Some(&self.ros), LogLevel::Error, &e);
             }
-            self.install(p.robot);
+            self.install(robot);
         } else if name == "acceleration_source"
             && let Some(p) = self.robot.as_mut()
         {

@@ -23,25 +23,35 @@ const REBUILDS: [&str; 5] = [
     "trajectory_sensitivity",
 ];
 
-const MAX_PREPARED: usize = 16;
+/// A value the validator accepted and the parameter store has not applied yet: the values of
+/// one atomic set are all checked before any is applied, each together with the ones before it.
+pub(super) struct Checked {
+    name: String,
+    value: ParameterValue,
+    /// The settings with this value and the ones checked before it applied.
+    settings: Settings,
+    /// For a value that changes the robot, the robot built for `settings` (`None` inside: no
+    /// robot, the node waits for the `robot_description` topic).
+    robot: Option<Option<Processor>>,
+}
 
-/// A value accepted by the validator and the robot built for it (`None`: no robot, the node
-/// waits for the `robot_description` topic).
-pub(super) struct Prepared {
+/// A value the parameter store applied, for the event loop; `robot` as in [`Checked`]
+/// (`None` too when a later value of the same atomic set brings the robot that includes it).
+pub(super) struct Accepted {
     pub name: String,
     pub value: ParameterValue,
-    pub robot: Option<Processor>,
+    pub robot: Option<Option<Processor>>,
 }
 
 pub(super) struct Shared {
     /// False while the node declares its parameters (the validator sees those too).
     pub started: bool,
-    /// The settings with every accepted value applied.
+    /// The settings with every applied value: what `get_parameters` shows.
     pub settings: Settings,
-    /// The description of the robot that will run once every accepted value is installed.
+    /// The description of the robot that runs once every applied value is installed.
     pub description: Option<Description>,
-    /// Robots built for accepted values, in order, until the event loop installs them.
-    pub prepared: Vec<Prepared>,
+    /// Values checked and not yet applied, in order (one atomic set in progress).
+    pub checked: Vec<Checked>,
 }
 
 pub(super) type SharedRef = Arc<Mutex<Shared>>;
@@ -74,57 +84,102 @@ pub(super) fn to_ros(v: ParameterValue) -> Ros {
     }
 }
 
-/// Checks a new value; for a parameter that changes the robot, builds that robot and keeps it
-/// for the event loop. The error is what `ros2 param set` shows.
+/// Where the robot for a change of `name` comes from, given the description that runs.
+fn source(name: &str, running: Option<Description>) -> Source {
+    match (name, running) {
+        ("urdf_path" | "robot_description", _) | (_, None) => Source::Settings,
+        (_, Some(d)) => Source::Given(d),
+    }
+}
+
+/// Builds the robot for `settings` on a thread of its own, within the load limit; the error
+/// is what `ros2 param set` shows.
+fn build(
+    name: &str,
+    running: Option<Description>,
+    settings: Settings,
+) -> Result<Option<Processor>, String> {
+    load::within(source(name, running), settings, LOAD_LIMIT).map_err(|e| match (&e, name) {
+        (RobotError::Setup(SetupError::Parameter(_)), "urdf_path" | "robot_description") => {
+            format!("the new robot does not have every sensitivity parameter: {e}")
+        }
+        _ => e.to_string(),
+    })
+}
+
+/// Checks a new value against the settings with every value checked before it (the earlier
+/// values of an atomic set); for a parameter that changes the robot, builds that robot. The
+/// error is what `ros2 param set` shows, and it ends the set in progress.
 pub(super) fn validate(shared: &SharedRef, name: &str, value: &Ros) -> Result<(), String> {
     let lock = || shared.lock().map_err(|_| "internal error".to_string());
-    let (next, running) = {
+    let (base, running) = {
         let s = lock()?;
         if !s.started {
             return Ok(());
         }
-        if STARTUP_ONLY.contains(&name) {
-            return Err(format!(
-                "parameter '{name}' takes effect only at start-up (pass it with -p or --params-file)"
-            ));
-        }
-        (s.settings.clone(), s.description.clone())
+        let base = s
+            .checked
+            .last()
+            .map_or(&s.settings, |c| &c.settings)
+            .clone();
+        let running = s
+            .checked
+            .iter()
+            .rev()
+            .find_map(|c| c.robot.as_ref())
+            .map_or(s.description.clone(), |r| {
+                r.as_ref().map(|p| p.pipeline.description().clone())
+            });
+        (base, running)
     };
-    let value = from_ros(value).ok_or_else(|| format!("parameter '{name}': unsupported type"))?;
-    let mut next = next;
-    next.apply(name, &value)?;
-    if REBUILDS.contains(&name) {
-        // Built without holding the lock, on a thread of its own, within a time limit.
-        let source = match (name, running) {
-            ("urdf_path" | "robot_description", _) | (_, None) => Source::Settings,
-            (_, Some(d)) => Source::Given(d),
-        };
-        let robot = load::within(source, next, LOAD_LIMIT).map_err(|e| match (&e, name) {
-            (RobotError::Setup(SetupError::Parameter(_)), "urdf_path" | "robot_description") => {
-                format!("the new robot does not have every sensitivity parameter: {e}")
-            }
-            _ => e.to_string(),
-        })?;
-        let mut s = lock()?;
-        if s.prepared.len() >= MAX_PREPARED {
-            // Accepted by the validator, then refused by the parameter store (a later value
-            // of the same atomic set): never installed.
-            s.prepared.remove(0);
+    let checked = check(name, value, base, running);
+    let mut s = lock()?;
+    match checked {
+        Ok(c) => {
+            s.checked.push(c);
+            Ok(())
         }
-        s.prepared.push(Prepared {
-            name: name.to_string(),
-            value,
-            robot,
-        });
+        Err(e) => {
+            s.checked.clear();
+            Err(e)
+        }
     }
-    Ok(())
 }
 
-/// An accepted value: from now on it is the settings every later check starts from; the event
-/// loop is told through `tx`.
+fn check(
+    name: &str,
+    value: &Ros,
+    mut settings: Settings,
+    running: Option<Description>,
+) -> Result<Checked, String> {
+    if STARTUP_ONLY.contains(&name) {
+        return Err(format!(
+            "parameter '{name}' takes effect only at start-up (pass it with -p or --params-file)"
+        ));
+    }
+    let value = from_ros(value).ok_or_else(|| format!("parameter '{name}': unsupported type"))?;
+    settings.apply(name, &value)?;
+    // Built without holding the lock, on a thread of its own, within a time limit.
+    let robot = if REBUILDS.contains(&name) {
+        Some(build(name, running, settings.clone())?)
+    } else {
+        None
+    };
+    Ok(Checked {
+        name: name.to_string(),
+        value,
+        settings,
+        robot,
+    })
+}
+
+/// A value the parameter store applies: from now on the settings every later check starts
+/// from. The event loop gets it, with its robot, through `tx`. A value that was not checked
+/// against exactly these settings (the store refused a later value of an atomic set itself,
+/// before the validator saw it) is checked again here.
 pub(super) fn accept(
     shared: &SharedRef,
-    tx: &smol::channel::Sender<(String, ParameterValue)>,
+    tx: &smol::channel::Sender<Accepted>,
     name: &str,
     value: &Ros,
 ) -> Result<(), String> {
@@ -133,18 +188,34 @@ pub(super) fn accept(
         return Ok(());
     }
     let value = from_ros(value).ok_or_else(|| format!("parameter '{name}': unsupported type"))?;
-    s.settings.apply(name, &value)?;
-    if let Some(p) = s
-        .prepared
+    let mut next = s.settings.clone();
+    next.apply(name, &value)?;
+    let checked = match s
+        .checked
         .iter()
-        .rev()
-        .find(|p| p.name == name && p.value == value)
+        .position(|c| c.name == name && c.value == value)
     {
-        let d = p.robot.as_ref().map(|r| r.pipeline.description().clone());
-        if name == "urdf_path" || name == "robot_description" || d.is_some() {
-            s.description = d;
+        Some(k) => s.checked.drain(..=k).next_back(),
+        None => {
+            s.checked.clear();
+            None
         }
+    };
+    let robot = match checked {
+        Some(c) if c.settings == next => c.robot,
+        _ if REBUILDS.contains(&name) => Some(build(name, s.description.clone(), next.clone())?),
+        _ => None,
+    };
+    if let Some(r) = &robot {
+        s.description = r.as_ref().map(|p| p.pipeline.description().clone());
     }
-    let _ = tx.try_send((name.to_string(), value));
+    s.settings = next;
+    // The last robot of an atomic set includes every value before it: install that one only.
+    let superseded = s.checked.iter().any(|c| c.robot.is_some());
+    let _ = tx.try_send(Accepted {
+        name: name.to_string(),
+        value,
+        robot: if superseded { None } else { robot },
+    });
     Ok(())
 }
