@@ -125,6 +125,24 @@ impl<S: Scalar> Lstsq<S> {
         Ok(())
     }
 
+    /// `|R_00| / |R_nn|` of the matrix last factored: an estimate of its condition number
+    /// (within a small factor, for column-pivoted QR); infinite before any factorization, 1
+    /// for a matrix without columns.
+    pub fn condition(&self) -> f64 {
+        match (self.r_diag.first(), self.r_diag.last()) {
+            (Some(first), Some(last)) if last.re() != 0.0 => first.re().abs() / last.re().abs(),
+            (Some(_), Some(_)) => f64::INFINITY,
+            _ => 1.0,
+        }
+    }
+
+    /// Smallest `|R_kk|` of the matrix last factored: about its smallest singular value, so
+    /// that `‖residual‖ / smallest_pivot` is about the size of a least-squares step; 0 before
+    /// any factorization.
+    pub fn smallest_pivot(&self) -> f64 {
+        self.r_diag.last().map_or(f64::INFINITY, |r| r.re().abs())
+    }
+
     /// `x` for another right-hand side `b` of the matrix last solved.
     pub fn solve_again(&mut self, b: &DMatrix<S>, x: &mut DMatrix<S>) {
         let (m, n) = self.a.shape();

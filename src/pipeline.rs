@@ -160,6 +160,13 @@ impl Pipeline {
         self.chain.cws.residual
     }
 
+    /// Estimated condition number of the passive joints' constraint Jacobian at the last
+    /// sample (1 without loops): near a singular configuration τ_c carries a relative error of
+    /// about its square × 1e-16 (docs/cli.md, `loop_condition`).
+    pub fn loop_condition(&self) -> f64 {
+        self.chain.cws.condition
+    }
+
     /// Newton iterations the last sample took (0 on the affine shortcut).
     pub fn iterations(&self) -> usize {
         self.chain.cws.iterations

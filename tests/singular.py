@@ -220,12 +220,15 @@ def tau_c(mech, qa, dqa, ddqa):
 
 
 def floor(mech, qa, dqa, ddqa):
-    """What double precision can do at best: the change of τ_c when each actuated position
-    moves by one rounding of its own size (2⁻⁵³ relative), largest over the joints."""
+    """What double precision can do at best: the change of τ_c and of the passive positions
+    when each actuated position moves by one rounding of its own size (2⁻⁵³ relative),
+    largest over the joints. Returns (τ_c, its floor, passive q, their floor)."""
     base = tau_c(mech, qa, dqa, ddqa)
-    worst = mp.mpf(0)
+    q = mech.tree_q([mp.mpf(v) for v in qa])
+    worst_tau = worst_q = mp.mpf(0)
     for k in range(len(qa)):
-        moved = list(qa)
-        moved[k] = mp.mpf(qa[k]) * (1 + mp.mpf(2) ** -53)
-        worst = max(worst, max(abs(a - b) for a, b in zip(tau_c(mech, moved, dqa, ddqa), base)))
-    return base, worst
+        moved = [mp.mpf(v) for v in qa]
+        moved[k] = moved[k] * (1 + mp.mpf(2) ** -53)
+        worst_tau = max(worst_tau, max(abs(a - b) for a, b in zip(tau_c(mech, moved, dqa, ddqa), base)))
+        worst_q = max(worst_q, max(abs(a - b) for a, b in zip(mech.tree_q(moved), q)))
+    return base, worst_tau, q, worst_q

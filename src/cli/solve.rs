@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use super::{Error, Result, emit, error::read, gravity_arg, progress};
+use crate::closure::WARN_CONDITION;
 use crate::io::csv::{CsvError, Table, fmt_f64};
 use crate::model::{Description, Model, ParamId};
 use crate::pipeline::Pipeline;
@@ -117,6 +118,7 @@ pub(super) fn solve(
             header.extend(act.iter().map(|j| format!("dsigma:{pname}:{j}")));
         }
     }
+    header.push("loop_condition".into());
     if !passive_cols.is_empty() {
         header.push("passive_deviation".into());
     }
@@ -126,6 +128,8 @@ pub(super) fn solve(
     let na = act.len();
     let (mut qa, mut qda, mut qdda) = (vec![0.0; na], vec![0.0; na], vec![0.0; na]);
     let mut worst = 0.0f64;
+    // Rows past the warning threshold, and the worst one's (condition, line, t).
+    let (mut ill, mut worst_condition) = (0usize, (0.0f64, 0usize, 0.0f64));
     let mut failure = None;
     let bar = progress::bar("solve", table.rows.len() as u64);
     let mut cells = Vec::new();
@@ -169,6 +173,14 @@ pub(super) fn solve(
                 cells.extend((0..na).map(|a| s.dsigma()[(a, k)]));
             }
         }
+        let condition = p.loop_condition();
+        if condition > WARN_CONDITION {
+            ill += 1;
+        }
+        if condition > worst_condition.0 {
+            worst_condition = (condition, line, t);
+        }
+        cells.push(condition);
         if !passive_cols.is_empty() {
             let dev = passive_cols
                 .iter()
@@ -197,6 +209,12 @@ pub(super) fn solve(
     emit(&out);
     if let Some(f) = failure {
         return Err(f);
+    }
+    if ill > 0 {
+        let (c, line, t) = worst_condition;
+        eprintln!(
+            "warning: {src}: {ill} rows are near a singular loop configuration (loop_condition above {WARN_CONDITION:e}; the worst, {c:.3e}, at line {line}, t = {t}): τ_c there carries a relative error of about loop_condition² × 1e-16"
+        );
     }
     if worst > 1e-6 {
         eprintln!(

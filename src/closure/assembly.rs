@@ -31,6 +31,8 @@ pub(crate) struct Affine {
     pub qa0: Vec<f64>,
     /// n × n_a.
     pub w: DMatrix<f64>,
+    /// J_p's condition number: constant, as J_p is where the closure is affine.
+    pub condition: f64,
 }
 
 /// Why the loops of a model cannot be assembled as described: the file, the line of the
@@ -195,6 +197,7 @@ fn find_affine(model: &Model, cws: &ClosureWorkspace) -> Option<Affine> {
         q0: cws.q.clone(),
         qa0: model.actuated.iter().map(|&j| cws.q[j - 1]).collect(),
         w: cws.w.clone(),
+        condition: cws.condition,
     };
     let mut test = ClosureWorkspace::new(model);
     let mut poses = Poses::new(model);

@@ -11,10 +11,20 @@ use crate::scalar::Scalar;
 use crate::spatial::Motion;
 
 const MAX_ITER: usize = 50;
-/// Residual (m, rad) below which the loops count as closed at once (rounding level)...
+/// Residual (m, rad) below which the loops count as closed at once, if the Newton step that
+/// would follow is below [`ROUNDING_STEP`] too (a well-conditioned loop)...
 pub(super) const CLOSED: f64 = 1e-14;
-/// ... and below which they do after one more Newton step (which squares it).
+/// ... else Newton goes on while its steps shrink, and the loops count as closed where they stop
+/// shrinking (rounding error dominates), if the residual is below this.
 const NEARLY_CLOSED: f64 = 1e-10;
+/// A Newton step (rad or m) below which the passive positions are as exact as doubles make them.
+const ROUNDING_STEP: f64 = 1e-15;
+/// Condition number of J_p above which the loop counts as singular: τ_c would carry a relative
+/// error of about condition² × 1e-16 = 1e-2 or more (a few 1e-15 rad from where two assembly
+/// branches meet).
+pub(crate) const SINGULAR_CONDITION: f64 = 1e7;
+/// Condition number above which `solve` and the node warn: a relative error of τ_c of 1e-8.
+pub(crate) const WARN_CONDITION: f64 = 1e4;
 /// Largest Newton step (rad or m): keeps a poor start from jumping to another assembly branch.
 const MAX_STEP: f64 = 0.5;
 /// Largest change of an actuated joint per continuation step from the reference configuration.
@@ -227,7 +237,11 @@ fn continuation<S: Scalar>(
     Ok(())
 }
 
-/// Newton's method on the passive positions in `cws.q` (actuated entries already set).
+/// Newton's method on the passive positions in `cws.q` (actuated entries already set), to
+/// machine precision: near a singular configuration the loops close to a residual of 1e-13
+/// long before the positions are exact (the residual is the position error times the
+/// Jacobian's smallest singular value), so convergence is judged by the steps, not by the
+/// residual alone. `polish`: Newton steps to take whatever the residual (for the tangents).
 pub(super) fn newton<S: Scalar>(
     model: &Model<S>,
     cws: &mut ClosureWorkspace<S>,
@@ -236,20 +250,19 @@ pub(super) fn newton<S: Scalar>(
 ) -> Result<(), ClosureError> {
     let np = model.passive.len();
     let mut res = f64::INFINITY;
-    let mut extra = 0;
+    let mut last_step = f64::INFINITY;
     for iter in 0..MAX_ITER {
         set_coupled(&model.coupled, &model.independent, &mut cws.q);
         res = jacobian(model, cws, poses);
         if !res.is_finite() {
             break;
         }
-        if (res <= CLOSED || (res <= NEARLY_CLOSED && extra > 0)) && iter >= polish {
+        // The step that would follow is about res / σ_min (σ_min from the last factorization,
+        // of a Jacobian this close).
+        if iter >= polish && res <= CLOSED && res <= ROUNDING_STEP * cws.ls.smallest_pivot() {
             cws.residual = res;
             cws.iterations = iter;
             return closed_tangent(cws);
-        }
-        if res <= NEARLY_CLOSED {
-            extra += 1;
         }
         for i in 0..cws.r.nrows() {
             cws.r[(i, 0)] = -cws.r[(i, 0)];
@@ -272,13 +285,17 @@ pub(super) fn newton<S: Scalar>(
         for (k, &j) in model.passive.iter().enumerate() {
             cws.q[j - 1] += cws.delta[(k, 0)] * scale;
         }
-        if big < 1e-15 && res <= 1e-9 && iter >= polish {
-            // Converged to rounding: the residual is as small as this scale of robot allows.
+        let rounding = big < ROUNDING_STEP && res <= 1e-9;
+        let stalled = big >= last_step && res <= NEARLY_CLOSED;
+        if (rounding || stalled) && iter >= polish {
+            // The step is rounding noise: the positions are as exact as this scale of robot
+            // and this conditioning allow. The Jacobian (evaluated a noise-sized step away) stays.
             forward_kinematics(model, poses, &cws.q);
             cws.residual = res;
             cws.iterations = iter + 1;
             return closed_tangent(cws);
         }
+        last_step = big;
     }
     Err(ClosureError::NoConvergence {
         residual: res,
@@ -397,6 +414,7 @@ fn affine_sample<S: Scalar>(
     }
     cws.residual = res;
     cws.iterations = 0;
+    cws.condition = af.condition;
     if !cws.w_fixed {
         for (x, w) in cws.w.iter_mut().zip(af.w.iter()) {
             *x = S::from_f64(*w);
@@ -436,6 +454,16 @@ fn velocity_map<S: Scalar>(
                 needed: model.passive.len(),
                 ratio: e.ratio,
             })?;
+        cws.condition = cws.ls_vel.condition();
+        if cws.condition > SINGULAR_CONDITION {
+            return Err(ClosureError::Singular {
+                rank: model.passive.len() - 1,
+                needed: model.passive.len(),
+                ratio: 1.0 / cws.condition,
+            });
+        }
+    } else {
+        cws.condition = 1.0;
     }
     cws.w.fill(S::zero());
     for (k, &j) in model.actuated.iter().enumerate() {

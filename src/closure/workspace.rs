@@ -27,6 +27,10 @@ pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     /// ‖closure residual‖∞ at the solution (m or rad).
     pub(crate) residual: f64,
     pub(crate) iterations: usize,
+    /// Estimated condition number of the passive joints' constraint Jacobian J_p at the
+    /// solution (1 without loops). Near a singular configuration τ_c carries a relative
+    /// error of about condition² × 1e-16, however exactly it is computed.
+    pub(crate) condition: f64,
     /// ∂q_p/∂q_a (n_p × n_a).
     pub(super) x_pa: DMatrix<S>,
     pub(super) jac: DMatrix<S>,
@@ -66,6 +70,7 @@ impl<S: Scalar> ClosureWorkspace<S> {
             w_fixed: false,
             residual: 0.0,
             iterations: 0,
+            condition: 1.0,
             x_pa: DMatrix::zeros(np, na),
             jac: DMatrix::zeros(rows, n),
             r: DMatrix::zeros(rows, 1),

@@ -2,6 +2,7 @@
 
 use super::messages::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
 use super::processor::{Outcome, PASSIVE_TOLERANCE, Processor, Reject};
+use crate::closure::WARN_CONDITION;
 
 const WINDOW: usize = 4096;
 
@@ -20,6 +21,10 @@ pub(crate) struct Stats {
     pub(crate) stamp_outliers: u64,
     /// Largest loop-closure residual of any published sample (m or rad).
     pub(crate) worst_residual: f64,
+    /// Largest condition number of the loops' constraint Jacobian of any published sample,
+    /// and the samples published past [`WARN_CONDITION`].
+    pub(crate) worst_condition: f64,
+    pub(crate) near_singular: u64,
     times_ns: Vec<u64>,
     next: usize,
     scratch: Vec<u64>,
@@ -37,6 +42,8 @@ impl Default for Stats {
             restarts: 0,
             stamp_outliers: 0,
             worst_residual: 0.0,
+            worst_condition: 0.0,
+            near_singular: 0,
             times_ns: Vec::with_capacity(WINDOW),
             next: 0,
             scratch: Vec::with_capacity(WINDOW),
@@ -59,6 +66,11 @@ impl Stats {
             Ok(Outcome::Published) => {
                 self.published += 1;
                 self.worst_residual = self.worst_residual.max(proc.pipeline.residual());
+                let condition = proc.pipeline.loop_condition();
+                self.worst_condition = self.worst_condition.max(condition);
+                if condition > WARN_CONDITION {
+                    self.near_singular += 1;
+                }
                 if proc.passive_deviation > PASSIVE_TOLERANCE {
                     self.passive_mismatch += 1;
                 }
@@ -86,6 +98,8 @@ impl Stats {
             "waiting for a robot model"
         } else if self.rejected_total() > 0 {
             "rejected some input"
+        } else if self.near_singular > 0 {
+            "near a singular loop configuration"
         } else {
             "ok"
         };
@@ -182,6 +196,11 @@ impl Stats {
             key: "worst_loop_closure_residual".into(),
             value: format!("{:.3e}", self.worst_residual),
         });
+        values.push(KeyValue {
+            key: "worst_loop_condition".into(),
+            value: format!("{:.3e}", self.worst_condition),
+        });
+        values.push(kv("near_singular_samples", self.near_singular));
         values.extend(extra);
         let level = if state != "ok" {
             DiagnosticStatus::WARN

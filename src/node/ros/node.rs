@@ -9,6 +9,7 @@ use super::log::Logger;
 use super::outputs::Outputs;
 use super::parameters::{Accepted, SharedRef};
 use super::qos::qos;
+use crate::closure::WARN_CONDITION;
 use crate::node::args::LogLevel;
 use crate::node::messages::{DiagnosticArray, JointState, StringMsg, Time};
 use crate::node::names::Names;
@@ -63,6 +64,19 @@ impl Node {
                         "trajectory",
                         &format!(
                             "trajectory sensitivity suspended, nothing published for it: {why}"
+                        ),
+                    );
+                }
+                let condition = proc.pipeline.loop_condition();
+                if condition > WARN_CONDITION {
+                    self.log.warn_throttled(
+                        Some(&self.ros),
+                        "near_singular",
+                        &format!(
+                            "near a singular loop configuration (stamp {:.6}): loop condition {condition:.3e} above {WARN_CONDITION:e}, τ_c carries a relative error of about {:.0e} ({} samples so far)",
+                            msg.header.stamp.seconds(),
+                            condition * condition * 1e-16,
+                            self.stats.near_singular
                         ),
                     );
                 }
