@@ -321,3 +321,98 @@ def test_a_set_is_all_or_nothing_and_get_shows_what_runs(start_node, domain):
         probe.destroy_node()
     finally:
         rclpy.shutdown()
+
+
+def test_a_second_publisher_is_refused_until_the_first_falls_silent(start_node, domain):
+    """Two publishers on /joint_states, their samples interleaved in stamp order (differentiated
+    across, they give accelerations of 1e4 rad/s²): the node follows the first, by GID, and
+    answers its samples exactly (Pinocchio's RNEA of the open tree through eq. 9); the
+    second's are counted as rejected_other_publisher. Once the first has been silent for
+    0.5 s, the second is followed."""
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    import threading
+
+    import numpy as np
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    import make_bags
+    from reference import TREE, W, FiveLinkTree, closed
+
+    start_node()
+    names = ["joint1", "joint2", "joint4"]
+    rclpy.init()
+    try:
+        node = rclpy.create_node("two_publishers")
+        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1000)
+        first = node.create_publisher(JointState, "/joint_states", qos)
+        second = node.create_publisher(JointState, "/joint_states", qos)
+        torques, diagnostics = [], []
+        node.create_subscription(JointState, "/loopdyn/torques", torques.append, qos)
+        node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        spinning = threading.Thread(target=executor.spin, daemon=True)
+        spinning.start()
+
+        def msg(traj, t):
+            q, dq, _ = traj(t)
+            m = JointState()
+            s = make_bags.stamp(t)
+            m.header.stamp.sec, m.header.stamp.nanosec = s.sec, s.nanosec
+            m.name = names
+            m.position = [float(q[n]) for n in names]
+            m.velocity = [float(dq[n]) for n in names]
+            return m
+
+        # Until the node answers the first publisher (stamps before the test's).
+        deadline = time.monotonic() + 30
+        k = 0
+        while not torques and time.monotonic() < deadline:
+            first.publish(msg(make_bags.traj17, -50 + 0.01 * k))
+            k += 1
+            time.sleep(0.05)
+        assert torques, "no answer"
+        time.sleep(0.3)
+        torques.clear()
+        # 3 s of both, interleaved: the second's stamps 5 ms after the first's.
+        ta = [0.01 * k for k in range(300)]
+        for t in ta:
+            first.publish(msg(make_bags.traj17, t))
+            second.publish(msg(make_bags.smooth, t + 0.005))
+            time.sleep(0.005)
+        during = len(torques)
+        # Then the second alone, for 2 s.
+        tb = [3.0 + 0.01 * k for k in range(200)]
+        for t in tb:
+            second.publish(msg(make_bags.smooth, t))
+            time.sleep(0.01)
+        time.sleep(1.5)
+        executor.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.shutdown()
+
+    stamp = lambda m: round(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 - make_bags.T0, 6)
+    from_first = {round(t, 6) for t in ta}
+    ref = FiveLinkTree()
+    answered_first = 0
+    for m in torques[:during]:
+        t = stamp(m)
+        assert t in from_first, f"answered a sample of the second publisher, t = {t}"
+        q, dq, ddq = closed([t, np.pi / 2 + 2 * t, t], [1.0, 2.0, 1.0], [0, 0, 0])
+        want = W.T @ ref.tau(q, dq, ddq)
+        np.testing.assert_allclose(m.effort, want, atol=1e-9 * max(1.0, float(np.abs(want).max())))
+        answered_first += 1
+    assert answered_first >= 290, answered_first
+    later = [stamp(m) for m in torques[during:]]
+    # The second is followed within 0.5 s (plus scheduling) of the first's silence.
+    assert len(later) >= 100, len(later)
+    assert min(later) >= 3.0 and min(later) <= 3.0 + 1.0, min(later)
+    assert max(abs(e) for m in torques[during:] for e in m.effort) < 100
+    d = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+    assert int(d["rejected_other_publisher"]) >= 250, d
+    assert int(d["stream_restarts"]) >= 1, d

@@ -16,7 +16,8 @@ mod workspace;
 
 pub(crate) use assembly::Assembly;
 pub use assembly::{AssemblyError, AssemblyErrorKind};
-pub(crate) use solve::{Guess, WARN_CONDITION, solve};
+pub(crate) use solve::{Guess, solve};
+pub use solve::{SINGULAR_CONDITION, WARN_CONDITION};
 pub(crate) use workspace::ClosureWorkspace;
 
 use std::fmt;

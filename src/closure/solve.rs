@@ -22,9 +22,9 @@ const ROUNDING_STEP: f64 = 1e-15;
 /// Condition number of J_p above which the loop counts as singular: τ_c would carry a relative
 /// error of about condition² × 1e-16 = 1e-2 or more (a few 1e-15 rad from where two assembly
 /// branches meet).
-pub(crate) const SINGULAR_CONDITION: f64 = 1e7;
+pub const SINGULAR_CONDITION: f64 = 1e7;
 /// Condition number above which `solve` and the node warn: a relative error of τ_c of 1e-8.
-pub(crate) const WARN_CONDITION: f64 = 1e4;
+pub const WARN_CONDITION: f64 = 1e4;
 /// Largest Newton step (rad or m): keeps a poor start from jumping to another assembly branch.
 const MAX_STEP: f64 = 0.5;
 /// Largest change of an actuated joint per continuation step from the reference configuration.

@@ -14,6 +14,8 @@ pub(crate) mod names;
 mod processor;
 pub(crate) mod robot;
 pub(crate) mod settings;
+#[cfg(feature = "ros")]
+pub(crate) mod source;
 pub(crate) mod stats;
 
 #[cfg(feature = "ros")]

@@ -23,10 +23,13 @@ pub enum Reject {
     StampTooClose,
     LoopNotClosed,
     NonFiniteResult,
+    /// From a second publisher while the one followed is alive (the node only; see
+    /// `node/source.rs`).
+    OtherPublisher,
 }
 
 impl Reject {
-    pub const ALL: [Reject; 8] = [
+    pub const ALL: [Reject; 9] = [
         Reject::LengthMismatch,
         Reject::DuplicateJoint,
         Reject::MissingJoint,
@@ -35,6 +38,7 @@ impl Reject {
         Reject::StampTooClose,
         Reject::LoopNotClosed,
         Reject::NonFiniteResult,
+        Reject::OtherPublisher,
     ];
 
     /// The key used in logs and on `/diagnostics` (`rejected_<key>`).
@@ -48,6 +52,7 @@ impl Reject {
             Reject::StampTooClose => "stamp_too_close",
             Reject::LoopNotClosed => "loop_not_closed",
             Reject::NonFiniteResult => "non_finite_result",
+            Reject::OtherPublisher => "other_publisher",
         }
     }
 

@@ -207,6 +207,7 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
         use_sim_time,
         loaded: loaded_tx,
         liveness: liveness::Liveness::new(),
+        source: Default::default(),
     };
     node.robot_description_topic = node.names.resolve("robot_description").map_err(Arguments)?;
     let fqn = node.names.fully_qualified();
@@ -254,8 +255,8 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
             };
             futures::select! {
                 m = joint_states.async_take().fuse() => {
-                    if let Ok((msg, _)) = m {
-                        node.on_joint_state(&msg);
+                    if let Ok((msg, info)) = m {
+                        node.on_joint_state(&msg, info.publisher_gid());
                     }
                 }
                 m = robot_description.fuse() => {

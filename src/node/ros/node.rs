@@ -1,7 +1,7 @@
 //! The running node: its state, and one handler per event.
 
 use ros2_client::dds::{Publisher, Subscription};
-use ros2_client::{MessageTypeName, Name, Node as RosNode};
+use ros2_client::{Gid, MessageTypeName, Name, Node as RosNode};
 
 use super::liveness::Liveness;
 use super::load::{self, LOAD_LIMIT, Source};
@@ -16,6 +16,7 @@ use crate::node::names::Names;
 use crate::node::processor::{Outcome, PASSIVE_TOLERANCE, Processor, Reject};
 use crate::node::robot::RobotError;
 use crate::node::settings::Settings;
+use crate::node::source::{Admit, SILENCE, Source as Publishers};
 use crate::node::stats::Stats;
 
 pub(super) struct Node {
@@ -36,10 +37,42 @@ pub(super) struct Node {
     /// Where robots loaded off the event loop (from the `robot_description` topic) arrive.
     pub loaded: smol::channel::Sender<Result<Option<Processor>, RobotError>>,
     pub liveness: Liveness,
+    /// The publisher of `joint_states` being followed.
+    pub source: Publishers<Gid>,
 }
 
 impl Node {
-    pub fn on_joint_state(&mut self, msg: &JointState) {
+    pub fn on_joint_state(&mut self, msg: &JointState, publisher: Gid) {
+        match self.source.admit(publisher, std::time::Instant::now()) {
+            Admit::Followed => {}
+            Admit::Switched => {
+                if let Some(proc) = self.robot.as_mut() {
+                    proc.restart();
+                }
+                self.stats.restarts += 1;
+                let msg = format!(
+                    "following joint states from publisher {publisher:?}: the one followed before has been silent for {} s (a new stream)",
+                    SILENCE.as_secs_f64()
+                );
+                self.log.log(Some(&self.ros), LogLevel::Info, &msg);
+            }
+            Admit::Other => {
+                let r = Reject::OtherPublisher;
+                self.stats.received += 1;
+                self.stats.rejected[r.index()] += 1;
+                self.log.warn_throttled(
+                    Some(&self.ros),
+                    r.key(),
+                    &format!(
+                        "rejected a joint state (stamp {:.6}) from a second publisher, {publisher:?}: the node follows one publisher at a time, and another once the followed one has been silent for {} s ({} so far)",
+                        msg.header.stamp.seconds(),
+                        SILENCE.as_secs_f64(),
+                        self.stats.rejected[r.index()]
+                    ),
+                );
+                return;
+            }
+        }
         let Some(proc) = self.robot.as_mut() else {
             self.stats.received += 1;
             self.stats.rejected_no_model += 1;
