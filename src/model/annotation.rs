@@ -21,7 +21,7 @@
 //! urdf-rs drops unknown elements, so they are read here with roxmltree from the same text.
 //! Names are checked against the URDF later, when the model is built (`loops.rs`).
 
-use super::ModelError;
+use super::{MAX_ANNOTATION_NUMBER, ModelError};
 use super::urdf::line_of;
 
 pub const NAMESPACE: &str = "https://github.com/loopdyn/urdf-loop";
@@ -237,7 +237,10 @@ fn attr<'a>(node: &roxmltree::Node<'a, '_>, name: &str) -> Result<&'a str, Strin
 
 fn number(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
+        Ok(v) if v.abs() <= MAX_ANNOTATION_NUMBER => Ok(v),
+        Ok(v) if v.is_finite() => Err(format!(
+            "'{s}' is beyond ±{MAX_ANNOTATION_NUMBER:e} (m, rad or a ratio)"
+        )),
         _ => Err(format!("'{s}' is not a finite number")),
     }
 }

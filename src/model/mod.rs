@@ -30,6 +30,18 @@ pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 /// The largest gravity (m/s², its norm) a model takes: 100 g, beyond any robot's world.
 pub const MAX_GRAVITY: f64 = 1e3;
 
+/// The largest length (m) a model takes: joint origins, centres of mass, loop-joint frames.
+/// Beyond it no robot exists, and products of such numbers leave the doubles.
+pub const MAX_LENGTH: f64 = 1e6;
+/// The largest angle (rad) of an `rpy`.
+pub const MAX_RPY: f64 = 1e3;
+/// The largest link mass (kg) and moment of inertia (kg m²).
+pub const MAX_MASS: f64 = 1e9;
+pub const MAX_INERTIA: f64 = 1e12;
+/// The largest number of the loop annotation (coupling coefficients and offsets, reference
+/// positions).
+pub const MAX_ANNOTATION_NUMBER: f64 = 1e6;
+
 /// Whether `g` is a gravity a model takes: finite, of norm at most [`MAX_GRAVITY`].
 pub fn gravity_is_plausible(g: [f64; 3]) -> bool {
     g.iter().all(|x| x.is_finite())

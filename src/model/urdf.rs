@@ -6,7 +6,7 @@
 
 use std::collections::HashMap;
 
-use super::ModelError;
+use super::{MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_RPY, ModelError};
 use super::annotation::{self, Annotation};
 
 /// Larger than any URDF (a 10 000-link robot's is a few MB).
@@ -293,6 +293,16 @@ impl Description {
                     format!("joint '{name}' has a non-finite <origin>"),
                 ));
             }
+            if xyz.iter().any(|v| v.abs() > MAX_LENGTH) || rpy.iter().any(|v| v.abs() > MAX_RPY)
+            {
+                return Err(err(
+                    line,
+                    format!(
+                        "joint '{name}' has an <origin> xyz=\"{} {} {}\" rpy=\"{} {} {}\" beyond ±{MAX_LENGTH:e} m or ±{MAX_RPY:e} rad",
+                        xyz[0], xyz[1], xyz[2], rpy[0], rpy[1], rpy[2]
+                    ),
+                ));
+            }
             let mimic = j.mimic.as_ref().map(|m| MimicDesc {
                 joint: m.joint.clone(),
                 multiplier: m.multiplier.unwrap_or(1.0),
@@ -526,6 +536,21 @@ fn check_inertial(d: &InertialDesc) -> Result<(), String> {
     }
     if d.mass < 0.0 {
         return Err(format!("negative mass {}", d.mass));
+    }
+    if d.mass > MAX_MASS {
+        return Err(format!("mass {} kg beyond {MAX_MASS:e} kg", d.mass));
+    }
+    if d.xyz.iter().any(|v| v.abs() > MAX_LENGTH) || d.rpy.iter().any(|v| v.abs() > MAX_RPY) {
+        return Err(format!(
+            "<origin> xyz=\"{} {} {}\" rpy=\"{} {} {}\" beyond ±{MAX_LENGTH:e} m or ±{MAX_RPY:e} rad",
+            d.xyz[0], d.xyz[1], d.xyz[2], d.rpy[0], d.rpy[1], d.rpy[2]
+        ));
+    }
+    if d.inertia.iter().any(|v| v.abs() > MAX_INERTIA) {
+        return Err(format!(
+            "an inertia entry beyond ±{MAX_INERTIA:e} kg m² ({:?})",
+            d.inertia
+        ));
     }
     let [xx, xy, xz, yy, yz, zz] = d.inertia;
     let m = nalgebra::Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
