@@ -258,7 +258,7 @@ fn message(rng: &mut Rng, names: &[String], walk: &mut [f64], t: &mut f64) -> Jo
         10 => position.push(0.0),
         11 => velocity.clear(),
         12 => step = 0.0,
-        13 => step = *rng.pick(&[-0.5, -5.0, 0.5, 3.0]),
+        13 => step = *rng.pick(&[-0.002, -5.0, 0.5, 3.0]),
         14 => step = 1e-9,
         _ => {}
     }
