@@ -416,3 +416,122 @@ def test_a_second_publisher_is_refused_until_the_first_falls_silent(start_node, 
     d = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
     assert int(d["rejected_other_publisher"]) >= 250, d
     assert int(d["stream_restarts"]) >= 1, d
+
+
+def test_faults_mid_stream_leave_the_node_answering(bags, start_node, replay, domain, tmp_path):
+    """Fault injection: the publisher killed mid-stream and a new one started; a storm of
+    parameter sets while a bag plays; robot_description churned between two robots. The node
+    never dies, publishes nothing non-finite, and afterwards answers a whole bag exactly
+    (test_node's check against Pinocchio, zero loss)."""
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    import math
+    import subprocess
+    import sys
+    import threading
+
+    import rclpy
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from conftest import REPO
+    from reference import FIVE_LINK
+    from test_node import backward, check_stream
+
+    def finite(rec):
+        for topic, msgs in rec.items():
+            if topic == "/diagnostics":
+                continue
+            for _, m in msgs:
+                assert all(math.isfinite(x) for x in [*m.position, *m.velocity, *m.effort]), topic
+
+    node = start_node("-p", "urdf_path:=")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    rclpy.init()
+    try:
+        probe = rclpy.create_node("fault_injector")
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        description = probe.create_publisher(String, "robot_description", latched)
+        # robot_description churn: five-link, four-bar, ... 20 times, 50 ms apart, ending on the five-link.
+        texts = [FIVE_LINK.read_text(), (REPO / "urdf" / "four_bar.urdf").read_text()]
+        for k in range(21):
+            description.publish(String(data=texts[k % 2]))
+            rclpy.spin_once(probe, timeout_sec=0.05)
+        deadline = time.monotonic() + 20
+        while node.output().count("loaded from") < 1 and time.monotonic() < deadline:
+            rclpy.spin_once(probe, timeout_sec=0.1)
+        time.sleep(2)
+        assert node.proc.poll() is None, node.output()
+        summary, rec = replay(bags / "traj17_actuated")
+        finite(rec)
+        check_stream(bags, "traj17_actuated", rec, summary, backward)
+
+        # The publisher killed one second into a bag, then a new one.
+        killed = subprocess.Popen([sys.executable, str(REPO / "tests" / "replay.py"), str(bags / "traj17_all"),
+                                   "--record", str(tmp_path / "killed")], env=env,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(4)
+        killed.kill()
+        killed.wait()
+        summary, rec = replay(bags / "traj17_actuated")
+        finite(rec)
+        check_stream(bags, "traj17_actuated", rec, summary, backward)
+
+        # A storm of parameter sets while a bag plays.
+        cli = probe.create_client(SetParameters, "/loopdyn/set_parameters")
+        assert cli.wait_for_service(timeout_sec=20)
+        storm = [Parameter("gravity", Parameter.Type.DOUBLE_ARRAY, [0.0, 0.0, -1.62]),
+                 Parameter("acceleration_source", Parameter.Type.STRING, "central"),
+                 Parameter("sensitivity_parameters", Parameter.Type.STRING_ARRAY, ["link2/mass"]),
+                 Parameter("gravity", Parameter.Type.DOUBLE_ARRAY, [0.0, 0.0, -1e308]),
+                 Parameter("acceleration_source", Parameter.Type.STRING, "zero"),
+                 Parameter("trajectory_sensitivity", Parameter.Type.BOOL, True),
+                 Parameter("sensitivity_parameters", Parameter.Type.STRING_ARRAY, ["link9/mass"]),
+                 Parameter("trajectory_sensitivity", Parameter.Type.BOOL, False)]
+        answers = []
+
+        def blow():
+            for k in range(60):
+                fut = cli.call_async(SetParameters.Request(parameters=[storm[k % len(storm)].to_parameter_msg()]))
+                while not fut.done():
+                    time.sleep(0.005)
+                answers.append(fut.result().results[0])
+
+        spinning = True
+
+        def spin():
+            while spinning:
+                rclpy.spin_once(probe, timeout_sec=0.05)
+
+        spinner = threading.Thread(target=spin)
+        spinner.start()
+        blower = threading.Thread(target=blow)
+        blower.start()
+        summary, rec = replay(bags / "traj17_actuated")
+        blower.join(120)
+        finite(rec)
+        assert len(answers) == 60
+        # Refused: exactly the gravity of 1e308 and the unknown link, each with its reason.
+        for k, a in enumerate(answers):
+            assert a.successful == (k % len(storm) not in (3, 6)), (k, a.reason)
+            assert a.successful or ("norm at most" in a.reason or "link9" in a.reason), a.reason
+        # Back to the defaults, then a whole bag, exactly.
+        for p in [Parameter("gravity", Parameter.Type.DOUBLE_ARRAY, [0.0, 0.0, -9.81]),
+                  Parameter("acceleration_source", Parameter.Type.STRING, "backward"),
+                  Parameter("trajectory_sensitivity", Parameter.Type.BOOL, False),
+                  Parameter("sensitivity_parameters", Parameter.Type.STRING_ARRAY,
+                            ["link1/mass", "link2/mass", "link3/mass", "link4/mass", "link5/mass"])]:
+            fut = cli.call_async(SetParameters.Request(parameters=[p.to_parameter_msg()]))
+            deadline = time.monotonic() + 30
+            while not fut.done() and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert fut.result().results[0].successful, fut.result().results[0].reason
+        spinning = False
+        spinner.join()
+        summary, rec = replay(bags / "traj17_actuated")
+        check_stream(bags, "traj17_actuated", rec, summary, backward)
+        assert node.proc.poll() is None, node.output()
+        probe.destroy_node()
+    finally:
+        rclpy.shutdown()
