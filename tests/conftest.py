@@ -19,6 +19,11 @@ sys.path.insert(0, str(REPO / "tests"))
 
 _domains = itertools.count(11)
 
+# The node's side of the path that loses nothing, even on a loaded machine (README, "Zero
+# loss"): a reliable subscription deep enough for the longest stall of its event loop (10 s at
+# 1 kHz). replay.py publishes and records reliably, 100 000 deep.
+ZERO_LOSS = ("-p", "joint_states_reliability:=reliable", "-p", "joint_states_depth:=10000")
+
 
 def in_private_netns():
     """True when the only network interface is loopback (/proc/net/dev is per namespace)."""

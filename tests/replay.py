@@ -97,7 +97,7 @@ def main():
     # the reader caches until playback ends; a cache smaller than a topic's whole stream drops
     # its oldest samples on a loaded machine (seen: 3 of 1999 with depth 1000).
     qos = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-    pub = node.create_publisher(JointState, a.topic, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    pub = node.create_publisher(JointState, a.topic, QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE))
     lock = threading.Lock()
     recorded = {}  # topic -> [(receive ns, msg)]
     last_rx = [time.monotonic()]

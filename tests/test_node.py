@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import make_bags
+from conftest import ZERO_LOSS
 from reference import W, FiveLinkTree, closed, fold_tolerance, t4
 
 ACT = ["joint1", "joint2", "joint4"]
@@ -93,7 +94,7 @@ def backward(prev, t, dqa):
 
 @pytest.mark.parametrize("bag", ["traj17_all", "traj17_actuated", "smooth"])
 def test_bag_streams(bags, start_node, replay, bag):
-    node = start_node()
+    node = start_node(*ZERO_LOSS)
     summary, rec = replay(bags / bag)
     check_stream(bags, bag, rec, summary, backward)
     d = last_diagnostics(rec)
@@ -204,7 +205,7 @@ def test_robot_description_topic(bags, start_node, replay, domain):
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
-    node = start_node("-p", "urdf_path:=")
+    node = start_node("-p", "urdf_path:=", *ZERO_LOSS)
     rclpy.init()
     try:
         pub_node = rclpy.create_node("fake_robot_state_publisher")
@@ -283,7 +284,7 @@ def test_message_definitions_match_jazzy():
 def test_params_file_and_central_acceleration(bags, start_node, replay):
     """The shipped parameter file, overridden by -p (rcl's precedence): one sample of lag, q̈
     by the three-point central difference of the velocities."""
-    start_node("--params-file", "msg_config/loopdyn.yaml", "-p", "acceleration_source:=central", "-p", "publish_tree_joint_states:=false")
+    start_node("--params-file", "msg_config/loopdyn.yaml", "-p", "acceleration_source:=central", "-p", "publish_tree_joint_states:=false", *ZERO_LOSS)
     summary, rec = replay(bags / "smooth")
     assert "/loopdyn/tree_joint_states" not in rec
     inputs = bag_inputs(bags, "smooth")
@@ -308,7 +309,7 @@ def test_live_trajectory_sensitivity_agrees_with_offline(bags, start_node, repla
     import subprocess
 
     params = ["link2/mass", "link3/mass"]
-    start_node("-p", "trajectory_sensitivity:=true", "-p", f"sensitivity_parameters:=[{','.join(params)}]")
+    start_node("-p", "trajectory_sensitivity:=true", "-p", f"sensitivity_parameters:=[{','.join(params)}]", *ZERO_LOSS)
     summary, rec = replay(bags / "smooth")
     d = last_diagnostics(rec)
     assert d["trajectory_sensitivity"] == "integrating", d
@@ -350,7 +351,7 @@ def test_bag_tool_gives_what_the_live_node_gave(bags, start_node, replay, tmp_pa
 
     params = tmp_path / "p.yaml"
     params.write_text("/**:\n  ros__parameters:\n    trajectory_sensitivity: true\n    sensitivity_parameters: [link2/mass, link3/com_x]\n")
-    start_node("--params-file", str(params))
+    start_node("--params-file", str(params), *ZERO_LOSS)
     _, live = replay(bags / "smooth")
     out = tmp_path / "offline"
     subprocess.run([os.environ["LOOPDYN_BIN"], "bag", str(bags / "smooth"), str(out), "--params-file", str(params)], check=True, capture_output=True)
@@ -406,7 +407,7 @@ def test_colcon_builds_an_ament_package_whose_node_runs(bags, start_node, replay
     for f in ["lib/loopdyn/loopdyn_node", "lib/loopdyn/loopdyn", "share/loopdyn/package.xml", "share/loopdyn/urdf/five_link.urdf",
               "share/loopdyn/msg_config/loopdyn.yaml", "share/ament_index/resource_index/packages/loopdyn"]:
         assert (install / f).is_file(), f"colcon did not install {f}"
-    node = start_node(exe=str(install / "lib" / "loopdyn" / "loopdyn_node"))
+    node = start_node(*ZERO_LOSS, exe=str(install / "lib" / "loopdyn" / "loopdyn_node"))
     deadline = time.monotonic() + 10
     while "loaded from" not in node.output() and time.monotonic() < deadline:
         time.sleep(0.1)

@@ -435,7 +435,7 @@ def test_faults_mid_stream_leave_the_node_answering(bags, start_node, replay, do
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
-    from conftest import REPO
+    from conftest import REPO, ZERO_LOSS
     from reference import FIVE_LINK
     from test_node import backward, check_stream
 
@@ -446,7 +446,7 @@ def test_faults_mid_stream_leave_the_node_answering(bags, start_node, replay, do
             for _, m in msgs:
                 assert all(math.isfinite(x) for x in [*m.position, *m.velocity, *m.effort]), topic
 
-    node = start_node("-p", "urdf_path:=")
+    node = start_node("-p", "urdf_path:=", *ZERO_LOSS)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     rclpy.init()
     try:
