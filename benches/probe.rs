@@ -3,7 +3,8 @@
 //! send time) at a fixed rate from one thread, receives TOPIC on another, and prints one JSON
 //! line: messages sent and received, achieved send rate, latency (receive − stamp) p50/p99/max,
 //! and the target process's CPU time per message and resident memory (sampled every
-//! --rss-every messages, to see that it stays flat).
+//! --rss-every messages, with the CPU time per message of each such window, to see that both
+//! stay flat).
 //! usage: cargo bench --bench probe -- TOPIC PID --rate HZ --count N [--warmup S] [--rss-every K]
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -133,12 +134,16 @@ fn main() {
     let warmup = (opt("--warmup", 1.0) * rate) as usize;
     let mut sent = Vec::with_capacity(count);
     let mut rss = Vec::new();
+    // CPU time per message (µs) of the target in each window of --rss-every messages.
+    let mut cpu_windows = Vec::new();
+    let mut cpu_mark = 0.0;
     let (mut cpu0, mut rss0) = (0.0, 0);
     let mut start = Instant::now();
     for i in 0..warmup + count {
         if i == warmup {
             received.lock().unwrap().clear();
             (cpu0, rss0) = (proc_cpu_s(pid), proc_rss_kib(pid));
+            cpu_mark = cpu0;
             rss.push(rss0);
             start = Instant::now();
         }
@@ -157,6 +162,9 @@ fn main() {
         let done = i + 1 - warmup.min(i + 1);
         if i >= warmup && done.is_multiple_of(rss_every) && done < count {
             rss.push(proc_rss_kib(pid));
+            let cpu = proc_cpu_s(pid);
+            cpu_windows.push(((cpu - cpu_mark) / rss_every as f64 * 1e7).round() / 10.0);
+            cpu_mark = cpu;
         }
     }
     let elapsed = start.elapsed().as_secs_f64();
@@ -180,7 +188,7 @@ fn main() {
     let rss_min = rss.iter().min().copied().unwrap_or(0);
     let rss_max = rss.iter().max().copied().unwrap_or(0);
     println!(
-        "{{\"topic\": \"{topic}\", \"rate\": {rate}, \"achieved_rate\": {:.0}, \"sent\": {}, \"received\": {}, \"lost\": {}, \"p50_us\": {:.0}, \"p99_us\": {:.0}, \"max_us\": {:.0}, \"cpu_us_per_msg\": {:.1}, \"rss_kib_start\": {rss0}, \"rss_kib_end\": {rss1}, \"rss_kib_min\": {rss_min}, \"rss_kib_max\": {rss_max}, \"rss_kib\": {rss:?}}}",
+        "{{\"topic\": \"{topic}\", \"rate\": {rate}, \"achieved_rate\": {:.0}, \"sent\": {}, \"received\": {}, \"lost\": {}, \"p50_us\": {:.0}, \"p99_us\": {:.0}, \"max_us\": {:.0}, \"cpu_us_per_msg\": {:.1}, \"rss_kib_start\": {rss0}, \"rss_kib_end\": {rss1}, \"rss_kib_min\": {rss_min}, \"rss_kib_max\": {rss_max}, \"rss_kib\": {rss:?}, \"cpu_us_per_msg_windows\": {cpu_windows:?}}}",
         count as f64 / elapsed,
         sent.len(),
         lat.len(),
