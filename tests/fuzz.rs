@@ -49,6 +49,7 @@ impl Rng {
 }
 
 /// Values that have broken parsers and numerics before.
+#[rustfmt::skip]
 const NUMBERS: &[&str] = &[
     "1e308", "-1e308", "1e-320", "nan", "NaN", "inf", "-inf", "0", "-0", "-1", "1e17", "1e6",
     "3.4e38", "", " ", "abc", "1,2", "0x10", "1e", "--1", "9999999999999999999999", "1e7",
@@ -117,7 +118,10 @@ fn corpus(kind: &str) -> Vec<PathBuf> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
         .unwrap_or_default();
-    files.retain(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with(kind)));
+    files.retain(|p| {
+        p.file_name()
+            .is_some_and(|n| n.to_string_lossy().starts_with(kind))
+    });
     files.sort();
     files
 }
@@ -145,7 +149,10 @@ fn check_urdf(text: &str, case: &str) -> usize {
         Ok(d) => d,
         Err(e) => {
             let msg = e.to_string();
-            assert!(msg.contains("fuzz.urdf"), "{case}: error without the file: {msg}");
+            assert!(
+                msg.contains("fuzz.urdf"),
+                "{case}: error without the file: {msg}"
+            );
             return 0;
         }
     };
@@ -163,25 +170,36 @@ fn check_urdf(text: &str, case: &str) -> usize {
     let na = p.model().n_actuated();
     let mut rng = Rng::new(case.len() as u64);
     for k in 0..5 {
-        let qa: Vec<f64> = (0..na).map(|_| (rng.below(2000) as f64 - 1000.0) * 1e-3).collect();
+        let qa: Vec<f64> = (0..na)
+            .map(|_| (rng.below(2000) as f64 - 1000.0) * 1e-3)
+            .collect();
         let v = vec![0.1 * k as f64; na];
         if p.step(&qa, &v, &v).is_ok() {
             let finite = p.tau_c().iter().chain(p.q()).all(|x| x.is_finite())
                 && p.eta().iter().all(|x| x.is_finite());
-            assert!(finite, "{case}: a step succeeded with a non-finite result: {text}");
+            assert!(
+                finite,
+                "{case}: a step succeeded with a non-finite result: {text}"
+            );
         }
     }
     3
 }
 
 fn shipped_urdfs() -> Vec<(String, String)> {
-    ["five_link", "five_link_explicit", "four_bar", "palletizer", "two_link"]
-        .iter()
-        .map(|n| {
-            let path = common::urdf(&format!("{n}.urdf"));
-            (n.to_string(), std::fs::read_to_string(path).unwrap())
-        })
-        .collect()
+    [
+        "five_link",
+        "five_link_explicit",
+        "four_bar",
+        "palletizer",
+        "two_link",
+    ]
+    .iter()
+    .map(|n| {
+        let path = common::urdf(&format!("{n}.urdf"));
+        (n.to_string(), std::fs::read_to_string(path).unwrap())
+    })
+    .collect()
 }
 
 #[test]
@@ -223,7 +241,9 @@ fn message(rng: &mut Rng, names: &[String], walk: &mut [f64], t: &mut f64) -> Jo
     }
     let mut names: Vec<String> = names.to_vec();
     let mut position = walk.to_vec();
-    let mut velocity: Vec<f64> = (0..walk.len()).map(|_| (rng.below(200) as f64 - 100.0) * 1e-2).collect();
+    let mut velocity: Vec<f64> = (0..walk.len())
+        .map(|_| (rng.below(200) as f64 - 100.0) * 1e-2)
+        .collect();
     let mut step = 1e-3;
     let wrong = if rng.below(3) == 0 { rng.below(16) } else { 99 };
     let k = rng.below(names.len());
@@ -332,9 +352,15 @@ fn check_cli(out: &std::process::Output, case: &str) -> i32 {
     match out.status.code() {
         Some(0) => {
             let lower = stdout.to_lowercase();
-            assert!(!lower.contains("nan") && !lower.contains("inf"), "{case}: {stdout}");
+            assert!(
+                !lower.contains("nan") && !lower.contains("inf"),
+                "{case}: {stdout}"
+            );
         }
-        Some(1) => assert!(stderr.contains("error"), "{case}: exit 1 without an error: {stderr}"),
+        Some(1) => assert!(
+            stderr.contains("error"),
+            "{case}: exit 1 without an error: {stderr}"
+        ),
         other => panic!("{case}: exit {other:?}: {stderr}"),
     }
     out.status.code().unwrap_or(-1)
@@ -383,7 +409,12 @@ fn csv_mutations() {
         ]);
         exits[check_cli(&out, &format!("{id}: {}", String::from_utf8_lossy(&bytes))) as usize] += 1;
     }
-    eprintln!("csv: {} runs of solve, {} exit 0, {} exit 1", exits[0] + exits[1], exits[0], exits[1]);
+    eprintln!(
+        "csv: {} runs of solve, {} exit 0, {} exit 1",
+        exits[0] + exits[1],
+        exits[0],
+        exits[1]
+    );
 }
 
 /// A JointState as CDR (little-endian, with the 4-byte encapsulation header), as rosbag2
@@ -523,10 +554,20 @@ fn bag_mutations() {
         ]);
         exits[check_cli(&out, id) as usize] += 1;
         if k == 0 {
-            assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+            assert_eq!(
+                out.status.code(),
+                Some(0),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
         }
         let _ = std::fs::remove_dir_all(&bag);
         let _ = std::fs::remove_dir_all(&out_bag);
     }
-    eprintln!("bag: {} runs of bag, {} exit 0, {} exit 1", exits[0] + exits[1], exits[0], exits[1]);
+    eprintln!(
+        "bag: {} runs of bag, {} exit 0, {} exit 1",
+        exits[0] + exits[1],
+        exits[0],
+        exits[1]
+    );
 }

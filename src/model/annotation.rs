@@ -21,8 +21,8 @@
 //! urdf-rs drops unknown elements, so they are read here with roxmltree from the same text.
 //! Names are checked against the URDF later, when the model is built (`loops.rs`).
 
-use super::{MAX_ANNOTATION_NUMBER, ModelError};
 use super::urdf::line_of;
+use super::{MAX_ANNOTATION_NUMBER, ModelError};
 
 pub const NAMESPACE: &str = "https://github.com/loopdyn/urdf-loop";
 

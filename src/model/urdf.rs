@@ -6,8 +6,8 @@
 
 use std::collections::HashMap;
 
-use super::{MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_RPY, ModelError};
 use super::annotation::{self, Annotation};
+use super::{MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_RPY, ModelError};
 
 /// Larger than any URDF (a 10 000-link robot's is a few MB).
 pub(crate) const MAX_SIZE: u64 = 64 << 20;
@@ -293,8 +293,7 @@ impl Description {
                     format!("joint '{name}' has a non-finite <origin>"),
                 ));
             }
-            if xyz.iter().any(|v| v.abs() > MAX_LENGTH) || rpy.iter().any(|v| v.abs() > MAX_RPY)
-            {
+            if xyz.iter().any(|v| v.abs() > MAX_LENGTH) || rpy.iter().any(|v| v.abs() > MAX_RPY) {
                 return Err(err(
                     line,
                     format!(
