@@ -422,7 +422,7 @@ fn csv_mutations() {
 fn cdr_joint_state(sec: i32, nanosec: u32, names: &[&str], q: &[f64], dq: &[f64]) -> Vec<u8> {
     let mut b = vec![0, 1, 0, 0];
     let align = |b: &mut Vec<u8>, n: usize| {
-        while (b.len() - 4) % n != 0 {
+        while !(b.len() - 4).is_multiple_of(n) {
             b.push(0);
         }
     };
