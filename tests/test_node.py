@@ -380,6 +380,57 @@ def test_bag_tool_gives_what_the_live_node_gave(bags, start_node, replay, tmp_pa
     assert final["messages_published"] == "1999" and final["messages_rejected"] == "0"
 
 
+def test_bag_tool_reads_sqlite3_bags_as_it_reads_mcap_ones(bags, tmp_path):
+    """A bag in rosbag2's SQLite 3 storage (the default before Jazzy; written with rosbags from
+    the same messages as an MCAP bag): `loopdyn bag` writes the same MCAP output for both, and
+    refuses a corrupt .db3 with an error naming the file."""
+    import os
+    import subprocess
+
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    db3 = tmp_path / "smooth_db3"
+    with Reader(bags / "smooth") as r, Writer(db3, version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
+        conns = {}
+        for c, t, raw in r.messages():
+            if c.topic not in conns:
+                conns[c.topic] = w.add_connection(c.topic, c.msgtype, typestore=ts)
+            w.write(conns[c.topic], t, raw)
+    assert list(db3.glob("*.db3")), list(db3.iterdir())
+
+    def run(bag, out):
+        return subprocess.run([os.environ["LOOPDYN_BIN"], "bag", str(bag), str(out)], capture_output=True, text=True)
+
+    def read(bag):
+        out = {}
+        with Reader(bag) as r:
+            for c, t, raw in r.messages():
+                m = ts.deserialize_cdr(raw, c.msgtype)
+                if c.topic == "/diagnostics":
+                    continue
+                out.setdefault(c.topic, []).append((t, m.header.stamp.sec, m.header.stamp.nanosec, list(m.name),
+                                                    list(m.position), list(m.velocity), list(m.effort)))
+        return out
+
+    for bag, out in ((bags / "smooth", tmp_path / "from_mcap"), (db3, tmp_path / "from_db3")):
+        p = run(bag, out)
+        assert p.returncode == 0, p.stderr
+    a, b = read(tmp_path / "from_mcap"), read(tmp_path / "from_db3")
+    assert set(a) == set(b) and len(a["/loopdyn/torques"]) == 1999
+    for topic in a:
+        assert a[topic] == b[topic], topic
+    # Every page header of the database overwritten: SQLite's error, with the file, exit 1.
+    f = next(db3.glob("*.db3"))
+    data = bytearray(f.read_bytes())
+    for k in range(4096, len(data), 4096):
+        data[k:k + 16] = b"\xff" * 16
+    f.write_bytes(bytes(data))
+    p = run(db3, tmp_path / "from_corrupt")
+    assert p.returncode == 1 and str(f) in p.stderr and "SQLite" in p.stderr, p.stderr
+
+
 def test_colcon_builds_an_ament_package_whose_node_runs(bags, start_node, replay, tmp_path):
     """package.xml (build type ament_cargo) and Cargo.toml's [package.metadata.ros] under
     colcon-ros-cargo, as in a ROS 2 workspace: `colcon build` installs the node where

@@ -1,5 +1,6 @@
-//! rosbag2 bags in MCAP storage (the Jazzy default), without ROS: CDR messages in MCAP channels
-//! with `ros2msg` schemas, and the `metadata.yaml` that `ros2 bag info` and `rosbags` read.
+//! rosbag2 bags without ROS: CDR messages in MCAP channels with `ros2msg` schemas (the Jazzy
+//! default, read and written) or in the `topics` and `messages` tables of SQLite 3 files (the
+//! default before Jazzy, read), and the `metadata.yaml` that `ros2 bag info` and `rosbags` read.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -57,8 +58,8 @@ pub(crate) fn from_cdr<T: DeserializeOwned>(data: &[u8]) -> Result<T, String> {
 
 /// Largest `metadata.yaml` read (a real one is a few kB).
 const MAX_METADATA: u64 = 1 << 20;
-/// Largest `.mcap` file read (each is read whole).
-const MAX_MCAP: u64 = 8 << 30;
+/// Largest storage file read (an MCAP file is read whole).
+const MAX_STORAGE: u64 = 8 << 30;
 
 /// `path`'s size, if it is a regular file of at most `max` bytes: a bag's own files only, never
 /// a device or a pipe that would read forever.
@@ -85,10 +86,29 @@ pub(crate) fn to_cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>, String> {
     Ok(out)
 }
 
-/// The `.mcap` files of a bag: a directory (its `metadata.yaml`, else every `*.mcap`), or one file.
-fn mcap_files(bag: &Path) -> Result<Vec<PathBuf>, BagError> {
+/// How a bag stores its messages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Storage {
+    Mcap,
+    Sqlite3,
+}
+
+impl Storage {
+    fn of_file(path: &Path) -> Option<Storage> {
+        match path.extension()?.to_str()? {
+            "mcap" => Some(Storage::Mcap),
+            "db3" => Some(Storage::Sqlite3),
+            _ => None,
+        }
+    }
+}
+
+/// The storage files of a bag: a directory (those its `metadata.yaml` names, else every
+/// `*.mcap`, else every `*.db3`), or one file.
+fn storage_files(bag: &Path) -> Result<(Storage, Vec<PathBuf>), BagError> {
     if bag.is_file() {
-        return Ok(vec![bag.to_path_buf()]);
+        let storage = Storage::of_file(bag).unwrap_or(Storage::Mcap);
+        return Ok((storage, vec![bag.to_path_buf()]));
     }
     let meta = bag.join("metadata.yaml");
     if meta.exists() {
@@ -96,12 +116,16 @@ fn mcap_files(bag: &Path) -> Result<Vec<PathBuf>, BagError> {
         let text = std::fs::read_to_string(&meta).map_err(|e| bag_error(&meta, e))?;
         let v: yaml_serde::Value = yaml_serde::from_str(&text).map_err(|e| bag_error(&meta, e))?;
         let info = &v["rosbag2_bagfile_information"];
-        if let Some(id) = info["storage_identifier"].as_str().filter(|s| *s != "mcap") {
-            return Err(bag_error(
-                bag,
-                format!("storage '{id}' is not supported (only mcap)"),
-            ));
-        }
+        let storage = match info["storage_identifier"].as_str() {
+            None | Some("mcap") => Storage::Mcap,
+            Some("sqlite3") => Storage::Sqlite3,
+            Some(id) => {
+                return Err(bag_error(
+                    bag,
+                    format!("storage '{id}' is not supported (mcap or sqlite3)"),
+                ));
+            }
+        };
         if let Some(files) = info["relative_file_paths"].as_sequence() {
             let mut out = Vec::new();
             for f in files.iter().filter_map(|f| f.as_str()) {
@@ -117,52 +141,113 @@ fn mcap_files(bag: &Path) -> Result<Vec<PathBuf>, BagError> {
                 }
                 out.push(bag.join(f));
             }
-            return Ok(out);
+            return Ok((storage, out));
         }
     }
-    let mut files: Vec<PathBuf> = std::fs::read_dir(bag)
+    let listed: Vec<PathBuf> = std::fs::read_dir(bag)
         .map_err(|e| bag_error(bag, e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
         .collect();
-    files.sort();
-    if files.is_empty() {
-        return Err(bag_error(
-            bag,
-            "no .mcap file (only MCAP bags are supported)",
-        ));
+    for storage in [Storage::Mcap, Storage::Sqlite3] {
+        let mut files: Vec<PathBuf> = listed
+            .iter()
+            .filter(|p| Storage::of_file(p) == Some(storage))
+            .cloned()
+            .collect();
+        if !files.is_empty() {
+            files.sort();
+            return Ok((storage, files));
+        }
     }
-    Ok(files)
+    Err(bag_error(bag, "no .mcap or .db3 file (not a rosbag2 bag)"))
 }
 
-/// Every message on `topic`, decoded as `T`, with its log time (ns), in file order.
+/// Every message on `topic`, decoded as `T`, with its log time (ns), in file order (by time
+/// within a SQLite file, as rosbag2 plays it).
 pub(crate) fn read_topic<T: DeserializeOwned>(
     bag: &Path,
     topic: &str,
 ) -> Result<Vec<(u64, T)>, BagError> {
     let mut out = Vec::new();
-    for file in mcap_files(bag)? {
-        regular_file(&file, MAX_MCAP)?;
-        let bytes = std::fs::read(&file).map_err(|e| bag_error(&file, e))?;
-        for (k, m) in mcap_records(&bytes).map_err(|e| bag_error(&file, e))? {
-            if m.channel.topic != topic {
-                continue;
-            }
-            if m.channel.message_encoding != "cdr" {
-                return Err(bag_error(
-                    &file,
-                    format!(
-                        "{topic} is encoded as '{}', not cdr",
-                        m.channel.message_encoding
-                    ),
-                ));
-            }
+    let (storage, files) = storage_files(bag)?;
+    for file in files {
+        regular_file(&file, MAX_STORAGE)?;
+        let records = match storage {
+            Storage::Mcap => mcap_topic(&file, topic)?,
+            Storage::Sqlite3 => sqlite_topic(&file, topic)?,
+        };
+        for (k, (log_time, data)) in records.into_iter().enumerate() {
             out.push((
-                m.log_time,
-                from_cdr(&m.data)
+                log_time,
+                from_cdr(&data)
                     .map_err(|e| bag_error(&file, format!("message {k} on {topic}: {e}")))?,
             ));
         }
+    }
+    Ok(out)
+}
+
+/// The raw messages of `topic` in one MCAP file.
+fn mcap_topic(file: &Path, topic: &str) -> Result<Vec<(u64, Vec<u8>)>, BagError> {
+    let bytes = std::fs::read(file).map_err(|e| bag_error(file, e))?;
+    let mut out = Vec::new();
+    for (_, m) in mcap_records(&bytes).map_err(|e| bag_error(file, e))? {
+        if m.channel.topic != topic {
+            continue;
+        }
+        if m.channel.message_encoding != "cdr" {
+            return Err(bag_error(
+                file,
+                format!(
+                    "{topic} is encoded as '{}', not cdr",
+                    m.channel.message_encoding
+                ),
+            ));
+        }
+        out.push((m.log_time, m.data.into_owned()));
+    }
+    Ok(out)
+}
+
+/// The raw messages of `topic` in one rosbag2 SQLite file (tables `topics` and `messages`),
+/// opened read-only: a corrupt file is SQLite's error, named with the file.
+fn sqlite_topic(file: &Path, topic: &str) -> Result<Vec<(u64, Vec<u8>)>, BagError> {
+    use rusqlite::{Connection, OpenFlags, OptionalExtension};
+    let err = |e: rusqlite::Error| bag_error(file, format!("SQLite: {e}"));
+    let db = Connection::open_with_flags(
+        file,
+        OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+    )
+    .map_err(err)?;
+    let found: Option<(i64, String)> = db
+        .query_row(
+            "SELECT id, serialization_format FROM topics WHERE name = ?1",
+            [topic],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .optional()
+        .map_err(err)?;
+    let Some((id, format)) = found else {
+        return Ok(Vec::new());
+    };
+    if format != "cdr" {
+        return Err(bag_error(
+            file,
+            format!("{topic} is encoded as '{format}', not cdr"),
+        ));
+    }
+    let mut query = db
+        .prepare("SELECT timestamp, data FROM messages WHERE topic_id = ?1 ORDER BY timestamp, id")
+        .map_err(err)?;
+    let rows = query
+        .query_map([id], |r| Ok((r.get::<_, i64>(0)?, r.get::<_, Vec<u8>>(1)?)))
+        .map_err(err)?;
+    let mut out = Vec::new();
+    for row in rows {
+        let (t, data) = row.map_err(err)?;
+        let t = u64::try_from(t)
+            .map_err(|_| bag_error(file, format!("a message of {topic} at time {t} ns")))?;
+        out.push((t, data));
     }
     Ok(out)
 }
@@ -450,6 +535,60 @@ mod tests {
                 std::fs::write(&corrupt, &bytes).unwrap();
                 let _ = read_topic::<JointState>(&corrupt, "/js");
             }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// A rosbag2 SQLite file as Humble writes it (its schema, messages out of time order in
+    /// the table): read in time order; every overwritten byte an error or the messages.
+    #[test]
+    fn sqlite_bags_are_read_in_time_order() {
+        let dir = std::env::temp_dir().join(format!("loopdyn-db3-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("bag_0.db3");
+        let db = rusqlite::Connection::open(&file).unwrap();
+        db.execute_batch(
+            "CREATE TABLE schema(schema_version INTEGER PRIMARY KEY, ros_distro TEXT NOT NULL);
+             CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL,
+               serialization_format TEXT NOT NULL, offered_qos_profiles TEXT NOT NULL);
+             CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL,
+               timestamp INTEGER NOT NULL, data BLOB NOT NULL);
+             INSERT INTO topics VALUES (1, '/other', 'std_msgs/msg/String', 'cdr', ''),
+               (2, '/js', 'sensor_msgs/msg/JointState', 'cdr', '');",
+        )
+        .unwrap();
+        let msg = |k: u32| JointState {
+            header: Header {
+                stamp: Time {
+                    sec: k as i32,
+                    nanosec: 0,
+                },
+                frame_id: String::new(),
+            },
+            name: vec!["joint1".into()],
+            position: vec![k as f64],
+            ..Default::default()
+        };
+        for (id, k) in [(1, 3u32), (2, 1), (3, 2)] {
+            db.execute(
+                "INSERT INTO messages VALUES (?1, 2, ?2, ?3)",
+                rusqlite::params![id, k as i64 * 10, to_cdr(&msg(k)).unwrap()],
+            )
+            .unwrap();
+        }
+        db.execute("INSERT INTO messages VALUES (4, 1, 5, x'00010000')", [])
+            .unwrap();
+        drop(db);
+        let back: Vec<(u64, JointState)> = read_topic(&dir, "/js").unwrap();
+        assert_eq!(back, vec![(10, msg(1)), (20, msg(2)), (30, msg(3))]);
+        assert!(read_topic::<JointState>(&dir, "/none").unwrap().is_empty());
+        let good = std::fs::read(&file).unwrap();
+        for k in (0..good.len()).step_by(7) {
+            let mut bytes = good.clone();
+            bytes[k] ^= 0x5a;
+            std::fs::write(&file, &bytes).unwrap();
+            let _ = read_topic::<JointState>(&file, "/js");
         }
         let _ = std::fs::remove_dir_all(&dir);
     }
