@@ -183,7 +183,8 @@ pub(super) fn accept(
     name: &str,
     value: &Ros,
 ) -> Result<(), String> {
-    let mut s = shared.lock().map_err(|_| "internal error".to_string())?;
+    let lock = || shared.lock().map_err(|_| "internal error".to_string());
+    let mut s = lock()?;
     if !s.started {
         return Ok(());
     }
@@ -203,7 +204,14 @@ pub(super) fn accept(
     };
     let robot = match checked {
         Some(c) if c.settings == next => c.robot,
-        _ if REBUILDS.contains(&name) => Some(build(name, s.description.clone(), next.clone())?),
+        _ if REBUILDS.contains(&name) => {
+            // Built without holding the lock (the event loop takes it too).
+            let running = s.description.clone();
+            drop(s);
+            let robot = build(name, running, next.clone())?;
+            s = lock()?;
+            Some(robot)
+        }
         _ => None,
     };
     if let Some(r) = &robot {
