@@ -1,7 +1,7 @@
 //! The measuring side of `benches/node_latency.sh`, in Rust so that the probe is never what
 //! saturates: publishes /joint_states (the five-link robot's actuated joints, stamped with the
 //! send time) at a fixed rate from one thread, receives TOPIC on another, and prints one JSON
-//! line: messages sent and received, achieved send rate, latency (receive − stamp) p50/p99/max,
+//! line: messages sent and received, achieved send rate, latency (receive − send) p50/p99/max,
 //! and the target process's CPU time per message and resident memory (sampled every
 //! --rss-every messages, with the CPU time per message of each such window, to see that both
 //! stay flat).
@@ -42,11 +42,12 @@ fn proc_rss_kib(pid: u32) -> u64 {
         .unwrap_or(0)
 }
 
-fn state(k: usize, rate: f64) -> JointState {
+/// Sample `k` of the stream, stamped `stamp_ns`.
+fn state(k: usize, rate: f64, stamp_ns: i64) -> JointState {
     let t = k as f64 / rate;
     JointState {
         header: Header {
-            stamp: Time::from_nanos(now_ns()),
+            stamp: Time::from_nanos(stamp_ns),
             frame_id: String::new(),
         },
         name: ["joint1", "joint2", "joint4"].map(String::from).to_vec(),
@@ -127,7 +128,7 @@ fn main() {
     let deadline = Instant::now() + Duration::from_secs(30);
     let mut k = 0;
     while received.lock().unwrap().is_empty() && Instant::now() < deadline {
-        let _ = publisher.publish(state(k, rate));
+        let _ = publisher.publish(state(k, rate, now_ns()));
         k += 1;
         std::thread::sleep(Duration::from_millis(10));
     }
@@ -139,6 +140,7 @@ fn main() {
     let mut cpu_mark = 0.0;
     let (mut cpu0, mut rss0) = (0.0, 0);
     let mut start = Instant::now();
+    let mut start_ns = now_ns();
     for i in 0..warmup + count {
         if i == warmup {
             received.lock().unwrap().clear();
@@ -146,6 +148,7 @@ fn main() {
             cpu_mark = cpu0;
             rss.push(rss0);
             start = Instant::now();
+            start_ns = now_ns();
         }
         let due = start + Duration::from_secs_f64(i.saturating_sub(warmup) as f64 / rate);
         let now = Instant::now();
@@ -154,9 +157,17 @@ fn main() {
         } else if i < warmup {
             std::thread::sleep(Duration::from_secs_f64(1.0 / rate));
         }
-        let m = state(k + i, rate);
+        // Stamped as a driver stamps: at the sample's time on a regular grid, even when the
+        // send is late and the next one follows at once (stamps of back-to-back sends would be
+        // closer than the node's minimum step and rejected). Latency counts from the send.
+        let stamp = if i >= warmup {
+            start_ns + ((i - warmup) as f64 * 1e9 / rate) as i64
+        } else {
+            now_ns()
+        };
+        let m = state(k + i, rate, stamp);
         if i >= warmup {
-            sent.push(m.header.stamp.nanos());
+            sent.push((stamp, now_ns()));
         }
         let _ = publisher.publish(m);
         let done = i + 1 - warmup.min(i + 1);
@@ -177,7 +188,7 @@ fn main() {
     let got: HashMap<i64, i64> = received.lock().unwrap().iter().copied().collect();
     let mut lat: Vec<f64> = sent
         .iter()
-        .filter_map(|s| got.get(s).map(|r| (r - s) as f64 / 1e3))
+        .filter_map(|(stamp, send)| got.get(stamp).map(|r| (r - send) as f64 / 1e3))
         .collect();
     lat.sort_by(f64::total_cmp);
     let q = |p: f64| {
