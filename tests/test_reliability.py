@@ -151,7 +151,6 @@ def test_a_gravity_set_at_run_time_is_what_runs(bags, start_node, replay, domain
     G(q; g_earth)), Pinocchio's generalized gravity of the open tree."""
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     import numpy as np
-    import pinocchio as pin
     import rclpy
     from rcl_interfaces.srv import GetParameters, SetParameters
     from rclpy.parameter import Parameter
@@ -183,20 +182,8 @@ def test_a_gravity_set_at_run_time_is_what_runs(bags, start_node, replay, domain
         rclpy.shutdown()
     _, after = replay(bags / "traj17_actuated")
     ref = FiveLinkTree()
-    earth_model, moon_model = ref.model.copy(), ref.model.copy()
+    moon_model = ref.model.copy()
     moon_model.gravity.linear = np.array(moon)
-
-    def gravity_torque(model, q):
-        data = model.createData()
-        qp = np.zeros(model.nq)
-        for k, n in enumerate(TREE):
-            j = model.joints[model.getJointId(n)]
-            if j.nq == 2:
-                qp[j.idx_q:j.idx_q + 2] = np.cos(q[k]), np.sin(q[k])
-            else:
-                qp[j.idx_q] = q[k]
-        g = pin.computeGeneralizedGravity(model, data, qp)
-        return np.array([g[model.joints[model.getJointId(n)].idx_v] for n in TREE])
 
     first = {(m.header.stamp.sec, m.header.stamp.nanosec): m for _, m in before["/loopdyn/torques"]}
     compared = 0
@@ -205,7 +192,9 @@ def test_a_gravity_set_at_run_time_is_what_runs(bags, start_node, replay, domain
         if key not in first:
             continue
         q, _, _ = closed(list(m.position), [0, 0, 0], [0, 0, 0])
-        want = W.T @ (gravity_torque(moon_model, q) - gravity_torque(earth_model, q))
+        # Pinocchio's RNEA at q̇ = q̈ = 0: the generalized gravity of the open tree.
+        zero = np.zeros(len(TREE))
+        want = W.T @ (ref.tau(q, zero, zero, moon_model) - ref.tau(q, zero, zero))
         got = np.array(m.effort) - np.array(first[key].effort)
         assert np.allclose(got, want, atol=1e-9 * max(1.0, float(np.abs(want).max()))), (key, got, want)
         compared += 1
@@ -340,7 +329,7 @@ def test_a_second_publisher_is_refused_until_the_first_falls_silent(start_node, 
     from sensor_msgs.msg import JointState
 
     import make_bags
-    from reference import TREE, W, FiveLinkTree, closed
+    from reference import W, FiveLinkTree, closed
 
     start_node()
     names = ["joint1", "joint2", "joint4"]

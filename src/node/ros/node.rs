@@ -43,7 +43,8 @@ pub(super) struct Node {
 
 impl Node {
     pub fn on_joint_state(&mut self, msg: &JointState, publisher: Gid) {
-        match self.source.admit(publisher, std::time::Instant::now()) {
+        let started = std::time::Instant::now();
+        match self.source.admit(publisher, started) {
             Admit::Followed => {}
             Admit::Switched => {
                 if let Some(proc) = self.robot.as_mut() {
@@ -83,7 +84,6 @@ impl Node {
             );
             return;
         };
-        let started = std::time::Instant::now();
         let result = proc.process(msg);
         self.stats.count(&result, proc, started.elapsed());
         match result {
