@@ -329,9 +329,10 @@ def test_a_second_publisher_is_refused_until_the_first_falls_silent(start_node, 
     from sensor_msgs.msg import JointState
 
     import make_bags
+    from conftest import ZERO_LOSS
     from reference import W, FiveLinkTree, closed
 
-    start_node()
+    start_node(*ZERO_LOSS)
     names = ["joint1", "joint2", "joint4"]
     rclpy.init()
     try:

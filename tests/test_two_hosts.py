@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from conftest import NODE, REPO, in_private_netns
+from conftest import NODE, REPO, ZERO_LOSS, in_private_netns
 from test_node import ACT, backward, bag_inputs, by_stamp, stamp_s
 from reference import W, FiveLinkTree, closed, fold_tolerance
 
@@ -40,7 +40,7 @@ def test_discovery_and_the_stream_cross_a_link_between_two_hosts(bags, tmp_path,
             sh(*inside, "ip", "route", "add", "224.0.0.0/4", "dev", dev)
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET")
         log = tmp_path / "node.log"
-        node = subprocess.Popen(["nsenter", "-t", str(hosts[0].pid), "-n", NODE, "--ros-args"],
+        node = subprocess.Popen(["nsenter", "-t", str(hosts[0].pid), "-n", NODE, "--ros-args", *ZERO_LOSS],
                                 stdout=open(log, "w"), stderr=subprocess.STDOUT, env=env)
         out = tmp_path / "rec"
         p = subprocess.run(["nsenter", "-t", str(hosts[1].pid), "-n", sys.executable,
