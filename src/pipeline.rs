@@ -93,6 +93,17 @@ impl Pipeline {
         self.sensitivity.compute(&self.chain, (qa, qda, qdda))
     }
 
+    /// The same robot without torque sensitivities, its stream state included: for a second
+    /// stream of the robot (a planned trajectory, a gravity-compensation state).
+    pub(crate) fn without_sensitivity(&self) -> Pipeline {
+        let sensitivity = TorqueSensitivity::new(&self.chain.model, &self.chain.assembly, &[])
+            .expect("no parameter is always usable");
+        Pipeline {
+            chain: self.chain.clone(),
+            sensitivity,
+        }
+    }
+
     /// Forgets the stream: the next sample is reached from the reference configuration.
     pub fn restart(&mut self) {
         self.chain.cws.reset();

@@ -39,6 +39,14 @@ pub(crate) enum Error {
         line: usize,
         column: String,
     },
+    /// A trajectory (message `index` of `source`, counted from 0) that got no efforts.
+    Trajectory {
+        source: String,
+        index: usize,
+        error: crate::node::feedforward::TrajectoryError,
+    },
+    /// A YAML file that is not what it should be: where and why.
+    Yaml { source: String, message: String },
     /// A file that cannot be read or written.
     Io {
         path: String,
@@ -57,6 +65,12 @@ impl fmt::Display for Error {
             Error::Robot(e) => write!(f, "{e}"),
             Error::Csv(e) => write!(f, "{e}"),
             Error::Bag(e) => write!(f, "{e}"),
+            Error::Trajectory {
+                source,
+                index,
+                error,
+            } => write!(f, "{source}: trajectory {index}: {error}"),
+            Error::Yaml { source, message } => write!(f, "{source}: {message}"),
             Error::Row {
                 source,
                 line,

@@ -39,12 +39,25 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Closed-chain torques τ_c = Wᵀτ and torque sensitivities for every row of a CSV of states.
+    /// Closed-chain torques τ_c = Wᵀτ and torque sensitivities for every row of a CSV of states,
+    /// or the efforts of planned trajectories (`--trajectory`).
     Solve {
         urdf: PathBuf,
         /// CSV with columns t, q:<joint>, dq:<joint>, ddq:<joint> for the actuated joints.
+        #[arg(long, required_unless_present = "trajectory", conflicts_with = "trajectory")]
+        states: Option<PathBuf>,
+        /// trajectory_msgs/JointTrajectory messages, as YAML (`ros2 topic echo`'s format, one
+        /// document per message) or a rosbag2 bag (`--topic`): printed back as YAML with every
+        /// point's velocities, accelerations and effort (what the node's ~/trajectory_with_effort
+        /// publishes).
         #[arg(long)]
-        states: PathBuf,
+        trajectory: Option<PathBuf>,
+        /// The bag topic of the trajectories.
+        #[arg(long, default_value = "/loopdyn/trajectory", requires = "trajectory")]
+        topic: String,
+        /// What a trajectory's efforts are: inverse_dynamics, or gravity (q̇ = q̈ = 0).
+        #[arg(long, default_value = "inverse_dynamics", requires = "trajectory")]
+        feedforward_mode: String,
         /// Parameters for eta columns, comma-separated (e.g. link2/mass,joint3/origin_x).
         #[arg(long, value_delimiter = ',')]
         params: Vec<String>,
@@ -129,11 +142,23 @@ pub fn main() -> ExitCode {
         Command::Inspect { urdf, json } => inspect::inspect(&urdf, json),
         Command::Solve {
             urdf,
-            states,
+            states: Some(states),
             params,
             gravity,
             trajectory_sensitivity,
+            ..
         } => solve::solve(&urdf, &states, &params, gravity, trajectory_sensitivity),
+        Command::Solve {
+            urdf,
+            trajectory: Some(trajectory),
+            topic,
+            feedforward_mode,
+            gravity,
+            ..
+        } => solve::solve_trajectory(&urdf, &trajectory, &topic, &feedforward_mode, gravity),
+        Command::Solve { .. } => Err(Error::Argument(
+            "solve needs --states or --trajectory".into(),
+        )),
         Command::Simulate {
             urdf,
             torques,

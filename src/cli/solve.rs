@@ -2,11 +2,89 @@
 
 use std::path::Path;
 
-use super::{Error, Result, emit, error::read, gravity_arg, progress};
+use super::{Error, Result, emit, error::read, gravity_arg, load, progress};
+use crate::io::bag::read_topic;
+use crate::node::feedforward::{FeedforwardMode, with_effort};
+use crate::node::messages::JointTrajectory;
 use crate::closure::WARN_CONDITION;
 use crate::io::csv::{CsvError, Table, fmt_f64};
 use crate::model::{Description, Model, ParamId};
 use crate::pipeline::Pipeline;
+
+/// `solve --trajectory`: every trajectory of a YAML file or a bag, with its efforts, as YAML.
+pub(super) fn solve_trajectory(
+    path: &Path,
+    file: &Path,
+    topic: &str,
+    mode: &str,
+    gravity: Option<Vec<f64>>,
+) -> Result<()> {
+    let mode = FeedforwardMode::parse(mode)
+        .map_err(|e| Error::Argument(format!("--feedforward-mode: {e}")))?;
+    let mut p = load(path, gravity)?;
+    let src = file.display().to_string();
+    let is_bag = file.is_dir()
+        || file
+            .extension()
+            .is_some_and(|e| e == "mcap" || e == "db3");
+    let trajectories: Vec<JointTrajectory> = if is_bag {
+        read_topic::<JointTrajectory>(file, topic)?
+            .into_iter()
+            .map(|(_, t)| t)
+            .collect()
+    } else {
+        let text = read(file)?;
+        let mut out = Vec::new();
+        // Documents split at `---` lines, as `ros2 topic echo` ends every message; each is
+        // read alone so that an error names its file line.
+        let mut first = 1;
+        let lines: Vec<&str> = text.lines().collect();
+        for chunk in lines.split(|l| l.trim_end() == "---") {
+            let start = first;
+            first += chunk.len() + 1;
+            let doc = chunk.join("\n");
+            if doc.lines().all(|l| l.trim().is_empty() || l.trim_start().starts_with('#')) {
+                continue;
+            }
+            let t: JointTrajectory = yaml_serde::from_str(&doc).map_err(|e| {
+                // The parser's location is the document's; say the file's.
+                let text = e.to_string();
+                let why = text.split(" at line ").next().unwrap_or(&text);
+                Error::Yaml {
+                    source: match e.location() {
+                        Some(at) => format!("{src}:{}:{}", start + at.line() - 1, at.column()),
+                        None => src.clone(),
+                    },
+                    message: format!("message {}: {why}", out.len()),
+                }
+            })?;
+            out.push(t);
+        }
+        out
+    };
+    if trajectories.is_empty() {
+        return Err(Error::Argument(if is_bag {
+            format!("{src}: no message on {topic}")
+        } else {
+            format!("{src}: no trajectory")
+        }));
+    }
+    let mut text = String::new();
+    for (index, t) in trajectories.iter().enumerate() {
+        let out = with_effort(&mut p, mode, t).map_err(|error| Error::Trajectory {
+            source: src.clone(),
+            index,
+            error,
+        })?;
+        text.push_str(&yaml_serde::to_string(&out).map_err(|e| Error::Yaml {
+            source: src.clone(),
+            message: e.to_string(),
+        })?);
+        text.push_str("---\n");
+    }
+    emit(&text);
+    Ok(())
+}
 
 pub(super) fn solve(
     path: &Path,

@@ -8,6 +8,8 @@
 #[cfg(feature = "ros")]
 pub(crate) mod args;
 mod estimator;
+pub(crate) mod feedforward;
+pub(crate) mod lifecycle;
 mod live_trajectory;
 pub mod messages;
 pub(crate) mod names;

@@ -5,8 +5,9 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 use super::estimator::{AccelerationSource, Estimator, Step};
+use super::feedforward::{self, EffortCommand, FeedforwardMode, TrajectoryError};
 use super::live_trajectory::LiveTrajectory;
-use super::messages::{Header, JointState};
+use super::messages::{Header, JointState, JointTrajectory};
 use crate::closure::ClosureError;
 use crate::model::ParamId;
 use crate::pipeline::Pipeline;
@@ -100,6 +101,12 @@ pub struct Processor {
     restarts_seen: u64,
     /// Whether the last message restarted the stream (a gap, a jump back in time).
     restarted: bool,
+    /// The effort command of every published sample, when one is configured.
+    pub(crate) command: Option<EffortCommand>,
+    /// What the feedforward outputs (trajectories, the effort command) compute.
+    pub(crate) feedforward: FeedforwardMode,
+    /// Solves planned trajectories, apart from the joint-state stream.
+    planned: Pipeline,
 }
 
 impl Processor {
@@ -142,6 +149,9 @@ impl Processor {
             trajectory_ready: false,
             restarts_seen: 0,
             restarted: false,
+            command: None,
+            feedforward: FeedforwardMode::InverseDynamics,
+            planned: pipeline.without_sensitivity(),
             pipeline,
         };
         p.size_sensitivity();
@@ -200,6 +210,28 @@ impl Processor {
             .collect();
     }
 
+    /// Sends τ_c of every published sample to an effort controller whose joints are `joints`
+    /// (empty: the actuated joints in URDF order); sets what the feedforward outputs compute.
+    pub(crate) fn set_feedforward(
+        &mut self,
+        command: Option<&[String]>,
+        mode: FeedforwardMode,
+    ) -> Result<(), String> {
+        self.command = command
+            .map(|joints| EffortCommand::new(&self.pipeline, joints, mode))
+            .transpose()?;
+        self.feedforward = mode;
+        Ok(())
+    }
+
+    /// `traj` with the efforts of its points (see [`feedforward::with_effort`]).
+    pub(crate) fn trajectory_with_effort(
+        &mut self,
+        traj: &JointTrajectory,
+    ) -> Result<JointTrajectory, TrajectoryError> {
+        feedforward::with_effort(&mut self.planned, self.feedforward, traj)
+    }
+
     /// Changes the torque-sensitivity parameters (at run time: allocates, once).
     pub fn set_parameters(&mut self, params: &[ParamId]) -> Result<(), UnusableParameter> {
         self.pipeline.set_parameters(params)?;
@@ -232,6 +264,9 @@ impl Processor {
         self.pipeline.restart();
         if let Some(t) = self.trajectory.as_mut() {
             t.restart();
+        }
+        if let Some(c) = self.command.as_mut() {
+            c.restart();
         }
     }
 
@@ -318,6 +353,14 @@ impl Processor {
             && p.eta().iter().all(|v| v.is_finite());
         if !finite {
             return Err(Reject::NonFiniteResult);
+        }
+        if let Some(c) = self.command.as_mut()
+            && let Err(err) = c.update(p, &e.q)
+        {
+            self.last_error = Some(err);
+            self.pipeline.restart();
+            c.restart();
+            return Err(Reject::LoopNotClosed);
         }
         let header = &self.headers[lag];
         for m in std::iter::once(&mut self.torques)

@@ -30,6 +30,8 @@ pub(crate) enum RobotError {
     Setup(SetupError),
     /// Two parameters whose topics would be the same.
     TopicClash(String),
+    /// `effort_command_joints` that do not fit the robot.
+    Feedforward(String),
     /// Loading and checking the robot took longer than this.
     #[cfg_attr(not(feature = "ros"), allow(dead_code))]
     TooSlow(std::time::Duration),
@@ -39,6 +41,7 @@ impl fmt::Display for RobotError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             RobotError::Setup(e) => write!(f, "{e}"),
+            RobotError::Feedforward(e) => write!(f, "{e}"),
             RobotError::TopicClash(t) => {
                 write!(f, "two sensitivity parameters map to the topic {t}")
             }
@@ -112,5 +115,9 @@ pub(crate) fn processor(d: &Description, settings: &Settings) -> Result<Processo
     let pipeline = Pipeline::new(Model::with_gravity(d, settings.gravity)?, &ids)?;
     let mut p = Processor::new(pipeline, settings.acceleration_source);
     p.set_trajectory_sensitivity(settings.trajectory_sensitivity)?;
+    let command = (!settings.effort_command_topic.is_empty())
+        .then_some(&settings.effort_command_joints[..]);
+    p.set_feedforward(command, settings.feedforward_mode)
+        .map_err(RobotError::Feedforward)?;
     Ok(p)
 }

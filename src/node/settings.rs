@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use super::estimator::AccelerationSource;
+use super::feedforward::FeedforwardMode;
 use crate::model::{MAX_GRAVITY, gravity_is_plausible};
 
 /// A ROS 2 parameter value (rcl_interfaces/ParameterValue, without `not set` and byte arrays,
@@ -39,11 +40,19 @@ pub(crate) struct Settings {
     pub(crate) joint_states_depth: usize,
     pub(crate) publish_tree_joint_states: bool,
     pub(crate) trajectory_sensitivity: bool,
+    /// Where τ_c of every answered joint state goes as a `Float64MultiArray` (empty: nowhere).
+    pub(crate) effort_command_topic: String,
+    /// The order of that command's entries (empty: the actuated joints in URDF order).
+    pub(crate) effort_command_joints: Vec<String>,
+    pub(crate) feedforward_mode: FeedforwardMode,
+    /// A managed node: starts unconfigured and follows lifecycle transitions.
+    pub(crate) lifecycle: bool,
 }
 
 /// Parameters that only take effect at start-up.
 #[cfg(feature = "ros")]
-pub(crate) const STARTUP_ONLY: [&str; 2] = ["joint_states_reliability", "joint_states_depth"];
+pub(crate) const STARTUP_ONLY: [&str; 3] =
+    ["joint_states_reliability", "joint_states_depth", "lifecycle"];
 
 pub(crate) fn bundled_urdf() -> String {
     // An installed package (colcon, ament_cargo) has share/loopdyn/urdf next to lib/loopdyn,
@@ -72,6 +81,10 @@ impl Default for Settings {
             joint_states_depth: 100,
             publish_tree_joint_states: true,
             trajectory_sensitivity: false,
+            effort_command_topic: String::new(),
+            effort_command_joints: Vec::new(),
+            feedforward_mode: FeedforwardMode::InverseDynamics,
+            lifecycle: false,
         }
     }
 }
@@ -196,6 +209,19 @@ impl Settings {
                 "trajectory_sensitivity",
                 ParameterValue::Boolean(self.trajectory_sensitivity),
             ),
+            (
+                "effort_command_topic",
+                ParameterValue::String(self.effort_command_topic.clone()),
+            ),
+            (
+                "effort_command_joints",
+                ParameterValue::StringArray(self.effort_command_joints.clone()),
+            ),
+            (
+                "feedforward_mode",
+                ParameterValue::String(self.feedforward_mode.name().into()),
+            ),
+            ("lifecycle", ParameterValue::Boolean(self.lifecycle)),
         ]
     }
 
@@ -250,17 +276,32 @@ impl Settings {
             }
             ("publish_tree_joint_states", P::Boolean(b)) => self.publish_tree_joint_states = *b,
             ("trajectory_sensitivity", P::Boolean(b)) => self.trajectory_sensitivity = *b,
+            ("effort_command_topic", P::String(s)) => self.effort_command_topic = s.clone(),
+            ("effort_command_joints", P::StringArray(s)) => self.effort_command_joints = s.clone(),
+            ("feedforward_mode", P::String(s)) => {
+                self.feedforward_mode = FeedforwardMode::parse(s)
+                    .map_err(|e| format!("parameter 'feedforward_mode': {e}"))?
+            }
+            ("lifecycle", P::Boolean(b)) => self.lifecycle = *b,
             ("use_sim_time", P::Boolean(_)) => {}
             (
                 "urdf_path"
                 | "robot_description"
                 | "acceleration_source"
-                | "joint_states_reliability",
+                | "joint_states_reliability"
+                | "effort_command_topic"
+                | "feedforward_mode",
                 v,
             ) => return Err(type_error(name, "a string", v)),
-            ("sensitivity_parameters", v) => return Err(type_error(name, "a string array", v)),
+            ("sensitivity_parameters" | "effort_command_joints", v) => {
+                return Err(type_error(name, "a string array", v));
+            }
             ("joint_states_depth", v) => return Err(type_error(name, "an integer", v)),
-            ("publish_tree_joint_states" | "trajectory_sensitivity" | "use_sim_time", v) => {
+            (
+                "publish_tree_joint_states" | "trajectory_sensitivity" | "lifecycle"
+                | "use_sim_time",
+                v,
+            ) => {
                 return Err(type_error(name, "a boolean", v));
             }
             (other, _) => return Err(format!("'{other}' is not a parameter of loopdyn")),

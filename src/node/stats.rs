@@ -25,6 +25,12 @@ pub(crate) struct Stats {
     /// and the samples published past [`WARN_CONDITION`].
     pub(crate) worst_condition: f64,
     pub(crate) near_singular: u64,
+    /// Trajectories on `~/trajectory` answered and refused, and the last refusal's reason.
+    pub(crate) trajectories_answered: u64,
+    pub(crate) trajectories_refused: u64,
+    pub(crate) trajectory_refusal: String,
+    /// The lifecycle state's label, for a managed node.
+    pub(crate) lifecycle_state: Option<&'static str>,
     times_ns: Vec<u64>,
     next: usize,
     scratch: Vec<u64>,
@@ -44,6 +50,10 @@ impl Default for Stats {
             worst_residual: 0.0,
             worst_condition: 0.0,
             near_singular: 0,
+            trajectories_answered: 0,
+            trajectories_refused: 0,
+            trajectory_refusal: String::new(),
+            lifecycle_state: None,
             times_ns: Vec::with_capacity(WINDOW),
             next: 0,
             scratch: Vec::with_capacity(WINDOW),
@@ -94,7 +104,9 @@ impl Stats {
         robot: &str,
         proc: Option<&Processor>,
     ) -> DiagnosticArray {
-        let state = if proc.is_none() {
+        let state = if let Some(s) = self.lifecycle_state.filter(|s| *s != "active") {
+            s
+        } else if proc.is_none() {
             "waiting for a robot model"
         } else if self.rejected_total() > 0 {
             "rejected some input"
@@ -108,7 +120,7 @@ impl Stats {
             key: k.to_string(),
             value: v,
         };
-        let extra = vec![
+        let mut extra = vec![
             kv(
                 "trajectory_sensitivity",
                 match trajectory {
@@ -128,7 +140,13 @@ impl Stats {
                     .and_then(|t| t.suspended.clone())
                     .unwrap_or_default(),
             ),
+            kv("trajectories_answered", self.trajectories_answered.to_string()),
+            kv("trajectories_refused", self.trajectories_refused.to_string()),
+            kv("trajectory_refusal", self.trajectory_refusal.clone()),
         ];
+        if let Some(s) = self.lifecycle_state {
+            extra.push(kv("lifecycle_state", s.to_string()));
+        }
         self.message(stamp, node, robot, state, extra)
     }
 
@@ -202,7 +220,8 @@ impl Stats {
         });
         values.push(kv("near_singular_samples", self.near_singular));
         values.extend(extra);
-        let level = if state != "ok" {
+        // A managed node that is not active is where it was asked to be.
+        let level = if state != "ok" && self.lifecycle_state != Some(state) {
             DiagnosticStatus::WARN
         } else {
             DiagnosticStatus::OK

@@ -2,6 +2,7 @@
 //! state, a robot description, an accepted parameter, the diagnostics timer, a signal — to one
 //! handler of `node::Node`. The only files of loopdyn that speak DDS.
 
+mod lifecycle;
 mod liveness;
 mod load;
 mod log;
@@ -16,17 +17,18 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use futures::{FutureExt, StreamExt, future};
-use ros2_client::dds::Subscription;
-use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions};
+use ros2_client::{Context, NodeName, NodeOptions};
 
+use self::lifecycle::Lifecycle;
 use self::log::Logger;
 use self::node::Node;
-use self::outputs::{Outputs, publisher};
+use self::outputs::publisher;
 use self::parameters::{Accepted, Shared, accept, to_ros, validate};
 pub use self::qos::{context_from_env, qos};
 use crate::model::ParamId;
+use crate::node::lifecycle::Primary;
 use crate::node::args::{DiscoveryRange, LogLevel, RosArgs, RosEnv};
-use crate::node::messages::{DiagnosticArray, JointState};
+use crate::node::messages::DiagnosticArray;
 use crate::node::names::Names;
 use crate::node::robot::RobotError;
 use crate::node::settings::{ParameterValue, Settings, read_params_file};
@@ -49,6 +51,14 @@ impl fmt::Display for StartError {
             StartError::Arguments(e) | StartError::Dds(e) => write!(f, "{e}"),
             StartError::Robot(e) => write!(f, "{e}"),
         }
+    }
+}
+
+/// `f`, or a future that never completes.
+fn maybe<F: std::future::Future>(f: Option<F>) -> future::Either<F, future::Pending<F::Output>> {
+    match f {
+        Some(f) => future::Either::Left(f),
+        None => future::Either::Right(future::pending()),
     }
 }
 
@@ -94,8 +104,18 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
             use_sim_time = matches!(v, ParameterValue::Boolean(true));
         }
     }
-    let robot =
-        load::within(load::Source::Settings, settings.clone(), load::LOAD_LIMIT).map_err(Robot)?;
+    if !settings.effort_command_topic.is_empty() {
+        let full = names.resolve(&settings.effort_command_topic).map_err(Arguments)?;
+        ros2_client::Name::parse(&full)
+            .map_err(|e| Arguments(format!("parameter 'effort_command_topic': '{full}': {e:?}")))?;
+    }
+    // A managed node loads its robot when it is configured; any other, now: a robot that
+    // does not load ends it.
+    let robot = if settings.lifecycle {
+        None
+    } else {
+        load::within(load::Source::Settings, settings.clone(), load::LOAD_LIMIT).map_err(Robot)?
+    };
     let d = robot.as_ref().map(|p| p.pipeline.description().clone());
     let default_params: Vec<String> = d
         .as_ref()
@@ -124,6 +144,7 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
         settings: settings.clone(),
         description: d.clone(),
         checked: Vec::new(),
+        names: names.clone(),
     }));
     let (param_tx, param_rx) = smol::channel::unbounded::<Accepted>();
     let mut options = NodeOptions::new().enable_rosout(args.rosout);
@@ -160,12 +181,6 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
         let _ = spun_tx.send(());
     });
 
-    let outputs = Outputs::new(
-        &mut ros,
-        &names,
-        qos(true, settings.joint_states_depth.max(10), false),
-    )
-    .map_err(Dds)?;
     let (_, diagnostics) = publisher::<DiagnosticArray>(
         &mut ros,
         &names,
@@ -174,62 +189,49 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
         &qos(true, 10, false),
     )
     .map_err(Dds)?;
-    let js_qos = qos(
-        settings.joint_states_reliability == crate::node::settings::Reliability::Reliable,
-        settings.joint_states_depth,
-        false,
-    );
-    let js_name = names.resolve("joint_states").map_err(Arguments)?;
-    let js_topic = ros
-        .create_topic(
-            &Name::parse(&js_name).map_err(|e| Arguments(format!("{js_name}: {e:?}")))?,
-            MessageTypeName::new("sensor_msgs", "JointState"),
-            &js_qos,
-        )
-        .map_err(|e| Dds(format!("{js_name}: {e:?}")))?;
-    let joint_states: Subscription<JointState> = ros
-        .create_subscription(&js_topic, None)
-        .map_err(|e| Dds(format!("{js_name}: {e:?}")))?;
-
+    let lifecycle = if settings.lifecycle {
+        Some(Lifecycle::new(&mut ros, &names).map_err(Dds)?)
+    } else {
+        None
+    };
     let (loaded_tx, loaded_rx) = smol::channel::bounded(4);
+    let robot_description_topic = names.resolve("robot_description").map_err(Arguments)?;
     let mut node = Node {
         ros,
         names,
         log,
-        settings,
         robot: None,
         stats: Stats::default(),
-        outputs,
+        outputs: None,
+        outputs_qos: qos(true, settings.joint_states_depth.max(10), false),
+        joint_states: None,
+        joint_states_qos: qos(
+            settings.joint_states_reliability == crate::node::settings::Reliability::Reliable,
+            settings.joint_states_depth,
+            false,
+        ),
+        trajectories: None,
+        lifecycle,
         diagnostics,
         robot_description: None,
-        robot_description_topic: String::new(),
+        robot_description_topic,
         shared,
         use_sim_time,
         loaded: loaded_tx,
         liveness: liveness::Liveness::new(),
         source: Default::default(),
+        settings,
     };
-    node.robot_description_topic = node.names.resolve("robot_description").map_err(Arguments)?;
-    let fqn = node.names.fully_qualified();
-    match robot {
-        Some(p) => {
-            let msg = format!(
-                "robot '{}' loaded from {}: {} actuated joints; subscribed to {js_name}; publishing {fqn}/torques",
-                p.pipeline.description().name(),
-                p.pipeline.description().source(),
-                p.torques().name.len(),
-            );
-            node.install(Some(p));
-            node.log.log(Some(&node.ros), LogLevel::Info, &msg);
-        }
-        None => {
-            node.subscribe_robot_description().map_err(Dds)?;
-            let msg = format!(
-                "no urdf_path or robot_description: waiting for the robot on {}",
-                node.robot_description_topic
-            );
-            node.log.log(Some(&node.ros), LogLevel::Info, &msg);
-        }
+    if node.lifecycle.is_some() {
+        node.stats.lifecycle_state = Some(Primary::Unconfigured.label());
+        let msg = format!(
+            "managed node: unconfigured, waiting for transitions on {}/change_state",
+            node.names.fully_qualified()
+        );
+        node.log.log(Some(&node.ros), LogLevel::Info, &msg);
+    } else {
+        node.configure(robot).map_err(Dds)?;
+        node.activate().map_err(Dds)?;
     }
 
     let (sig_tx, sig_rx) = smol::channel::bounded::<i32>(4);
@@ -249,16 +251,22 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
     let mut stopped = None;
     smol::block_on(async {
         loop {
-            let robot_description = match &node.robot_description {
-                Some(s) => future::Either::Left(s.async_take()),
-                None => future::Either::Right(future::pending()),
-            };
+            let robot_description = maybe(node.robot_description.as_ref().map(|s| s.async_take()));
+            let joint_states = maybe(node.joint_states.as_ref().map(|s| s.async_take()));
+            let trajectories = maybe(node.trajectories.as_ref().map(|s| s.async_take()));
+            let lifecycle = maybe(node.lifecycle.as_ref().map(|l| l.next()));
             futures::select! {
-                m = joint_states.async_take().fuse() => {
+                m = joint_states.fuse() => {
                     if let Ok((msg, info)) = m {
                         node.on_joint_state(&msg, info.publisher_gid());
                     }
                 }
+                m = trajectories.fuse() => {
+                    if let Ok((msg, _)) = m {
+                        node.on_trajectory(&msg);
+                    }
+                }
+                r = lifecycle.fuse() => node.on_lifecycle(r),
                 m = robot_description.fuse() => {
                     if let Ok((msg, _)) = m {
                         node.on_robot_description(&msg);
@@ -294,15 +302,20 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
     let _ = spun_rx.recv_timeout(Duration::from_millis(500));
     // Drop order matters for a clean goodbye to the other participants: endpoints, the
     // node, then the context (RustDDS sends its leave messages then).
-    drop(joint_states);
     let Node {
         ros,
         outputs,
+        joint_states,
+        trajectories,
+        lifecycle,
         diagnostics,
         robot_description,
         ..
     } = node;
+    drop(joint_states);
+    drop(trajectories);
     drop(outputs);
+    drop(lifecycle);
     drop(diagnostics);
     drop(robot_description);
     drop(ros);

@@ -1,17 +1,19 @@
 //! The running node: its state, and one handler per event.
 
 use ros2_client::dds::{Publisher, Subscription};
-use ros2_client::{Gid, MessageTypeName, Name, Node as RosNode};
+use ros2_client::{Gid, MessageTypeName, Name, Node as RosNode, QosProfile};
 
+use super::lifecycle::{Lifecycle, Request};
 use super::liveness::Liveness;
 use super::load::{self, LOAD_LIMIT, Source};
 use super::log::Logger;
-use super::outputs::Outputs;
+use super::outputs::{JOINT_TRAJECTORY, Outputs};
 use super::parameters::{Accepted, SharedRef};
 use super::qos::qos;
 use crate::closure::WARN_CONDITION;
 use crate::node::args::LogLevel;
-use crate::node::messages::{DiagnosticArray, JointState, StringMsg, Time};
+use crate::node::lifecycle;
+use crate::node::messages::{DiagnosticArray, JointState, JointTrajectory, StringMsg, Time};
 use crate::node::names::Names;
 use crate::node::processor::{Outcome, PASSIVE_TOLERANCE, Processor, Reject};
 use crate::node::robot::RobotError;
@@ -27,7 +29,15 @@ pub(super) struct Node {
     pub settings: Settings,
     pub robot: Option<Processor>,
     pub stats: Stats,
-    pub outputs: Outputs,
+    /// The publishers, while the node is configured.
+    pub outputs: Option<Outputs>,
+    pub outputs_qos: QosProfile,
+    /// `joint_states` and `~/trajectory`, while the node is active.
+    pub joint_states: Option<Subscription<JointState>>,
+    pub joint_states_qos: QosProfile,
+    pub trajectories: Option<Subscription<JointTrajectory>>,
+    /// The lifecycle services of a managed node.
+    pub lifecycle: Option<Lifecycle>,
     pub diagnostics: Publisher<DiagnosticArray>,
     /// The `robot_description` topic, subscribed while no robot is configured by parameters.
     pub robot_description: Option<Subscription<StringMsg>>,
@@ -89,8 +99,9 @@ impl Node {
         match result {
             Ok(Outcome::Primed) => {}
             Ok(Outcome::Published) => {
-                self.outputs
-                    .publish(&self.ros, proc, self.settings.publish_tree_joint_states);
+                if let Some(o) = &self.outputs {
+                    o.publish(&self.ros, proc, self.settings.publish_tree_joint_states);
+                }
                 if let Some(why) = proc.trajectory.as_ref().and_then(|t| t.suspended.as_ref()) {
                     self.log.warn_throttled(
                         Some(&self.ros),
@@ -143,6 +154,201 @@ impl Node {
         }
     }
 
+    /// A planned trajectory: answered on `~/trajectory_with_effort` with its efforts, or
+    /// refused whole with the reason.
+    pub fn on_trajectory(&mut self, msg: &JointTrajectory) {
+        let result = match self.robot.as_mut() {
+            Some(p) => p.trajectory_with_effort(msg).map_err(|e| e.to_string()),
+            None => Err("no robot model loaded yet".to_string()),
+        };
+        match result {
+            Ok(out) => {
+                self.stats.trajectories_answered += 1;
+                if let Some(o) = &self.outputs {
+                    let _ = o.trajectory_with_effort.publish(out);
+                }
+            }
+            Err(why) => {
+                self.stats.trajectories_refused += 1;
+                let msg = format!(
+                    "refused a trajectory of {} points (stamp {:.6}): {why}",
+                    msg.points.len(),
+                    msg.header.stamp.seconds()
+                );
+                self.log.log(Some(&self.ros), LogLevel::Warn, &msg);
+                self.stats.trajectory_refusal = why;
+            }
+        }
+    }
+
+    /// A request to a lifecycle service: a query is answered; a change of state runs the
+    /// transition (its steps on `~/transition_event`) and answers whether it succeeded.
+    pub fn on_lifecycle(&mut self, request: Request) {
+        let Some(lc) = self.lifecycle.as_ref() else {
+            return;
+        };
+        let Request::ChangeState(id, asked) = request else {
+            if let Err(e) = lc.answer_query(&request) {
+                self.log.log(Some(&self.ros), LogLevel::Error, &e);
+            }
+            return;
+        };
+        let from = lc.state;
+        let step = match lifecycle::find(from, &asked) {
+            Ok(step) => step,
+            Err(why) => {
+                let msg = format!("change_state refused: {why}");
+                self.log.log(Some(&self.ros), LogLevel::Warn, &msg);
+                if let Err(e) = lc.answer_change(id, false) {
+                    self.log.log(Some(&self.ros), LogLevel::Error, &e);
+                }
+                return;
+            }
+        };
+        let intermediate = lifecycle::state(step.intermediate);
+        lc.event(step.transition(), from.state(), intermediate.clone());
+        use lifecycle::Request as R;
+        let result = match step.request {
+            R::Configure => self.configure_from_settings(),
+            R::Activate => self.activate(),
+            R::Deactivate => {
+                self.deactivate();
+                Ok(())
+            }
+            R::Cleanup | R::Shutdown => {
+                self.cleanup();
+                Ok(())
+            }
+        };
+        let (done, goal) = step.outcome(result.is_ok());
+        let to = if result.is_ok() {
+            step.success
+        } else {
+            step.failure
+        };
+        let msg = match &result {
+            Ok(()) => format!("{}: {} → {}", step.label(), from.label(), to.label()),
+            Err(e) => format!("{} failed, {}: {e}", step.label(), to.label()),
+        };
+        let level = if result.is_ok() {
+            LogLevel::Info
+        } else {
+            LogLevel::Error
+        };
+        self.log.log(Some(&self.ros), level, &msg);
+        if let Some(lc) = self.lifecycle.as_mut() {
+            lc.state = to;
+            self.stats.lifecycle_state = Some(to.label());
+            lc.event(done, intermediate, goal);
+            if let Err(e) = lc.answer_change(id, result.is_ok()) {
+                self.log.log(Some(&self.ros), LogLevel::Error, &e);
+            }
+        }
+    }
+
+    /// Configures the node for the robot its settings name (loaded within the load limit).
+    fn configure_from_settings(&mut self) -> Result<(), String> {
+        let robot = load::within(Source::Settings, self.settings.clone(), LOAD_LIMIT)
+            .map_err(|e| e.to_string())?;
+        self.configure(robot)
+    }
+
+    /// Configured: the publishers, and `robot` — or, for none, the `robot_description` topic
+    /// to wait for one on.
+    pub fn configure(&mut self, robot: Option<Processor>) -> Result<(), String> {
+        self.outputs = Some(Outputs::new(
+            &mut self.ros,
+            &self.names,
+            self.outputs_qos.clone(),
+        )?);
+        if let Ok(mut s) = self.shared.lock() {
+            s.description = robot.as_ref().map(|p| p.pipeline.description().clone());
+        }
+        match robot {
+            Some(p) => {
+                let msg = format!(
+                    "robot '{}' loaded from {}: {} actuated joints; publishing {}/torques",
+                    p.pipeline.description().name(),
+                    p.pipeline.description().source(),
+                    p.torques().name.len(),
+                    self.names.fully_qualified(),
+                );
+                self.install(Some(p));
+                self.log.log(Some(&self.ros), LogLevel::Info, &msg);
+            }
+            None => {
+                self.subscribe_robot_description()?;
+                let msg = format!(
+                    "no urdf_path or robot_description: waiting for the robot on {}",
+                    self.robot_description_topic
+                );
+                self.log.log(Some(&self.ros), LogLevel::Info, &msg);
+            }
+        }
+        Ok(())
+    }
+
+    /// Active: subscribed to `joint_states` and `~/trajectory`.
+    pub fn activate(&mut self) -> Result<(), String> {
+        let js = self.names.resolve("joint_states")?;
+        let t = self
+            .ros
+            .create_topic(
+                &Name::parse(&js).map_err(|e| format!("{js}: {e:?}"))?,
+                MessageTypeName::new("sensor_msgs", "JointState"),
+                &self.joint_states_qos,
+            )
+            .map_err(|e| format!("{js}: {e:?}"))?;
+        let joint_states = self
+            .ros
+            .create_subscription(&t, None)
+            .map_err(|e| format!("{js}: {e:?}"))?;
+        let tr = self.names.resolve("~/trajectory")?;
+        let (pkg, ty) = JOINT_TRAJECTORY;
+        let t = self
+            .ros
+            .create_topic(
+                &Name::parse(&tr).map_err(|e| format!("{tr}: {e:?}"))?,
+                MessageTypeName::new(pkg, ty),
+                &qos(true, 10, false),
+            )
+            .map_err(|e| format!("{tr}: {e:?}"))?;
+        let trajectories = self
+            .ros
+            .create_subscription(&t, None)
+            .map_err(|e| format!("{tr}: {e:?}"))?;
+        self.joint_states = Some(joint_states);
+        self.trajectories = Some(trajectories);
+        let msg = format!("subscribed to {js} and {tr}");
+        self.log.log(Some(&self.ros), LogLevel::Info, &msg);
+        Ok(())
+    }
+
+    /// Inactive: no subscriptions; the next joint state starts a new stream.
+    pub fn deactivate(&mut self) {
+        self.joint_states = None;
+        self.trajectories = None;
+        if let Some(p) = self.robot.as_mut() {
+            p.restart();
+        }
+        self.source = Default::default();
+    }
+
+    /// Unconfigured: no robot, no publishers, no subscriptions.
+    pub fn cleanup(&mut self) {
+        self.deactivate();
+        self.robot = None;
+        self.outputs = None;
+        self.robot_description = None;
+        if let Ok(mut s) = self.shared.lock() {
+            s.description = None;
+        }
+    }
+
+    fn configured(&self) -> bool {
+        self.outputs.is_some()
+    }
+
     /// A robot description on the topic: loaded and checked off the event loop (the running
     /// robot stays meanwhile); [`Node::on_robot_loaded`] gets the result.
     pub fn on_robot_description(&mut self, msg: &StringMsg) {
@@ -158,6 +364,9 @@ impl Node {
 
     pub fn on_robot_loaded(&mut self, built: Result<Option<Processor>, RobotError>) {
         let topic = &self.robot_description_topic;
+        if !self.configured() {
+            return;
+        }
         match built {
             Ok(None) => {}
             Ok(Some(p)) => {
@@ -189,6 +398,7 @@ impl Node {
         }
         if let Some(robot) = robot {
             if robot.is_none()
+                && self.configured()
                 && self.robot_description.is_none()
                 && let Err(e) = self.subscribe_robot_description()
             {
@@ -235,12 +445,20 @@ impl Node {
         Ok(())
     }
 
-    /// Runs `robot` from the next sample on, with its sensitivity publishers.
+    /// Runs `robot` from the next sample on, with its sensitivity and effort-command
+    /// publishers. An unconfigured node runs no robot.
     pub fn install(&mut self, robot: Option<Processor>) {
-        if let Some(p) = &robot
-            && let Err(e) = self.outputs.update(&mut self.ros, &self.names, p)
-        {
-            self.log.log(Some(&self.ros), LogLevel::Error, &e);
+        let Some(outputs) = self.outputs.as_mut() else {
+            return;
+        };
+        if let Some(p) = &robot {
+            let topic = &self.settings.effort_command_topic;
+            if let Err(e) = outputs
+                .update(&mut self.ros, &self.names, p)
+                .and_then(|()| outputs.command_topic(&mut self.ros, &self.names, topic))
+            {
+                self.log.log(Some(&self.ros), LogLevel::Error, &e);
+            }
         }
         self.robot = robot;
     }

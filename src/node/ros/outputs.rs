@@ -1,4 +1,5 @@
-//! The node's publishers: torques, tree joint states, one per sensitivity parameter.
+//! The node's publishers: torques, tree joint states, one per sensitivity parameter, the
+//! trajectory with efforts and the effort command.
 
 use std::sync::Arc;
 
@@ -6,7 +7,7 @@ use ros2_client::dds::Publisher;
 use ros2_client::{MessageTypeName, Name, Node, QosProfile};
 
 use crate::node::Processor;
-use crate::node::messages::JointState;
+use crate::node::messages::{Float64MultiArray, JointState, JointTrajectory};
 use crate::node::names::Names;
 use crate::node::robot::{TORQUE, TRAJECTORY, sensitivity_topic};
 
@@ -18,6 +19,9 @@ pub(super) struct Outputs {
     /// `(topic, publisher)` per parameter, in the processor's parameter order.
     pub sensitivity: Vec<(String, JointStates)>,
     pub trajectory: Vec<(String, JointStates)>,
+    pub trajectory_with_effort: Publisher<JointTrajectory>,
+    /// `(topic, publisher)` of the effort command, when `effort_command_topic` names one.
+    pub command: Option<(String, Publisher<Arc<Float64MultiArray>>)>,
     pub qos: QosProfile,
 }
 
@@ -41,18 +45,52 @@ pub(super) fn publisher<M: serde::Serialize>(
 }
 
 const JOINT_STATE: (&str, &str) = ("sensor_msgs", "JointState");
+pub(super) const JOINT_TRAJECTORY: (&str, &str) = ("trajectory_msgs", "JointTrajectory");
 
 impl Outputs {
     pub fn new(node: &mut Node, names: &Names, qos: QosProfile) -> Result<Self, String> {
         let (_, torques) = publisher(node, names, "~/torques", JOINT_STATE, &qos)?;
         let (_, tree) = publisher(node, names, "~/tree_joint_states", JOINT_STATE, &qos)?;
+        let (_, trajectory_with_effort) = publisher(
+            node,
+            names,
+            "~/trajectory_with_effort",
+            JOINT_TRAJECTORY,
+            &qos,
+        )?;
         Ok(Outputs {
             torques,
             tree,
             sensitivity: Vec::new(),
             trajectory: Vec::new(),
+            trajectory_with_effort,
+            command: None,
             qos,
         })
+    }
+
+    /// The effort-command publisher for `topic` (none for an empty one), kept if it stays.
+    pub fn command_topic(
+        &mut self,
+        node: &mut Node,
+        names: &Names,
+        topic: &str,
+    ) -> Result<(), String> {
+        if topic.is_empty() {
+            self.command = None;
+            return Ok(());
+        }
+        let full = names.resolve(topic)?;
+        if self.command.as_ref().is_none_or(|(t, _)| *t != full) {
+            self.command = Some(publisher(
+                node,
+                names,
+                topic,
+                ("std_msgs", "Float64MultiArray"),
+                &self.qos,
+            )?);
+        }
+        Ok(())
     }
 
     /// The sensitivity publishers for `proc` (reusing those whose topic stays).
@@ -109,6 +147,11 @@ impl Outputs {
         }
         for ((_, p), m) in self.sensitivity.iter().zip(proc.torque_sensitivity()) {
             send(p, m);
+        }
+        if let (Some((_, p)), Some(c)) = (&self.command, &proc.command)
+            && p.get_subscription_count(node) > 0
+        {
+            let _ = p.publish(Arc::clone(&c.message));
         }
         if let Some(sigma) = proc.trajectory_sensitivity() {
             for ((_, p), m) in self.trajectory.iter().zip(sigma) {

@@ -10,17 +10,21 @@ use ros2_client::ParameterValue as Ros;
 use super::load::{self, LOAD_LIMIT, Source};
 use crate::model::Description;
 use crate::node::Processor;
+use crate::node::names::Names;
 use crate::node::robot::RobotError;
 use crate::node::settings::{ParameterValue, STARTUP_ONLY, Settings};
 use crate::pipeline::SetupError;
 
 /// Parameters whose change needs a new robot (model, loops, sensitivities).
-const REBUILDS: [&str; 5] = [
+const REBUILDS: [&str; 8] = [
     "urdf_path",
     "robot_description",
     "gravity",
     "sensitivity_parameters",
     "trajectory_sensitivity",
+    "effort_command_topic",
+    "effort_command_joints",
+    "feedforward_mode",
 ];
 
 /// A value the validator accepted and the parameter store has not applied yet: the values of
@@ -52,6 +56,8 @@ pub(super) struct Shared {
     pub description: Option<Description>,
     /// Values checked and not yet applied, in order (one atomic set in progress).
     pub checked: Vec<Checked>,
+    /// The node's names, to check topic names with.
+    pub names: Names,
 }
 
 pub(super) type SharedRef = Arc<Mutex<Shared>>;
@@ -132,7 +138,8 @@ pub(super) fn validate(shared: &SharedRef, name: &str, value: &Ros) -> Result<()
             });
         (base, running)
     };
-    let checked = check(name, value, base, running);
+    let names = lock()?.names.clone();
+    let checked = check(name, value, base, running, &names);
     let mut s = lock()?;
     match checked {
         Ok(c) => {
@@ -151,6 +158,7 @@ fn check(
     value: &Ros,
     mut settings: Settings,
     running: Option<Description>,
+    names: &Names,
 ) -> Result<Checked, String> {
     if STARTUP_ONLY.contains(&name) {
         return Err(format!(
@@ -159,6 +167,11 @@ fn check(
     }
     let value = from_ros(value).ok_or_else(|| format!("parameter '{name}': unsupported type"))?;
     settings.apply(name, &value)?;
+    if name == "effort_command_topic" && !settings.effort_command_topic.is_empty() {
+        let full = names.resolve(&settings.effort_command_topic)?;
+        ros2_client::Name::parse(&full)
+            .map_err(|e| format!("parameter 'effort_command_topic': '{full}': {e:?}"))?;
+    }
     // Built without holding the lock, on a thread of its own, within a time limit.
     let robot = if REBUILDS.contains(&name) {
         Some(build(name, running, settings.clone())?)
