@@ -95,6 +95,7 @@ impl Pipeline {
 
     /// The same robot without torque sensitivities, its stream state included: for a second
     /// stream of the robot (a planned trajectory, a gravity-compensation state).
+    #[cfg(any(feature = "cli", feature = "ros"))]
     pub(crate) fn without_sensitivity(&self) -> Pipeline {
         let sensitivity = TorqueSensitivity::new(&self.chain.model, &self.chain.assembly, &[])
             .expect("no parameter is always usable");

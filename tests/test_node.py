@@ -258,27 +258,41 @@ def test_sigterm_leaves_the_graph_within_a_second(start_node, domain):
 
 
 def test_message_definitions_match_jazzy():
-    """msg_config/*.msg, which src/node/messages.rs mirrors, against the installed Jazzy types."""
+    """msg_config/*.msg and *.srv, which src/node/messages.rs mirrors, against the installed Jazzy
+    types."""
     import pathlib
 
-    from builtin_interfaces.msg import Time
+    from builtin_interfaces.msg import Duration, Time
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from lifecycle_msgs.msg import State, Transition, TransitionDescription, TransitionEvent
+    from lifecycle_msgs.srv import ChangeState, GetAvailableStates, GetAvailableTransitions, GetState
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import Header, String
+    from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout, String
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-    idl = {"float64": "double", "byte": "octet", "string": "string", "int32": "int32", "uint32": "uint32"}
-    for cls in (JointState, Header, Time, String, KeyValue, DiagnosticStatus, DiagnosticArray):
-        path = pathlib.Path(__file__).resolve().parent.parent / "msg_config" / f"{cls.__name__}.msg"
-        fields = []
-        for line in path.read_text().splitlines():
+    idl = {"float64": "double", "byte": "octet", "bool": "boolean"}
+
+    def fields(lines):
+        out = []
+        for line in lines:
             line = line.split("#")[0].strip()
             if not line or "=" in line:
                 continue
             ty, name = line.split()
             base = ty[:-2] if ty.endswith("[]") else ty
             base = idl.get(base, base)
-            fields.append((name, f"sequence<{base}>" if ty.endswith("[]") else base))
-        assert fields == list(cls.get_fields_and_field_types().items()), cls.__name__
+            out.append((name, f"sequence<{base}>" if ty.endswith("[]") else base))
+        return out
+
+    config = pathlib.Path(__file__).resolve().parent.parent / "msg_config"
+    for cls in (JointState, Header, Time, Duration, String, KeyValue, DiagnosticStatus, DiagnosticArray, JointTrajectory,
+                JointTrajectoryPoint, MultiArrayDimension, MultiArrayLayout, Float64MultiArray, State, Transition,
+                TransitionDescription, TransitionEvent):
+        assert fields((config / f"{cls.__name__}.msg").read_text().splitlines()) == list(cls.get_fields_and_field_types().items()), cls.__name__
+    for srv in (ChangeState, GetState, GetAvailableStates, GetAvailableTransitions):
+        request, response = (config / f"{srv.__name__}.srv").read_text().split("---")
+        assert fields(request.splitlines()) == list(srv.Request.get_fields_and_field_types().items()), srv.__name__
+        assert fields(response.splitlines()) == list(srv.Response.get_fields_and_field_types().items()), srv.__name__
 
 
 def test_params_file_and_central_acceleration(bags, start_node, replay):

@@ -46,7 +46,10 @@ pub(crate) enum Error {
         error: crate::node::feedforward::TrajectoryError,
     },
     /// A YAML file that is not what it should be: where and why.
-    Yaml { source: String, message: String },
+    Yaml {
+        source: String,
+        message: String,
+    },
     /// A file that cannot be read or written.
     Io {
         path: String,

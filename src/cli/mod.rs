@@ -44,7 +44,11 @@ enum Command {
     Solve {
         urdf: PathBuf,
         /// CSV with columns t, q:<joint>, dq:<joint>, ddq:<joint> for the actuated joints.
-        #[arg(long, required_unless_present = "trajectory", conflicts_with = "trajectory")]
+        #[arg(
+            long,
+            required_unless_present = "trajectory",
+            conflicts_with = "trajectory"
+        )]
         states: Option<PathBuf>,
         /// trajectory_msgs/JointTrajectory messages, as YAML (`ros2 topic echo`'s format, one
         /// document per message) or a rosbag2 bag (`--topic`): printed back as YAML with every

@@ -3,12 +3,12 @@
 use std::path::Path;
 
 use super::{Error, Result, emit, error::read, gravity_arg, load, progress};
-use crate::io::bag::read_topic;
-use crate::node::feedforward::{FeedforwardMode, with_effort};
-use crate::node::messages::JointTrajectory;
 use crate::closure::WARN_CONDITION;
+use crate::io::bag::read_topic;
 use crate::io::csv::{CsvError, Table, fmt_f64};
 use crate::model::{Description, Model, ParamId};
+use crate::node::feedforward::{FeedforwardMode, with_effort};
+use crate::node::messages::JointTrajectory;
 use crate::pipeline::Pipeline;
 
 /// `solve --trajectory`: every trajectory of a YAML file or a bag, with its efforts, as YAML.
@@ -23,10 +23,7 @@ pub(super) fn solve_trajectory(
         .map_err(|e| Error::Argument(format!("--feedforward-mode: {e}")))?;
     let mut p = load(path, gravity)?;
     let src = file.display().to_string();
-    let is_bag = file.is_dir()
-        || file
-            .extension()
-            .is_some_and(|e| e == "mcap" || e == "db3");
+    let is_bag = file.is_dir() || file.extension().is_some_and(|e| e == "mcap" || e == "db3");
     let trajectories: Vec<JointTrajectory> = if is_bag {
         read_topic::<JointTrajectory>(file, topic)?
             .into_iter()
@@ -43,7 +40,10 @@ pub(super) fn solve_trajectory(
             let start = first;
             first += chunk.len() + 1;
             let doc = chunk.join("\n");
-            if doc.lines().all(|l| l.trim().is_empty() || l.trim_start().starts_with('#')) {
+            if doc
+                .lines()
+                .all(|l| l.trim().is_empty() || l.trim_start().starts_with('#'))
+            {
                 continue;
             }
             let t: JointTrajectory = yaml_serde::from_str(&doc).map_err(|e| {

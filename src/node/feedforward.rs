@@ -28,6 +28,7 @@ impl FeedforwardMode {
         }
     }
 
+    #[cfg_attr(not(feature = "ros"), allow(dead_code))]
     pub(crate) fn name(&self) -> &'static str {
         match self {
             Self::InverseDynamics => "inverse_dynamics",
@@ -42,7 +43,10 @@ pub(crate) enum TrajectoryError {
     /// An actuated joint the trajectory does not name.
     MissingJoint(String),
     /// A name that is no moving joint of the robot (`fixed`: a fixed joint of it).
-    UnknownJoint { name: String, fixed: bool },
+    UnknownJoint {
+        name: String,
+        fixed: bool,
+    },
     DuplicateJoint(String),
     /// A point's field whose length is neither 0 nor the number of joint names.
     Length {
@@ -51,16 +55,23 @@ pub(crate) enum TrajectoryError {
         len: usize,
         names: usize,
     },
-    NonFinite { point: usize, field: &'static str },
+    NonFinite {
+        point: usize,
+        field: &'static str,
+    },
     /// `time_from_start` does not increase from the point before.
-    NotIncreasing { point: usize },
+    NotIncreasing {
+        point: usize,
+    },
     /// The loops do not close at this point.
     Closure {
         point: usize,
         t: f64,
         error: ClosureError,
     },
-    NonFiniteResult { point: usize },
+    NonFiniteResult {
+        point: usize,
+    },
 }
 
 impl fmt::Display for TrajectoryError {
@@ -130,7 +141,11 @@ fn second(h1: f64, h2: f64, f0: f64, f1: f64, f2: f64) -> f64 {
 
 /// The slot of every actuated joint in the trajectory's names, and the tree index of every
 /// name; checks the names and each point's fields and times.
-fn check(d: &Description, m: &crate::model::Model, traj: &JointTrajectory) -> Result<(Vec<usize>, Vec<usize>), TrajectoryError> {
+fn check(
+    d: &Description,
+    m: &crate::model::Model,
+    traj: &JointTrajectory,
+) -> Result<(Vec<usize>, Vec<usize>), TrajectoryError> {
     let names = &traj.joint_names;
     let mut tree = Vec::with_capacity(names.len());
     for (k, name) in names.iter().enumerate() {

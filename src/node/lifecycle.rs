@@ -111,7 +111,10 @@ impl Step {
         if ok {
             (transition(base, "transition_success"), self.success.state())
         } else {
-            (transition(base + 1, "transition_failure"), self.failure.state())
+            (
+                transition(base + 1, "transition_failure"),
+                self.failure.state(),
+            )
         }
     }
 

@@ -9,6 +9,7 @@
 pub(crate) mod args;
 mod estimator;
 pub(crate) mod feedforward;
+#[cfg(feature = "ros")]
 pub(crate) mod lifecycle;
 mod live_trajectory;
 pub mod messages;

@@ -5,9 +5,9 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 use super::estimator::{AccelerationSource, Estimator, Step};
-use super::feedforward::{self, EffortCommand, FeedforwardMode, TrajectoryError};
+use super::feedforward::{EffortCommand, FeedforwardMode};
 use super::live_trajectory::LiveTrajectory;
-use super::messages::{Header, JointState, JointTrajectory};
+use super::messages::{Header, JointState};
 use crate::closure::ClosureError;
 use crate::model::ParamId;
 use crate::pipeline::Pipeline;
@@ -105,7 +105,8 @@ pub struct Processor {
     pub(crate) command: Option<EffortCommand>,
     /// What the feedforward outputs (trajectories, the effort command) compute.
     pub(crate) feedforward: FeedforwardMode,
-    /// Solves planned trajectories, apart from the joint-state stream.
+    /// Solves planned trajectories, apart from the joint-state stream (the node's).
+    #[cfg_attr(not(feature = "ros"), allow(dead_code))]
     planned: Pipeline,
 }
 
@@ -225,11 +226,12 @@ impl Processor {
     }
 
     /// `traj` with the efforts of its points (see [`feedforward::with_effort`]).
+    #[cfg(feature = "ros")]
     pub(crate) fn trajectory_with_effort(
         &mut self,
-        traj: &JointTrajectory,
-    ) -> Result<JointTrajectory, TrajectoryError> {
-        feedforward::with_effort(&mut self.planned, self.feedforward, traj)
+        traj: &super::messages::JointTrajectory,
+    ) -> Result<super::messages::JointTrajectory, super::feedforward::TrajectoryError> {
+        super::feedforward::with_effort(&mut self.planned, self.feedforward, traj)
     }
 
     /// Changes the torque-sensitivity parameters (at run time: allocates, once).

@@ -51,8 +51,11 @@ pub(crate) struct Settings {
 
 /// Parameters that only take effect at start-up.
 #[cfg(feature = "ros")]
-pub(crate) const STARTUP_ONLY: [&str; 3] =
-    ["joint_states_reliability", "joint_states_depth", "lifecycle"];
+pub(crate) const STARTUP_ONLY: [&str; 3] = [
+    "joint_states_reliability",
+    "joint_states_depth",
+    "lifecycle",
+];
 
 pub(crate) fn bundled_urdf() -> String {
     // An installed package (colcon, ament_cargo) has share/loopdyn/urdf next to lib/loopdyn,
@@ -298,7 +301,9 @@ impl Settings {
             }
             ("joint_states_depth", v) => return Err(type_error(name, "an integer", v)),
             (
-                "publish_tree_joint_states" | "trajectory_sensitivity" | "lifecycle"
+                "publish_tree_joint_states"
+                | "trajectory_sensitivity"
+                | "lifecycle"
                 | "use_sim_time",
                 v,
             ) => {

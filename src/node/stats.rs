@@ -140,8 +140,14 @@ impl Stats {
                     .and_then(|t| t.suspended.clone())
                     .unwrap_or_default(),
             ),
-            kv("trajectories_answered", self.trajectories_answered.to_string()),
-            kv("trajectories_refused", self.trajectories_refused.to_string()),
+            kv(
+                "trajectories_answered",
+                self.trajectories_answered.to_string(),
+            ),
+            kv(
+                "trajectories_refused",
+                self.trajectories_refused.to_string(),
+            ),
             kv("trajectory_refusal", self.trajectory_refusal.clone()),
         ];
         if let Some(s) = self.lifecycle_state {

@@ -3,8 +3,8 @@
 //! is `node/lifecycle.rs`.
 
 use futures::FutureExt;
-use ros2_client::dds::{Publisher, Server, ServiceMapping};
 use ros2_client::RmwRequestId;
+use ros2_client::dds::{Publisher, Server, ServiceMapping};
 use ros2_client::{Name, Node as RosNode, ServiceTypeName};
 
 use super::outputs::publisher;

@@ -26,8 +26,8 @@ use self::outputs::publisher;
 use self::parameters::{Accepted, Shared, accept, to_ros, validate};
 pub use self::qos::{context_from_env, qos};
 use crate::model::ParamId;
-use crate::node::lifecycle::Primary;
 use crate::node::args::{DiscoveryRange, LogLevel, RosArgs, RosEnv};
+use crate::node::lifecycle::Primary;
 use crate::node::messages::DiagnosticArray;
 use crate::node::names::Names;
 use crate::node::robot::RobotError;
@@ -105,7 +105,9 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
         }
     }
     if !settings.effort_command_topic.is_empty() {
-        let full = names.resolve(&settings.effort_command_topic).map_err(Arguments)?;
+        let full = names
+            .resolve(&settings.effort_command_topic)
+            .map_err(Arguments)?;
         ros2_client::Name::parse(&full)
             .map_err(|e| Arguments(format!("parameter 'effort_command_topic': '{full}': {e:?}")))?;
     }
