@@ -9,8 +9,8 @@ use std::cell::Cell;
 use std::sync::Arc;
 
 use loopdyn::model::{Model, ParamId};
-use loopdyn::node::AccelerationSource;
 use loopdyn::node::messages::{Header, JointState, Time};
+use loopdyn::node::{AccelerationSource, FeedforwardMode};
 use loopdyn::node::{Outcome, Processor};
 use loopdyn::pipeline::Pipeline;
 
@@ -62,7 +62,7 @@ fn stream(names: &[&str], n: usize, f: impl Fn(usize, f64) -> f64) -> Vec<JointS
 }
 
 fn check(file: &str, params: &[&str], names: &[&str], source: AccelerationSource) {
-    check_with(file, params, names, source, false);
+    check_with(file, params, names, source, false, None);
 }
 
 fn check_with(
@@ -71,6 +71,7 @@ fn check_with(
     names: &[&str],
     source: AccelerationSource,
     trajectory: bool,
+    command: Option<FeedforwardMode>,
 ) {
     let d = common::description(file);
     let ids = ParamId::parse_list(
@@ -81,6 +82,9 @@ fn check_with(
     let model = Model::with_gravity(&d, [0.0, 0.0, -9.81]).unwrap();
     let mut p = Processor::new(Pipeline::new(model, &ids).unwrap(), source);
     p.set_trajectory_sensitivity(trajectory).unwrap();
+    if let Some(mode) = command {
+        p.set_feedforward(Some(&[]), mode).unwrap();
+    }
     let msgs = if trajectory {
         // Away from the five-link robot's flat fold (q2 = q4), where σ is suspended.
         stream(names, 1200, |j, t| {
@@ -108,6 +112,9 @@ fn check_with(
                 .chain(traj)
             {
                 drop(std::hint::black_box(Arc::clone(out)));
+            }
+            if let Some(c) = p.effort_command() {
+                drop(std::hint::black_box(Arc::clone(c)));
             }
         }
     }
@@ -162,5 +169,28 @@ fn the_live_trajectory_sensitivity_allocates_nothing_either() {
         &["joint1", "joint2", "joint4"],
         AccelerationSource::Backward,
         true,
+        None,
     );
+}
+
+#[test]
+fn the_effort_command_allocates_nothing_either() {
+    for mode in [FeedforwardMode::InverseDynamics, FeedforwardMode::Gravity] {
+        for (file, names) in [
+            ("five_link.urdf", &["joint1", "joint2", "joint4"][..]),
+            (
+                "palletizer.urdf",
+                &["j1_base", "j2_lower_arm", "j3_crank", "j4_flange"][..],
+            ),
+        ] {
+            check_with(
+                file,
+                &[],
+                names,
+                AccelerationSource::Backward,
+                false,
+                Some(mode),
+            );
+        }
+    }
 }

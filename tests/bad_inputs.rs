@@ -576,3 +576,71 @@ fn only_regular_files_are_read() {
     let e = Description::from_file(std::path::Path::new("/dev/zero")).unwrap_err();
     assert!(e.to_string().contains("not a regular file"), "{e}");
 }
+
+/// `solve --trajectory` on a bad trajectory: the file (and line, for YAML), the message and
+/// point, why; exit 1.
+#[test]
+fn bad_trajectories_are_refused_with_the_reason() {
+    let urdf = common::urdf("five_link.urdf");
+    let head = "joint_names: [joint1, joint2, joint4]\npoints:\n";
+    let p = |q: &str, t: u32| {
+        format!("- positions: [{q}]\n  time_from_start: {{sec: {t}, nanosec: 0}}\n")
+    };
+    for (name, yaml, parts) in [
+        (
+            "unknown",
+            "joint_names: [joint1, joint2, joint4, gripper]\npoints: []\n".to_string(),
+            &["unknown.yaml: trajectory 0: 'gripper' is not a joint of the robot"][..],
+        ),
+        (
+            "missing",
+            "joint_names: [joint1, joint2]\npoints: []\n".into(),
+            &["does not name actuated joint 'joint4'"][..],
+        ),
+        (
+            "twice",
+            "joint_names: [joint1, joint2, joint4, joint1]\npoints: []\n".into(),
+            &["'joint1' is named twice"][..],
+        ),
+        (
+            "length",
+            format!("{head}{}", p("0.1, 0.2", 0)),
+            &["point 0: positions has 2 values for 3 joint names"][..],
+        ),
+        (
+            "time",
+            format!("{head}{}{}", p("0.1, 1.2, 0.3", 1), p("0.1, 1.2, 0.3", 1)),
+            &["point 1: time_from_start does not increase"][..],
+        ),
+        (
+            "nan",
+            format!("{head}{}", p("0.1, .nan, 0.3", 0)),
+            &["point 0: positions is not finite"][..],
+        ),
+        (
+            "syntax",
+            format!(
+                "---\n{head}{}---\n{head}- positions: oops\n",
+                p("0.1, 1.2, 0.3", 0)
+            ),
+            &[
+                "syntax.yaml:9:14:",
+                "message 1: points[0].positions: invalid type",
+            ][..],
+        ),
+        ("empty", "# nothing\n".into(), &["no trajectory"][..]),
+    ] {
+        let path = temp(&format!("{name}.yaml"), &yaml);
+        let (ok, _, err) = cli(&[
+            "solve",
+            urdf.to_str().unwrap(),
+            "--trajectory",
+            path.to_str().unwrap(),
+        ]);
+        assert!(!ok, "{name}: accepted");
+        for part in parts {
+            assert!(err.contains(part), "{name}: {err:?} lacks {part:?}");
+        }
+        assert!(!err.contains("panicked"), "{name}: {err}");
+    }
+}

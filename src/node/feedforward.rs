@@ -10,9 +10,9 @@ use crate::closure::ClosureError;
 use crate::model::Description;
 use crate::pipeline::Pipeline;
 
-/// What the feedforward torques are.
+/// What the feedforward torques are (parameter `feedforward_mode`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum FeedforwardMode {
+pub enum FeedforwardMode {
     /// τ_c of the motion: q, q̇ and q̈.
     InverseDynamics,
     /// Gravity compensation: τ_c at q with q̇ = q̈ = 0.

@@ -25,6 +25,7 @@ pub(crate) mod stats;
 pub mod ros;
 
 pub use estimator::AccelerationSource;
+pub use feedforward::FeedforwardMode;
 pub use processor::{Outcome, Processor, Reject};
 #[cfg(feature = "ros")]
 pub use ros::main;

@@ -164,6 +164,12 @@ impl Processor {
         &self.torques
     }
 
+    /// The effort command of the last published sample, when one is set
+    /// ([`Processor::set_feedforward`]).
+    pub fn effort_command(&self) -> Option<&Arc<super::messages::Float64MultiArray>> {
+        self.command.as_ref().map(|c| &c.message)
+    }
+
     /// `~/tree_joint_states` of the last published sample.
     pub fn tree_joint_states(&self) -> &Arc<JointState> {
         &self.tree
@@ -213,7 +219,7 @@ impl Processor {
 
     /// Sends τ_c of every published sample to an effort controller whose joints are `joints`
     /// (empty: the actuated joints in URDF order); sets what the feedforward outputs compute.
-    pub(crate) fn set_feedforward(
+    pub fn set_feedforward(
         &mut self,
         command: Option<&[String]>,
         mode: FeedforwardMode,
