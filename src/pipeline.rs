@@ -105,6 +105,21 @@ impl Pipeline {
         }
     }
 
+    /// One sample at a configuration another pipeline of the same robot has just closed (`q`,
+    /// its tree positions, at these `qa`): no Newton step, the stream state is kept.
+    #[cfg(any(feature = "cli", feature = "ros"))]
+    pub(crate) fn step_at(
+        &mut self,
+        q: &[f64],
+        qa: &[f64],
+        qda: &[f64],
+        qdda: &[f64],
+    ) -> Result<(), ClosureError> {
+        self.chain
+            .inverse_dynamics((qa, qda, qdda), Guess::Solved(q))?;
+        self.sensitivity.compute(&self.chain, (qa, qda, qdda))
+    }
+
     /// Forgets the stream: the next sample is reached from the reference configuration.
     pub fn restart(&mut self) {
         self.chain.cws.reset();

@@ -83,7 +83,7 @@ fn check_with(
     let mut p = Processor::new(Pipeline::new(model, &ids).unwrap(), source);
     p.set_trajectory_sensitivity(trajectory).unwrap();
     if let Some(mode) = command {
-        p.set_feedforward(Some(&[]), mode).unwrap();
+        p.set_feedforward(&[], true, mode).unwrap();
     }
     let msgs = if trajectory {
         // Away from the five-link robot's flat fold (q2 = q4), where σ is suspended.

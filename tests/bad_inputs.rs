@@ -589,17 +589,17 @@ fn bad_trajectories_are_refused_with_the_reason() {
     for (name, yaml, parts) in [
         (
             "unknown",
-            "joint_names: [joint1, joint2, joint4, gripper]\npoints: []\n".to_string(),
+            "joint_names: [joint1, joint2, joint4, gripper]\npoints:\n- {positions: [0, 0, 0, 0], time_from_start: {sec: 0, nanosec: 0}}\n".to_string(),
             &["unknown.yaml: trajectory 0: 'gripper' is not a joint of the robot"][..],
         ),
         (
             "missing",
-            "joint_names: [joint1, joint2]\npoints: []\n".into(),
+            "joint_names: [joint1, joint2]\npoints:\n- {positions: [0, 0], time_from_start: {sec: 0, nanosec: 0}}\n".into(),
             &["does not name actuated joint 'joint4'"][..],
         ),
         (
             "twice",
-            "joint_names: [joint1, joint2, joint4, joint1]\npoints: []\n".into(),
+            "joint_names: [joint1, joint2, joint4, joint1]\npoints:\n- {positions: [0, 0, 0, 0], time_from_start: {sec: 0, nanosec: 0}}\n".into(),
             &["'joint1' is named twice"][..],
         ),
         (

@@ -168,6 +168,18 @@ def test_trajectory_in_efforts_out(start_node, ros, tmp_path):
     for p, q in zip(docs[0]["points"], out.points):
         np.testing.assert_allclose(p["effort"], list(q.effort), rtol=0, atol=1e-12)
         np.testing.assert_allclose(p["accelerations"], list(q.accelerations), rtol=0, atol=1e-12)
+    # Gravity compensation of the same plan: Wᵀ g(q) from Pinocchio at q̇ = q̈ = 0, the motion's
+    # velocities still written.
+    cli = subprocess.run([os.environ["LOOPDYN_BIN"], "solve", "urdf/five_link.urdf", "--trajectory", str(yaml_in), "--feedforward-mode", "gravity"],
+                         capture_output=True, text=True, timeout=60)
+    assert cli.returncode == 0, cli.stderr
+    docs = [d for d in yaml.safe_load_all(cli.stdout) if d]
+    for k, p in enumerate(docs[0]["points"]):
+        q, _, _ = closed(qa[k], [0, 0, 0], [0, 0, 0])
+        g = W.T @ ref.tau(q, np.zeros(5), np.zeros(5))
+        eff = dict(zip(names, p["effort"]))
+        np.testing.assert_allclose([eff[j] for j in ACT], g, atol=1e-9)
+        np.testing.assert_allclose(p["velocities"], list(out.points[k].velocities), rtol=0, atol=1e-12)
 
 
 def publish_states(ros, pub, states, dt=0.001, t0=100.0):
@@ -232,6 +244,12 @@ def test_effort_command_joints_are_checked(start_node, ros):
     node = start_node("-p", "effort_command_topic:=/cmd", "-p", "effort_command_joints:=[joint1,joint3]")
     assert node.proc.wait(30) != 0
     assert "'joint3' is a passive joint" in node.output(), node.output()
+    node = start_node("-p", "effort_command_joints:=[joint1,joint7]")  # checked without a topic too
+    assert node.proc.wait(30) != 0
+    assert "'joint7' is not a moving joint" in node.output(), node.output()
+    node = start_node("-p", "effort_command_topic:=~/torques")
+    assert node.proc.wait(30) != 0
+    assert "/loopdyn/torques is one of the node's own topics" in node.output(), node.output()
 
     from rclpy.parameter import Parameter
     from rcl_interfaces.srv import SetParameters
@@ -239,8 +257,13 @@ def test_effort_command_joints_are_checked(start_node, ros):
     start_node("-p", "effort_command_topic:=/cmd")
     cli = ros.create_client(SetParameters, "/loopdyn/set_parameters")
     assert cli.wait_for_service(timeout_sec=20)
-    for joints, why in ((["joint1", "jointX"], "'jointX' is not a moving joint"), (["joint1", "joint1"], "named twice")):
-        fut = cli.call_async(SetParameters.Request(parameters=[Parameter("effort_command_joints", Parameter.Type.STRING_ARRAY, joints).to_parameter_msg()]))
+    for name, value, why in (("effort_command_joints", ["joint1", "jointX"], "'jointX' is not a moving joint"),
+                             ("effort_command_joints", ["joint1", "joint1"], "named twice"),
+                             ("effort_command_topic", "/joint_states", "own topics"),
+                             ("effort_command_topic", "~/torque_sensitivity/link2/mass", "own topics"),
+                             ("feedforward_mode", "static", "not one of inverse_dynamics, gravity")):
+        ty = Parameter.Type.STRING_ARRAY if isinstance(value, list) else Parameter.Type.STRING
+        fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name, ty, value).to_parameter_msg()]))
         import rclpy
 
         rclpy.spin_until_future_complete(ros, fut, timeout_sec=20)
@@ -252,7 +275,7 @@ def test_managed_node_lifecycle(start_node, ros, tmp_path):
     """lifecycle:=true: unconfigured with no robot or outputs; configure fails for a missing
     URDF (success false, still unconfigured, the reason logged), succeeds after urdf_path is
     set; activate subscribes and answers joint states (τ_c against Pinocchio); deactivate stops
-    answering; cleanup, shutdown → finalized. Every step on ~/transition_event, as rcl_lifecycle
+    answering; cleanup, configure and activate again, shutdown from active → finalized. Every step on ~/transition_event, as rcl_lifecycle
     publishes it (start → intermediate → goal)."""
     import rclpy
     from lifecycle_msgs.msg import State, Transition, TransitionEvent
@@ -287,6 +310,11 @@ def test_managed_node_lifecycle(start_node, ros, tmp_path):
         (Transition.TRANSITION_CONFIGURE, "configure", "configuring"), (Transition.TRANSITION_UNCONFIGURED_SHUTDOWN, "shutdown", "shuttingdown")]
     states = call(GetAvailableStates, "get_available_states", GetAvailableStates.Request()).available_states
     assert {s.label for s in states} >= {"unconfigured", "inactive", "active", "finalized", "configuring", "activating"}
+    graph = call(GetAvailableTransitions, "get_transition_graph", GetAvailableTransitions.Request()).available_transitions
+    edges = {(t.start_state.label, t.transition.id, t.goal_state.label) for t in graph}
+    assert len(graph) == len(edges) == 25
+    assert {("configuring", 10, "inactive"), ("configuring", 11, "unconfigured"), ("activating", 32, "errorprocessing"),
+            ("errorprocessing", 60, "unconfigured"), ("active", 7, "shuttingdown")} <= edges
     assert not change(Transition.TRANSITION_ACTIVATE)
 
     assert spin_until(ros, lambda: ros.count_publishers("/loopdyn/transition_event") > 0)
@@ -327,7 +355,9 @@ def test_managed_node_lifecycle(start_node, ros, tmp_path):
     assert len(torques) == 49
     assert change(label="cleanup")
     assert state().label == "unconfigured"
-    assert change(Transition.TRANSITION_UNCONFIGURED_SHUTDOWN)
+    assert change(label="configure") and change(label="activate")
+    assert state().label == "active"
+    assert change(Transition.TRANSITION_ACTIVE_SHUTDOWN)
     assert state().label == "finalized"
     assert not change(Transition.TRANSITION_CONFIGURE)
 
@@ -339,8 +369,10 @@ def test_managed_node_lifecycle(start_node, ros, tmp_path):
         ("inactive", "activating"), ("activating", "active"),
         ("active", "deactivating"), ("deactivating", "inactive"),
         ("inactive", "cleaningup"), ("cleaningup", "unconfigured"),
-        ("unconfigured", "shuttingdown"), ("shuttingdown", "finalized"),
+        ("unconfigured", "configuring"), ("configuring", "inactive"),
+        ("inactive", "activating"), ("activating", "active"),
+        ("active", "shuttingdown"), ("shuttingdown", "finalized"),
     ], seen
     ids = [e.transition.id for e in events]
-    assert ids == [1, 11, 1, 10, 3, 30, 4, 40, 2, 20, 5, 50], ids
+    assert ids == [1, 11, 1, 10, 3, 30, 4, 40, 2, 20, 1, 10, 3, 30, 7, 50], ids
     assert node.proc.poll() is None

@@ -63,12 +63,12 @@ enum Command {
         #[arg(long, default_value = "inverse_dynamics", requires = "trajectory")]
         feedforward_mode: String,
         /// Parameters for eta columns, comma-separated (e.g. link2/mass,joint3/origin_x).
-        #[arg(long, value_delimiter = ',')]
+        #[arg(long, value_delimiter = ',', conflicts_with = "trajectory")]
         params: Vec<String>,
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         gravity: Option<Vec<f64>>,
         /// Also integrate the trajectory sensitivity σ = ∂q_a/∂p (eq. 13) along the rows.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "trajectory")]
         trajectory_sensitivity: bool,
     },
     /// Integrate the closed chain's forward dynamics under the torques of a CSV (t, tau:<joint>).

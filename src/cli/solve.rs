@@ -9,6 +9,7 @@ use crate::io::csv::{CsvError, Table, fmt_f64};
 use crate::model::{Description, Model, ParamId};
 use crate::node::feedforward::{FeedforwardMode, with_effort};
 use crate::node::messages::JointTrajectory;
+use crate::node::processor::PASSIVE_TOLERANCE;
 use crate::pipeline::Pipeline;
 
 /// `solve --trajectory`: every trajectory of a YAML file or a bag, with its efforts, as YAML.
@@ -71,7 +72,7 @@ pub(super) fn solve_trajectory(
     }
     let mut text = String::new();
     for (index, t) in trajectories.iter().enumerate() {
-        let out = with_effort(&mut p, mode, t).map_err(|error| Error::Trajectory {
+        let (out, passive) = with_effort(&mut p, mode, t).map_err(|error| Error::Trajectory {
             source: src.clone(),
             index,
             error,
@@ -81,6 +82,11 @@ pub(super) fn solve_trajectory(
             message: e.to_string(),
         })?);
         text.push_str("---\n");
+        if passive > PASSIVE_TOLERANCE {
+            eprintln!(
+                "warning: {src}: trajectory {index}: given passive joint positions are up to {passive:.3e} from the loop's solution (tolerance {PASSIVE_TOLERANCE:e}); they are printed as given"
+            );
+        }
     }
     emit(&text);
     Ok(())

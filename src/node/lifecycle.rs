@@ -197,25 +197,47 @@ pub(crate) fn available_transitions(from: Primary) -> Vec<TransitionDescription>
     steps(from).iter().map(|s| s.description(from)).collect()
 }
 
-/// `~/get_transition_graph`: every user transition and every outcome transition.
+/// `~/get_transition_graph`: rcl_lifecycle's whole graph — every user transition, its success,
+/// failure and error outcomes, and the ways out of `errorprocessing` (loopdyn's transitions
+/// never end in an error, so the node itself never enters that state).
 pub(crate) fn transition_graph() -> Vec<TransitionDescription> {
     use Primary::*;
+    const ERROR_PROCESSING: u8 = 15;
     let mut out = Vec::new();
+    let mut add = |d: TransitionDescription| {
+        if !out.contains(&d) {
+            out.push(d);
+        }
+    };
     for from in [Unconfigured, Inactive, Active] {
         for s in steps(from) {
-            out.push(s.description(from));
+            add(s.description(from));
             for ok in [true, false] {
                 let (transition, goal_state) = s.outcome(ok);
-                let d = TransitionDescription {
+                add(TransitionDescription {
                     transition,
                     start_state: state(s.intermediate),
                     goal_state,
-                };
-                if !out.contains(&d) {
-                    out.push(d);
-                }
+                });
             }
+            let (success, _) = s.outcome(true);
+            add(TransitionDescription {
+                transition: transition(success.id + 2, "transition_error"),
+                start_state: state(s.intermediate),
+                goal_state: state(ERROR_PROCESSING),
+            });
         }
+    }
+    for (id, label, goal) in [
+        (60, "transition_success", Unconfigured),
+        (61, "transition_failure", Finalized),
+        (62, "transition_error", Finalized),
+    ] {
+        add(TransitionDescription {
+            transition: transition(id, label),
+            start_state: state(ERROR_PROCESSING),
+            goal_state: goal.state(),
+        });
     }
     out
 }
@@ -262,6 +284,8 @@ mod tests {
             .unwrap()
             .outcome(false);
         assert_eq!((failed.id, back.id), (11, 1));
-        assert!(transition_graph().len() > 8);
+        // rcl_lifecycle's graph: 7 user transitions, 5 intermediate states × 3 outcomes
+        // (the three shutdowns share theirs), 3 ways out of errorprocessing.
+        assert_eq!(transition_graph().len(), 7 + 15 + 3);
     }
 }

@@ -204,7 +204,7 @@ pub struct GetAvailableStatesResponse {
     pub available_states: Vec<State>,
 }
 
-/// lifecycle_msgs/srv/GetAvailableTransitions response (also of GetTransitionGraph)
+/// lifecycle_msgs/srv/GetAvailableTransitions response (also of `~/get_transition_graph`)
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct GetAvailableTransitionsResponse {
     pub available_transitions: Vec<TransitionDescription>,

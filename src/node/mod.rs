@@ -14,7 +14,7 @@ pub(crate) mod lifecycle;
 mod live_trajectory;
 pub mod messages;
 pub(crate) mod names;
-mod processor;
+pub(crate) mod processor;
 pub(crate) mod robot;
 pub(crate) mod settings;
 #[cfg(feature = "ros")]

@@ -218,25 +218,27 @@ impl Processor {
     }
 
     /// Sends τ_c of every published sample to an effort controller whose joints are `joints`
-    /// (empty: the actuated joints in URDF order); sets what the feedforward outputs compute.
+    /// (empty: the actuated joints in URDF order) when `on`; sets what the feedforward outputs
+    /// compute. `joints` is checked either way.
     pub fn set_feedforward(
         &mut self,
-        command: Option<&[String]>,
+        joints: &[String],
+        on: bool,
         mode: FeedforwardMode,
     ) -> Result<(), String> {
-        self.command = command
-            .map(|joints| EffortCommand::new(&self.pipeline, joints, mode))
-            .transpose()?;
+        let command = EffortCommand::new(&self.pipeline, joints, mode)?;
+        self.command = on.then_some(command);
         self.feedforward = mode;
         Ok(())
     }
 
-    /// `traj` with the efforts of its points (see [`feedforward::with_effort`]).
+    /// `traj` with the efforts of its points, and the largest distance of a given passive
+    /// position from the loop's solution (see `feedforward::with_effort`).
     #[cfg(feature = "ros")]
     pub(crate) fn trajectory_with_effort(
         &mut self,
         traj: &super::messages::JointTrajectory,
-    ) -> Result<super::messages::JointTrajectory, super::feedforward::TrajectoryError> {
+    ) -> Result<(super::messages::JointTrajectory, f64), super::feedforward::TrajectoryError> {
         super::feedforward::with_effort(&mut self.planned, self.feedforward, traj)
     }
 
@@ -272,9 +274,6 @@ impl Processor {
         self.pipeline.restart();
         if let Some(t) = self.trajectory.as_mut() {
             t.restart();
-        }
-        if let Some(c) = self.command.as_mut() {
-            c.restart();
         }
     }
 
@@ -362,13 +361,14 @@ impl Processor {
         if !finite {
             return Err(Reject::NonFiniteResult);
         }
-        if let Some(c) = self.command.as_mut()
-            && let Err(err) = c.update(p, &e.q)
-        {
-            self.last_error = Some(err);
-            self.pipeline.restart();
-            c.restart();
-            return Err(Reject::LoopNotClosed);
+        if let Some(c) = self.command.as_mut() {
+            if let Err(err) = c.update(p, &e.q) {
+                self.last_error = Some(err);
+                return Err(Reject::LoopNotClosed);
+            }
+            if !c.is_finite() {
+                return Err(Reject::NonFiniteResult);
+            }
         }
         let header = &self.headers[lag];
         for m in std::iter::once(&mut self.torques)

@@ -115,9 +115,11 @@ pub(crate) fn processor(d: &Description, settings: &Settings) -> Result<Processo
     let pipeline = Pipeline::new(Model::with_gravity(d, settings.gravity)?, &ids)?;
     let mut p = Processor::new(pipeline, settings.acceleration_source);
     p.set_trajectory_sensitivity(settings.trajectory_sensitivity)?;
-    let command =
-        (!settings.effort_command_topic.is_empty()).then_some(&settings.effort_command_joints[..]);
-    p.set_feedforward(command, settings.feedforward_mode)
-        .map_err(RobotError::Feedforward)?;
+    p.set_feedforward(
+        &settings.effort_command_joints,
+        !settings.effort_command_topic.is_empty(),
+        settings.feedforward_mode,
+    )
+    .map_err(RobotError::Feedforward)?;
     Ok(p)
 }

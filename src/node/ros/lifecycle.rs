@@ -87,7 +87,8 @@ impl Lifecycle {
                 node,
                 names,
                 "get_transition_graph",
-                "GetTransitionGraph",
+                // As rclcpp serves it: there is no GetTransitionGraph type.
+                "GetAvailableTransitions",
             )?,
             events,
         })
@@ -156,10 +157,14 @@ impl Lifecycle {
     }
 
     /// Publishes one step of a transition on `~/transition_event`.
-    pub fn event(&self, transition: Transition, start_state: State, goal_state: State) {
-        let timestamp = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_nanos() as u64);
+    /// `timestamp` in nanoseconds of the node's clock.
+    pub fn event(
+        &self,
+        timestamp: u64,
+        transition: Transition,
+        start_state: State,
+        goal_state: State,
+    ) {
         let _ = self.events.publish(TransitionEvent {
             timestamp,
             transition,

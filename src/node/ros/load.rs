@@ -38,12 +38,17 @@ pub(super) fn within(
         .unwrap_or(Err(RobotError::TooSlow(limit)))
 }
 
-/// The same without waiting: `done` gets the result (or `TooSlow` if it came after `limit`).
+/// A robot built off the event loop, with the configuration it was asked for in.
+pub(super) type Loaded = (u64, Result<Option<Processor>, RobotError>);
+
+/// The same without waiting: `done` gets the result (or `TooSlow` if it came after `limit`),
+/// tagged with `configuration`.
 pub(super) fn in_background(
     source: Source,
     settings: Settings,
     limit: Duration,
-    done: smol::channel::Sender<Result<Option<Processor>, RobotError>>,
+    done: smol::channel::Sender<Loaded>,
+    configuration: u64,
 ) {
     std::thread::spawn(move || {
         let started = Instant::now();
@@ -53,7 +58,7 @@ pub(super) fn in_background(
         } else {
             result
         };
-        let _ = done.try_send(result);
+        let _ = done.try_send((configuration, result));
     });
 }
 

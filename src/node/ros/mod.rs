@@ -106,7 +106,7 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
     }
     if !settings.effort_command_topic.is_empty() {
         let full = names
-            .resolve(&settings.effort_command_topic)
+            .command_topic(&settings.effort_command_topic)
             .map_err(Arguments)?;
         ros2_client::Name::parse(&full)
             .map_err(|e| Arguments(format!("parameter 'effort_command_topic': '{full}': {e:?}")))?;
@@ -220,6 +220,7 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
         shared,
         use_sim_time,
         loaded: loaded_tx,
+        configuration: 0,
         liveness: liveness::Liveness::new(),
         source: Default::default(),
         settings,
@@ -232,8 +233,9 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
         );
         node.log.log(Some(&node.ros), LogLevel::Info, &msg);
     } else {
-        node.configure(robot).map_err(Dds)?;
+        // Subscribed before the robot's "loaded" line: whoever waits for it can publish.
         node.activate().map_err(Dds)?;
+        node.configure(robot).map_err(Dds)?;
     }
 
     let (sig_tx, sig_rx) = smol::channel::bounded::<i32>(4);

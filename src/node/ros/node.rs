@@ -5,7 +5,7 @@ use ros2_client::{Gid, MessageTypeName, Name, Node as RosNode, QosProfile};
 
 use super::lifecycle::{Lifecycle, Request};
 use super::liveness::Liveness;
-use super::load::{self, LOAD_LIMIT, Source};
+use super::load::{self, LOAD_LIMIT, Loaded, Source};
 use super::log::Logger;
 use super::outputs::{JOINT_TRAJECTORY, Outputs};
 use super::parameters::{Accepted, SharedRef};
@@ -16,7 +16,6 @@ use crate::node::lifecycle;
 use crate::node::messages::{DiagnosticArray, JointState, JointTrajectory, StringMsg, Time};
 use crate::node::names::Names;
 use crate::node::processor::{Outcome, PASSIVE_TOLERANCE, Processor, Reject};
-use crate::node::robot::RobotError;
 use crate::node::settings::Settings;
 use crate::node::source::{Admit, SILENCE, Source as Publishers};
 use crate::node::stats::Stats;
@@ -45,7 +44,9 @@ pub(super) struct Node {
     pub shared: SharedRef,
     pub use_sim_time: bool,
     /// Where robots loaded off the event loop (from the `robot_description` topic) arrive.
-    pub loaded: smol::channel::Sender<Result<Option<Processor>, RobotError>>,
+    pub loaded: smol::channel::Sender<Loaded>,
+    /// Counts cleanups: a robot asked for before the last one is not installed.
+    pub configuration: u64,
     pub liveness: Liveness,
     /// The publisher of `joint_states` being followed.
     pub source: Publishers<Gid>,
@@ -162,10 +163,16 @@ impl Node {
             None => Err("no robot model loaded yet".to_string()),
         };
         match result {
-            Ok(out) => {
+            Ok((out, passive)) => {
                 self.stats.trajectories_answered += 1;
                 if let Some(o) = &self.outputs {
                     let _ = o.trajectory_with_effort.publish(out);
+                }
+                if passive > PASSIVE_TOLERANCE {
+                    let msg = format!(
+                        "a trajectory's passive joint positions are up to {passive:.3e} from the loop's solution (tolerance {PASSIVE_TOLERANCE:e}); answered with them as given"
+                    );
+                    self.log.log(Some(&self.ros), LogLevel::Warn, &msg);
                 }
             }
             Err(why) => {
@@ -206,11 +213,14 @@ impl Node {
             }
         };
         let intermediate = lifecycle::state(step.intermediate);
-        lc.event(step.transition(), from.state(), intermediate.clone());
+        let now = self.now().nanos().max(0) as u64;
+        lc.event(now, step.transition(), from.state(), intermediate.clone());
         use lifecycle::Request as R;
         let result = match step.request {
-            R::Configure => self.configure_from_settings(),
-            R::Activate => self.activate(),
+            R::Configure => self
+                .configure_from_settings()
+                .inspect_err(|_| self.cleanup()),
+            R::Activate => self.activate().inspect_err(|_| self.deactivate()),
             R::Deactivate => {
                 self.deactivate();
                 Ok(())
@@ -236,10 +246,11 @@ impl Node {
             LogLevel::Error
         };
         self.log.log(Some(&self.ros), level, &msg);
+        let now = self.now().nanos().max(0) as u64;
         if let Some(lc) = self.lifecycle.as_mut() {
             lc.state = to;
             self.stats.lifecycle_state = Some(to.label());
-            lc.event(done, intermediate, goal);
+            lc.event(now, done, intermediate, goal);
             if let Err(e) = lc.answer_change(id, result.is_ok()) {
                 self.log.log(Some(&self.ros), LogLevel::Error, &e);
             }
@@ -337,11 +348,24 @@ impl Node {
     /// Unconfigured: no robot, no publishers, no subscriptions.
     pub fn cleanup(&mut self) {
         self.deactivate();
+        self.configuration += 1;
         self.robot = None;
         self.outputs = None;
         self.robot_description = None;
         if let Ok(mut s) = self.shared.lock() {
             s.description = None;
+        }
+    }
+
+    /// The node's time: `/clock` with `use_sim_time`, else the wall clock.
+    fn now(&self) -> Time {
+        if self.use_sim_time {
+            Time::from_nanos(self.ros.time_now().to_nanos())
+        } else {
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap_or_default();
+            Time::from_nanos(now.as_nanos() as i64)
         }
     }
 
@@ -359,12 +383,13 @@ impl Node {
             self.settings.clone(),
             LOAD_LIMIT,
             self.loaded.clone(),
+            self.configuration,
         );
     }
 
-    pub fn on_robot_loaded(&mut self, built: Result<Option<Processor>, RobotError>) {
+    pub fn on_robot_loaded(&mut self, (configuration, built): Loaded) {
         let topic = &self.robot_description_topic;
-        if !self.configured() {
+        if !self.configured() || configuration != self.configuration {
             return;
         }
         match built {
@@ -424,14 +449,7 @@ impl Node {
             self.log.log(None, LogLevel::Error, &msg);
             return Err(msg);
         }
-        let stamp = if self.use_sim_time {
-            Time::from_nanos(self.ros.time_now().to_nanos())
-        } else {
-            let now = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .unwrap_or_default();
-            Time::from_nanos(now.as_nanos() as i64)
-        };
+        let stamp = self.now();
         let robot = self.robot.as_ref().map_or(String::new(), |p| {
             p.pipeline.description().name().to_string()
         });

@@ -168,7 +168,7 @@ fn check(
     let value = from_ros(value).ok_or_else(|| format!("parameter '{name}': unsupported type"))?;
     settings.apply(name, &value)?;
     if name == "effort_command_topic" && !settings.effort_command_topic.is_empty() {
-        let full = names.resolve(&settings.effort_command_topic)?;
+        let full = names.command_topic(&settings.effort_command_topic)?;
         ros2_client::Name::parse(&full)
             .map_err(|e| format!("parameter 'effort_command_topic': '{full}': {e:?}"))?;
     }
