@@ -161,12 +161,14 @@ pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
     // One line per link or joint: `link2: mass com_x ...`.
     let _ = writeln!(o, "\nparameters ({}), as <owner>/<kind>:", params.len());
     let mut groups: Vec<(&str, Vec<&str>)> = Vec::new();
+    let mut group_of = std::collections::HashMap::new();
     for p in &params {
         let (owner, kind) = p.rsplit_once('/').expect("parameter names are owner/kind");
-        match groups.iter_mut().find(|(g, _)| *g == owner) {
-            Some((_, kinds)) => kinds.push(kind),
-            None => groups.push((owner, vec![kind])),
-        }
+        let g = *group_of.entry(owner).or_insert_with(|| {
+            groups.push((owner, Vec::new()));
+            groups.len() - 1
+        });
+        groups[g].1.push(kind);
     }
     let w = groups.iter().map(|(g, _)| g.len()).max().unwrap_or(0);
     for (owner, kinds) in &groups {

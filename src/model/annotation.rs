@@ -21,7 +21,7 @@
 //! urdf-rs drops unknown elements, so they are read here with roxmltree from the same text.
 //! Names are checked against the URDF later, when the model is built (`loops.rs`).
 
-use super::urdf::line_of;
+use super::urdf::Lines;
 use super::{MAX_ANNOTATION_NUMBER, ModelError};
 
 pub const NAMESPACE: &str = "https://github.com/loopdyn/urdf-loop";
@@ -75,14 +75,18 @@ pub(crate) struct Annotation {
     pub(crate) reference: Vec<(String, f64, u32)>,
 }
 
-pub(crate) fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotation, ModelError> {
+pub(crate) fn parse(
+    doc: &roxmltree::Document,
+    lines: &Lines,
+    source: &str,
+) -> Result<Annotation, ModelError> {
     let mut out = Annotation::default();
     for node in doc
         .root_element()
         .children()
         .filter(|n| n.is_element() && n.tag_name().namespace() == Some(NAMESPACE))
     {
-        let line = line_of(doc, node);
+        let line = lines.of(node);
         let err = |msg: String| ModelError::at(source, line, msg);
         match node.tag_name().name() {
             "loop_joint" => {
@@ -104,7 +108,7 @@ pub(crate) fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotatio
                     let e = |m: String| {
                         ModelError::at(
                             source,
-                            line_of(doc, f),
+                            lines.of(f),
                             format!("loop joint '{name}', <loop:{tag}>: {m}"),
                         )
                     };
@@ -168,11 +172,7 @@ pub(crate) fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotatio
                     .filter(|n| n.is_element() && n.tag_name().namespace() == Some(NAMESPACE))
                 {
                     let e = |m: String| {
-                        ModelError::at(
-                            source,
-                            line_of(doc, t),
-                            format!("coupling of '{joint}': {m}"),
-                        )
+                        ModelError::at(source, lines.of(t), format!("coupling of '{joint}': {m}"))
                     };
                     if t.tag_name().name() != "term" {
                         return Err(e(format!(
@@ -194,7 +194,7 @@ pub(crate) fn parse(doc: &roxmltree::Document, source: &str) -> Result<Annotatio
             }
             "reference" => {
                 for t in node.children().filter(|n| n.is_element()) {
-                    let l = line_of(doc, t);
+                    let l = lines.of(t);
                     let e = |m: String| ModelError::at(source, l, format!("<loop:reference>: {m}"));
                     if t.tag_name().name() != "position"
                         || t.tag_name().namespace() != Some(NAMESPACE)

@@ -177,6 +177,56 @@ impl Model<f64> {
     }
 }
 
+/// The origin of URDF joint `ji` in `T`, `seed` (if one of its numbers) carrying tangent 1.
+fn origin<T: Scalar>(d: &Description, ji: usize, seed: Option<ParamId>) -> Transform<T> {
+    let j = &d.joints[ji];
+    let p = |kind: usize, v: f64| {
+        if seed == Some(ParamId::Origin { joint: ji, kind }) {
+            T::seeded(v)
+        } else {
+            T::from_f64(v)
+        }
+    };
+    Transform {
+        rot: rpy(p(3, j.rpy[0]), p(4, j.rpy[1]), p(5, j.rpy[2])),
+        pos: V3::new(p(0, j.xyz[0]), p(1, j.xyz[1]), p(2, j.xyz[2])),
+    }
+}
+
+/// A link's frame in its body's: the origins of the fixed joints `chain` composed.
+fn frame<T: Scalar>(d: &Description, chain: &[usize], seed: Option<ParamId>) -> Transform<T> {
+    chain.iter().fold(Transform::identity(), |x, &ji| {
+        x.compose(&origin(d, ji, seed))
+    })
+}
+
+/// URDF link `l`'s spatial inertia in its body's frame (`x`: the link's frame there), `seed`
+/// (if one of its numbers) carrying tangent 1; `None` for a link without `<inertial>`.
+fn link_inertia<T: Scalar>(
+    d: &Description,
+    l: usize,
+    seed: Option<ParamId>,
+    x: &Transform<T>,
+) -> Option<Inertia<T>> {
+    let i = d.links[l].inertial.as_ref()?;
+    let p = |kind: usize, v: f64| {
+        if seed == Some(ParamId::Inertial { link: l, kind }) {
+            T::seeded(v)
+        } else {
+            T::from_f64(v)
+        }
+    };
+    let [xx, xy, xz, yy, yz, zz] = [4, 5, 6, 7, 8, 9].map(|k| p(k, i.inertia[k - 4]));
+    let r = rpy(
+        T::from_f64(i.rpy[0]),
+        T::from_f64(i.rpy[1]),
+        T::from_f64(i.rpy[2]),
+    );
+    let i_com = r * M3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz) * r.transpose();
+    let c = V3::new(p(1, i.xyz[0]), p(2, i.xyz[1]), p(3, i.xyz[2]));
+    Some(Inertia::from_com(p(0, i.mass), &c, &i_com).to_parent(x))
+}
+
 impl<S: Scalar> Model<S> {
     /// The same model in the scalar `T` (Pinocchio's `model.cast<T>()`).
     pub fn cast<T: Scalar>(&self) -> Model<T> {
@@ -189,29 +239,11 @@ impl<S: Scalar> Model<S> {
         let d = &*self.description;
         let topology = &self.topology;
         let n = topology.n();
-        let origin = |ji: usize| -> Transform<T> {
-            let j = &d.joints[ji];
-            let p = |kind: usize, v: f64| {
-                if seed == Some(ParamId::Origin { joint: ji, kind }) {
-                    T::seeded(v)
-                } else {
-                    T::from_f64(v)
-                }
-            };
-            Transform {
-                rot: rpy(p(3, j.rpy[0]), p(4, j.rpy[1]), p(5, j.rpy[2])),
-                pos: V3::new(p(0, j.xyz[0]), p(1, j.xyz[1]), p(2, j.xyz[2])),
-            }
-        };
+        let joint_origin = |ji: usize| origin::<T>(d, ji, seed);
         let link_frame: Vec<(usize, Transform<T>)> = topology
             .link_body
             .iter()
-            .map(|(body, chain)| {
-                let x = chain
-                    .iter()
-                    .fold(Transform::identity(), |x, &ji| x.compose(&origin(ji)));
-                (*body, x)
-            })
+            .map(|(body, chain)| (*body, frame(d, chain, seed)))
             .collect();
         let mut axis = vec![V3::zeros()];
         let mut x_tree = vec![Transform::identity()];
@@ -219,30 +251,19 @@ impl<S: Scalar> Model<S> {
         for i in 1..=n {
             let j = &d.joints[topology.joint[i]];
             axis.push(lift3(&j.axis.into()));
-            x_tree.push(link_frame[j.parent].1.compose(&origin(topology.joint[i])));
+            x_tree.push(
+                link_frame[j.parent]
+                    .1
+                    .compose(&joint_origin(topology.joint[i])),
+            );
             form.push(JointForm::of(j.kind, &j.axis.into(), &x_tree[i]));
         }
         let mut inertia = vec![Inertia::zero(); n + 1];
-        for (l, link) in d.links.iter().enumerate() {
-            let Some(i) = &link.inertial else { continue };
-            let p = |kind: usize, v: f64| {
-                if seed == Some(ParamId::Inertial { link: l, kind }) {
-                    T::seeded(v)
-                } else {
-                    T::from_f64(v)
-                }
-            };
-            let [xx, xy, xz, yy, yz, zz] = [4, 5, 6, 7, 8, 9].map(|k| p(k, i.inertia[k - 4]));
-            let r = rpy(
-                T::from_f64(i.rpy[0]),
-                T::from_f64(i.rpy[1]),
-                T::from_f64(i.rpy[2]),
-            );
-            let i_com = r * M3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz) * r.transpose();
-            let c = V3::new(p(1, i.xyz[0]), p(2, i.xyz[1]), p(3, i.xyz[2]));
-            let own = Inertia::from_com(p(0, i.mass), &c, &i_com);
+        for l in 0..d.links.len() {
             let (body, x) = &link_frame[l];
-            inertia[*body] = inertia[*body].add(&own.to_parent(x));
+            if let Some(own) = link_inertia(d, l, seed, x) {
+                inertia[*body] = inertia[*body].add(&own);
+            }
         }
         Model {
             description: Arc::clone(&self.description),
@@ -368,6 +389,22 @@ impl<S: Scalar> Model<S> {
     /// links) rides on.
     pub fn body_of_link(&self, link: usize) -> usize {
         self.link_frame[link].0
+    }
+
+    /// For an inertial parameter: the body it belongs to and the (constant) derivative of that
+    /// body's spatial inertia by it — `seeded(p)`'s tangent, from the one link alone.
+    pub(crate) fn inertia_tangent(&self, p: ParamId) -> Option<(usize, Inertia<f64>)> {
+        let ParamId::Inertial { link, .. } = p else {
+            return None;
+        };
+        let d = &*self.description;
+        let (body, chain) = &self.topology.link_body[link];
+        let x = frame::<Dual>(d, chain, Some(p));
+        // A link without <inertial> adds nothing, whatever its numbers.
+        let tangent = link_inertia(d, link, Some(p), &x).map_or(Inertia::zero(), |own| {
+            Inertia::from_params(&own.to_params().map(|v| v.eps))
+        });
+        Some((*body, tangent))
     }
 
     /// Link `i`'s ten inertial parameters (mass, first moment, rotational inertia about the

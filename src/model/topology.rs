@@ -27,8 +27,16 @@ pub(crate) struct Topology {
 
 impl Topology {
     pub(crate) fn new(d: &Description) -> Topology {
-        let root = (0..d.links.len())
-            .find(|&l| d.joints.iter().all(|j| j.child != l))
+        let mut has_parent = vec![false; d.links.len()];
+        // Each link's child joints, in file order.
+        let mut children = vec![Vec::new(); d.links.len()];
+        for (ji, j) in d.joints.iter().enumerate() {
+            has_parent[j.child] = true;
+            children[j.parent].push(ji);
+        }
+        let root = has_parent
+            .iter()
+            .position(|&p| !p)
             .expect("validated: one root");
         let mut t = Topology {
             root,
@@ -37,10 +45,14 @@ impl Topology {
             link_body: vec![(0, Vec::new()); d.links.len()],
             ancestor_pairs: 0,
         };
-        t.walk(d, root, 0, Vec::new());
-        t.ancestor_pairs = (1..=t.n())
-            .map(|i| (1..i).filter(|&j| t.supports(j, i)).count())
-            .sum();
+        t.walk(d, &children, root, 0, Vec::new());
+        // Proper ancestors other than the base: one more than the father's, which has them too.
+        let mut ancestors = vec![0usize; t.n() + 1];
+        for i in 1..=t.n() {
+            let f = t.father[i];
+            ancestors[i] = if f == 0 { 0 } else { ancestors[f] + 1 };
+        }
+        t.ancestor_pairs = ancestors.iter().sum();
         t
     }
 
@@ -49,23 +61,26 @@ impl Topology {
         self.father.len() - 1
     }
 
-    fn walk(&mut self, d: &Description, link: usize, body: usize, chain: Vec<usize>) {
+    fn walk(
+        &mut self,
+        d: &Description,
+        children: &[Vec<usize>],
+        link: usize,
+        body: usize,
+        chain: Vec<usize>,
+    ) {
         self.link_body[link] = (body, chain.clone());
-        for (ji, j) in d
-            .joints
-            .iter()
-            .enumerate()
-            .filter(|(_, j)| j.parent == link)
-        {
+        for &ji in &children[link] {
+            let j = &d.joints[ji];
             if j.kind == JointType::Fixed {
                 let mut c = chain.clone();
                 c.push(ji);
-                self.walk(d, j.child, body, c);
+                self.walk(d, children, j.child, body, c);
             } else {
                 let i = self.father.len();
                 self.father.push(body);
                 self.joint.push(ji);
-                self.walk(d, j.child, i, Vec::new());
+                self.walk(d, children, j.child, i, Vec::new());
             }
         }
     }

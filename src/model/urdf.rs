@@ -119,13 +119,14 @@ impl Description {
                 format!("malformed XML (column {}): {e}", p.col),
             )
         })?;
+        let lines = Lines::new(text);
         let root = doc.root_element();
         if let Some(deep) = root
             .descendants()
             .find(|n| n.is_element() && n.ancestors().count() > MAX_DEPTH)
         {
             return Err(err(
-                line_of(&doc, deep),
+                lines.of(deep),
                 format!(
                     "<{}> is nested deeper than {MAX_DEPTH} elements: no robot description is",
                     deep.tag_name().name()
@@ -134,7 +135,7 @@ impl Description {
         }
         if root.tag_name().name() != "robot" || root.tag_name().namespace().is_some() {
             return Err(err(
-                line_of(&doc, root),
+                lines.of(root),
                 format!(
                     "the root element is <{}>, not <robot>",
                     root.tag_name().name()
@@ -154,7 +155,7 @@ impl Description {
                 for tag in ["mass", "inertia"] {
                     if !inode.children().any(|n| is(&n, tag)) {
                         return Err(err(
-                            line_of(&doc, inode),
+                            lines.of(inode),
                             format!("link '{name}': <inertial> has no <{tag}>"),
                         ));
                     }
@@ -162,19 +163,19 @@ impl Description {
             }
         }
         for node in link_nodes.iter().chain(&joint_nodes) {
-            check_values(&doc, *node).map_err(|(line, msg)| err(line, msg))?;
+            check_values(&lines, *node).map_err(|(line, msg)| err(line, msg))?;
         }
         // Whatever urdf-rs still finds wrong, it reports without a line: the robot's is given.
         let robot = urdf_rs::read_from_string(text)
-            .map_err(|e| err(line_of(&doc, root), format!("invalid URDF: {e}")))?;
+            .map_err(|e| err(lines.of(root), format!("invalid URDF: {e}")))?;
 
         let mut links = Vec::new();
         let mut link_index: HashMap<String, usize> = HashMap::new();
         for node in &link_nodes {
             let name = node
                 .attribute("name")
-                .ok_or_else(|| err(line_of(&doc, *node), "a <link> has no name".into()))?;
-            let line = line_of(&doc, *node);
+                .ok_or_else(|| err(lines.of(*node), "a <link> has no name".into()))?;
+            let line = lines.of(*node);
             if link_index.insert(name.to_string(), links.len()).is_some() {
                 return Err(err(line, format!("link '{name}' is defined twice")));
             }
@@ -187,7 +188,7 @@ impl Description {
             let inertial = match node.children().find(|n| is(n, "inertial")) {
                 None => None,
                 Some(inode) => {
-                    let l = line_of(&doc, inode);
+                    let l = lines.of(inode);
                     let i = &parsed.inertial;
                     let d = InertialDesc {
                         mass: i.mass.value,
@@ -216,7 +217,7 @@ impl Description {
         let mut joints: Vec<JointDesc> = Vec::new();
         let mut parent_of: HashMap<usize, usize> = HashMap::new();
         for node in &joint_nodes {
-            let line = line_of(&doc, *node);
+            let line = lines.of(*node);
             let name = node
                 .attribute("name")
                 .ok_or_else(|| err(line, "a <joint> has no name".into()))?;
@@ -325,11 +326,11 @@ impl Description {
             .map(|i| links[i].name.as_str())
             .collect();
         if links.is_empty() {
-            return Err(err(line_of(&doc, root), "the robot has no links".into()));
+            return Err(err(lines.of(root), "the robot has no links".into()));
         }
         if roots.len() != 1 {
             return Err(err(
-                line_of(&doc, root),
+                lines.of(root),
                 if roots.is_empty() {
                     "the links form a cycle: no link is the root (close a loop with <loop:loop_joint>, not a second parent)".to_string()
                 } else {
@@ -365,7 +366,7 @@ impl Description {
                 ),
             ));
         }
-        let annotation = annotation::parse(&doc, source)?;
+        let annotation = annotation::parse(&doc, &lines, source)?;
         Ok(Description {
             name: robot.name.clone(),
             source: source.to_string(),
@@ -412,8 +413,26 @@ impl Description {
     }
 }
 
-pub(crate) fn line_of(doc: &roxmltree::Document, node: roxmltree::Node) -> u32 {
-    doc.text_pos_at(node.range().start).row
+/// The line of every node of one document, from its newlines' offsets found once (roxmltree's
+/// own `text_pos_at` scans the text from its start at every call: quadratic in a file's size).
+pub(crate) struct Lines(Vec<usize>);
+
+impl Lines {
+    pub(crate) fn new(text: &str) -> Lines {
+        Lines(
+            text.bytes()
+                .enumerate()
+                .filter(|&(_, b)| b == b'\n')
+                .map(|(i, _)| i)
+                .collect(),
+        )
+    }
+
+    /// The 1-based line where `node` starts.
+    pub(crate) fn of(&self, node: roxmltree::Node) -> u32 {
+        let at = node.range().start;
+        (self.0.partition_point(|&newline| newline < at) + 1) as u32
+    }
 }
 
 /// The attributes urdf-rs parses, checked on the same text first so that a bad one is reported
@@ -447,7 +466,7 @@ const NUMBERS: [(&str, &str, usize); 25] = [
 ];
 
 /// Attributes a `<link>` or `<joint>` (and what is inside it) must have, or must have right.
-fn check_values(doc: &roxmltree::Document, top: roxmltree::Node) -> Result<(), (u32, String)> {
+fn check_values(lines: &Lines, top: roxmltree::Node) -> Result<(), (u32, String)> {
     let what = format!(
         "{} '{}'",
         top.tag_name().name(),
@@ -456,7 +475,7 @@ fn check_values(doc: &roxmltree::Document, top: roxmltree::Node) -> Result<(), (
     let is_joint = top.tag_name().name() == "joint";
     for node in top.descendants().filter(|n| n.is_element()) {
         let tag = node.tag_name().name();
-        let line = line_of(doc, node);
+        let line = lines.of(node);
         let required = |attr: &str| {
             node.attribute(attr)
                 .map(|_| ())
@@ -499,7 +518,7 @@ fn check_values(doc: &roxmltree::Document, top: roxmltree::Node) -> Result<(), (
                 .filter(|c| c.tag_name().namespace().is_none());
             if let (Some(_), Some(second)) = (same.next(), same.next()) {
                 return Err((
-                    line_of(doc, second),
+                    lines.of(second),
                     format!("{what}: <{tag}> has a second <{t}>"),
                 ));
             }

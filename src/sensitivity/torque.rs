@@ -66,11 +66,11 @@ impl TorqueSensitivity {
         let mut methods = Vec::new();
         for &p in params {
             methods.push(match p {
-                ParamId::Inertial { link, .. } => {
-                    // ∂π/∂p is constant: read it off the seeded inertias once.
-                    let body = model.body_of_link(link);
-                    let seeded = model.seeded(p).inertial_parameters(body);
-                    let dpi = Inertia::from_params(&seeded.map(|v| v.eps));
+                ParamId::Inertial { .. } => {
+                    // ∂π/∂p is constant: the tangent of the one link's inertia, once.
+                    let (body, dpi) = model
+                        .inertia_tangent(p)
+                        .expect("an inertial parameter has one");
                     Method::Regressor { body, dpi }
                 }
                 ParamId::Origin { .. } => {
