@@ -1,5 +1,6 @@
 //! loopdyn's side of `benches/compare_pinocchio.sh`: the same algorithms, timed the same way as
-//! `benches/pinocchio_timing.cpp` (15 batches of 2000 calls on one fixed state, median batch).
+//! `benches/pinocchio_timing.cpp` (`BATCHES` batches, default 15, of 2000 calls on one fixed
+//! state, median batch).
 //! usage: cargo bench --bench compare -- NAME URDF [NAME URDF ...]
 //! Output lines: "<model> <algorithm> <ns per call>". A robot with a closed chain also gets
 //! "tau_c_mass_eta": τ_c and η for every link mass, warm-started along a 1 kHz stream (the
@@ -16,8 +17,18 @@ use loopdyn::pipeline::Pipeline;
 
 mod support;
 
+/// Batches per cell: `BATCHES` (default 15); benches/compare_pinocchio.sh runs one per cell and
+/// alternates the programs every run.
+fn batches() -> usize {
+    std::env::var("BATCHES")
+        .ok()
+        .and_then(|b| b.parse().ok())
+        .filter(|&b| b > 0)
+        .unwrap_or(15)
+}
+
 fn time_ns(mut f: impl FnMut()) -> f64 {
-    let mut t: Vec<f64> = (0..15)
+    let mut t: Vec<f64> = (0..batches())
         .map(|_| {
             let s = Instant::now();
             for _ in 0..2000 {

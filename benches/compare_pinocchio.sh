@@ -3,16 +3,19 @@
 # compiled library (baseline x86-64, reading the URDF files) and a header-only -march=native
 # build of the same timing program (reading benches/pinocchio_dump.py's text of the models the
 # wheel built, so that nothing of the differently aligned library is linked; both print a
-# checksum of τ, compared here). The three programs alternate for ROUNDS rounds; each number
-# is the median. Table: model, algorithm, loopdyn ns, both Pinocchio ns, ratio to the better
-# one; then the closed-chain line (five-link τ_c + η for every mass, warm-started as in a
-# stream, against 1.5 × Pinocchio's tree RNEA); last line `worst ratio R (model, algorithm)`.
+# checksum of τ, compared here). The three programs alternate at the batch level for ROUNDS
+# rounds (default 21): each run times one batch of 2000 calls per cell, so a load that comes
+# and goes hits all three alike. Each round gives a ratio per cell (loopdyn over the faster
+# Pinocchio build of that round); the table gives the median times, the median ratio and its
+# interquartile spread. Then the closed-chain line (five-link τ_c + η for every mass,
+# warm-started as in a stream, against 1.5 × Pinocchio's tree RNEA); last line
+# `worst ratio R (model, algorithm)`, from the median ratios.
 # The same table, with the date, the machine and the command, is written to
 # docs/speed/pinocchio.md. Not a test (speed is measured here, never asserted).
 # usage: benches/compare_pinocchio.sh [ROUNDS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-ROUNDS=${1:-5}
+ROUNDS=${1:-21}
 VENV=benches/.venv
 if [ ! -x "$VENV/bin/python" ]; then
   python3 -m venv "$VENV"
@@ -51,6 +54,7 @@ cargo build --release --bench compare --quiet 2>/dev/null || cargo build --relea
 LOOPDYN=$(ls -t target/release/deps/compare-* | grep -v '\.d$' | head -1)
 OUT=$(mktemp -d)
 mkdir -p docs/speed
+export BATCHES=1
 for r in $(seq "$ROUNDS"); do
   "$LOOPDYN" "${MODELS[@]}" > "$OUT/loopdyn.$r"
   "$WHEEL" "${MODELS[@]}" > "$OUT/wheel.$r"
@@ -62,35 +66,43 @@ python3 - "$OUT" "$ROUNDS" "$MACHINE" <<'PY'
 import datetime, statistics, sys
 out, rounds, machine = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 def read(who):
+    """Per cell: the times of every round, in order."""
     t = {}
     for r in range(1, rounds + 1):
         for line in open(f"{out}/{who}.{r}"):
             model, alg, ns = line.split()
             t.setdefault((model, alg), []).append(float(ns))
-    return {k: statistics.median(v) if k[1] != "check" else v[0] for k, v in t.items()}
+    return t
+def quartiles(v):
+    q = statistics.quantiles(v, n=4, method="inclusive") if len(v) > 1 else [v[0]] * 3
+    return q[0], statistics.median(v), q[2]
 mine, wheel, native = read("loopdyn"), read("wheel"), read("native")
 for k in wheel:
-    if k[1] == "check" and abs(wheel[k] - native[k]) > 1e-9 * max(1.0, abs(wheel[k])):
-        sys.exit(f"{k[0]}: the native build's model differs from the wheel's (sum of tau {native[k]} vs {wheel[k]})")
+    if k[1] == "check" and abs(wheel[k][0] - native[k][0]) > 1e-9 * max(1.0, abs(wheel[k][0])):
+        sys.exit(f"{k[0]}: the native build's model differs from the wheel's (sum of tau {native[k][0]} vs {wheel[k][0]})")
 rows, lines = [], []
-print(f"{'model':<12} {'algorithm':<17} {'loopdyn ns':>10} {'Pin. wheel':>11} {'Pin. native':>12} {'ratio':>6}")
+print(f"{'model':<12} {'algorithm':<17} {'loopdyn ns':>10} {'Pin. wheel':>11} {'Pin. native':>12} {'ratio':>6} {'spread':>13}")
 worst = None
+med = statistics.median
 for k in mine:
-    if k not in wheel:
+    if k not in wheel or k[1] == "check":
         continue
-    best = min(wheel[k], native[k])
-    ratio = mine[k] / best
-    print(f"{k[0]:<12} {k[1]:<17} {mine[k]:>10.0f} {wheel[k]:>11.0f} {native[k]:>12.0f} {ratio:>6.2f}")
-    rows.append(f"| {k[0]} | {k[1]} | {mine[k]:.0f} | {wheel[k]:.0f} | {native[k]:.0f} | {ratio:.2f} |")
+    # The ratio of each round: the three programs ran one after the other in it.
+    ratios = [m / min(w, n) for m, w, n in zip(mine[k], wheel[k], native[k])]
+    lo, ratio, hi = quartiles(ratios)
+    m, w, n = med(mine[k]), med(wheel[k]), med(native[k])
+    print(f"{k[0]:<12} {k[1]:<17} {m:>10.0f} {w:>11.0f} {n:>12.0f} {ratio:>6.2f} {lo:>6.2f}-{hi:<6.2f}")
+    rows.append(f"| {k[0]} | {k[1]} | {m:.0f} | {w:.0f} | {n:.0f} | {ratio:.2f} | {lo:.2f}–{hi:.2f} |")
     if worst is None or ratio > worst[0]:
         worst = (ratio, k)
 for k in mine:
     if k[1] == "tau_c_mass_eta":
-        base = min(wheel[(k[0], "rnea")], native[(k[0], "rnea")])
+        ratios = [m / min(w, n) for m, w, n in zip(mine[k], wheel[(k[0], "rnea")], native[(k[0], "rnea")])]
+        base = med([min(w, n) for w, n in zip(wheel[(k[0], "rnea")], native[(k[0], "rnea")])])
         # Every robot with passive joints (loops, or mimic joints as in Panda's and Talos's
         # grippers) gets this line; the target is the five-link robot's.
         target = "; target <= 1.5" if k[0] == "five_link" else ""
-        line = f"constrained {k[0]}: tau_c + eta(all masses) {mine[k]:.0f} ns = {mine[k] / base:.2f} x Pinocchio's tree RNEA ({base:.0f} ns{target})"
+        line = f"constrained {k[0]}: tau_c + eta(all masses) {med(mine[k]):.0f} ns = {med(ratios):.2f} x Pinocchio's tree RNEA ({base:.0f} ns{target})"
         print(line)
         lines.append(line)
 last = f"worst ratio {worst[0]:.2f} ({worst[1][0]}, {worst[1][1]})"
@@ -100,8 +112,8 @@ with open("docs/speed/pinocchio.md", "w") as f:
     f.write("# loopdyn and Pinocchio, side by side\n\n")
     f.write("Written by `benches/compare_pinocchio.sh`; do not edit by hand.\n\n")
     f.write(f"- date: {date}\n- machine: {machine}\n- command: `bash benches/compare_pinocchio.sh {rounds}`\n")
-    f.write(f"- method: {rounds} rounds alternating the three programs; in each, 15 batches of 2000 calls on one state, median batch; the table gives medians over the rounds, in ns per call. The ratio is loopdyn over the faster Pinocchio build.\n\n")
-    f.write("| model | algorithm | loopdyn ns | Pinocchio wheel ns | Pinocchio native ns | ratio |\n|---|---|---:|---:|---:|---:|\n")
+    f.write(f"- method: {rounds} rounds; in each, the three programs run one after the other, each timing one batch of 2000 calls per cell on one state. A round's ratio is loopdyn over the faster Pinocchio build in that round; the table gives the median times (ns per call), the median ratio and the interquartile range of the ratios.\n\n")
+    f.write("| model | algorithm | loopdyn ns | Pinocchio wheel ns | Pinocchio native ns | ratio | spread |\n|---|---|---:|---:|---:|---:|---:|\n")
     f.write("\n".join(rows) + "\n\n")
     for line in lines:
         f.write(f"- {line}\n")

@@ -1,6 +1,7 @@
 //! Load time of a robot: the URDF read (urdf-rs and loopdyn's own checks), the model built,
 //! the loops closed and checked, the pipeline set up with every link mass as a sensitivity
-//! parameter (the node's default). Median of repeated loads, by stage.
+//! parameter (the node's default). Median of repeated loads, by stage; the last column is the
+//! part of the read that is urdf-rs's `read_from_string` alone.
 //! usage: cargo bench --bench load [-- SIZES] (default: 250 500 1000 2000 4000)
 //! Robots: the bundled five-link robot, four-bar and palletizer, and generated trees of each
 //! size (a serial chain, a binary tree).
@@ -36,10 +37,13 @@ fn tree(name: &str, n: usize, parent: impl Fn(usize) -> usize) -> String {
     s + "</robot>"
 }
 
-/// Median (of `runs`) time of each stage.
-fn time(text: &str, runs: usize) -> [Duration; 3] {
-    let mut t = vec![[Duration::ZERO; 3]; runs];
+/// Median (of `runs`) time of each stage, and of urdf-rs's part of the read alone.
+fn time(text: &str, runs: usize) -> [Duration; 4] {
+    let mut t = vec![[Duration::ZERO; 4]; runs];
     for r in t.iter_mut() {
+        let s = Instant::now();
+        black_box(urdf_rs::read_from_string(text).unwrap());
+        r[3] = s.elapsed();
         let s = Instant::now();
         let d = Description::from_str(text, "bench.urdf").unwrap();
         r[0] = s.elapsed();
@@ -81,19 +85,20 @@ fn main() {
         robots.push((format!("binary tree {n}"), tree("tree", n, |i| i / 2)));
     }
     println!(
-        "{:<24} {:>10} {:>10} {:>10} {:>10}",
-        "robot", "read ms", "model ms", "pipeline ms", "total ms"
+        "{:<24} {:>10} {:>10} {:>10} {:>10} {:>12}",
+        "robot", "read ms", "model ms", "pipeline ms", "total ms", "(urdf-rs ms)"
     );
     for (name, text) in &robots {
         let runs = if text.len() > 1_000_000 { 3 } else { 9 };
         let t = time(text, runs);
         let ms = |d: Duration| d.as_secs_f64() * 1e3;
         println!(
-            "{name:<24} {:>10.3} {:>10.3} {:>10.3} {:>10.3}",
+            "{name:<24} {:>10.3} {:>10.3} {:>10.3} {:>10.3} {:>12.3}",
             ms(t[0]),
             ms(t[1]),
             ms(t[2]),
-            ms(t[0] + t[1] + t[2])
+            ms(t[0] + t[1] + t[2]),
+            ms(t[3])
         );
     }
 }

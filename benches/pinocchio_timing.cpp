@@ -17,6 +17,7 @@
 #include <pinocchio/algorithm/rnea.hpp>
 #ifdef PINOCCHIO_FROM_DUMP
 #include <fstream>
+#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 
@@ -25,7 +26,15 @@
 #include <pinocchio/parsers/urdf.hpp>
 #endif
 
-template <class F> double time_ns(F f, int batches = 15, int calls = 2000) {
+// BATCHES (environment, default 15): benches/compare_pinocchio.sh runs one batch per cell and
+// alternates the programs every run.
+static int batches_from_env() {
+  const char* b = std::getenv("BATCHES");
+  int n = b ? std::atoi(b) : 15;
+  return n > 0 ? n : 15;
+}
+
+template <class F> double time_ns(F f, int batches = batches_from_env(), int calls = 2000) {
   std::vector<double> t;
   for (int b = 0; b < batches; ++b) {
     auto s = std::chrono::steady_clock::now();
