@@ -4,8 +4,8 @@
 # build of the same timing program (reading benches/pinocchio_dump.py's text of the models the
 # wheel built, so that nothing of the differently aligned library is linked; both print a
 # checksum of τ, compared here). The three programs alternate at the batch level for ROUNDS
-# rounds (default 21): each run times one batch of 2000 calls per cell, so a load that comes
-# and goes hits all three alike. Each round gives a ratio per cell (loopdyn over the faster
+# rounds (default 61), in an order that rotates every round: each run times one batch of 2000
+# calls per cell, so a load that comes and goes hits all three alike. Each round gives a ratio per cell (loopdyn over the faster
 # Pinocchio build of that round); the table gives the median times, the median ratio and its
 # interquartile spread. Then the closed-chain line (five-link τ_c + η for every mass,
 # warm-started as in a stream, against 1.5 × Pinocchio's tree RNEA); last line
@@ -15,7 +15,7 @@
 # usage: benches/compare_pinocchio.sh [ROUNDS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-ROUNDS=${1:-21}
+ROUNDS=${1:-61}
 VENV=benches/.venv
 if [ ! -x "$VENV/bin/python" ]; then
   python3 -m venv "$VENV"
@@ -55,10 +55,17 @@ LOOPDYN=$(ls -t target/release/deps/compare-* | grep -v '\.d$' | head -1)
 OUT=$(mktemp -d)
 mkdir -p docs/speed
 export BATCHES=1
+run() {
+  case $1 in
+    loopdyn) "$LOOPDYN" "${MODELS[@]}" > "$OUT/loopdyn.$2" ;;
+    wheel) "$WHEEL" "${MODELS[@]}" > "$OUT/wheel.$2" ;;
+    native) "$NATIVE" "${DUMPS[@]}" > "$OUT/native.$2" ;;
+  esac
+}
+# The order rotates every round, so that none of the three always follows the same one.
+ORDERS=("loopdyn wheel native" "wheel native loopdyn" "native loopdyn wheel")
 for r in $(seq "$ROUNDS"); do
-  "$LOOPDYN" "${MODELS[@]}" > "$OUT/loopdyn.$r"
-  "$WHEEL" "${MODELS[@]}" > "$OUT/wheel.$r"
-  "$NATIVE" "${DUMPS[@]}" > "$OUT/native.$r"
+  for who in ${ORDERS[$((r % 3))]}; do run "$who" "$r"; done
 done
 CPU=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
 MACHINE="$CPU, $(nproc) cores, Linux $(uname -r)"

@@ -3,6 +3,8 @@
 //! parameter (the node's default). Median of repeated loads, by stage; the last column is the
 //! part of the read that is urdf-rs's `read_from_string` alone.
 //! usage: cargo bench --bench load [-- SIZES] (default: 250 500 1000 2000 4000)
+//! Prints the table and writes it, with the date, the machine and the command, to
+//! docs/speed/load.md.
 //! Robots: the bundled five-link robot, four-bar and palletizer, and generated trees of each
 //! size (a serial chain, a binary tree).
 
@@ -88,17 +90,52 @@ fn main() {
         "{:<24} {:>10} {:>10} {:>10} {:>10} {:>12}",
         "robot", "read ms", "model ms", "pipeline ms", "total ms", "(urdf-rs ms)"
     );
+    let mut rows = Vec::new();
     for (name, text) in &robots {
         let runs = if text.len() > 1_000_000 { 3 } else { 9 };
         let t = time(text, runs);
         let ms = |d: Duration| d.as_secs_f64() * 1e3;
-        println!(
-            "{name:<24} {:>10.3} {:>10.3} {:>10.3} {:>10.3} {:>12.3}",
+        let (read, model, pipeline, total, urdf) = (
             ms(t[0]),
             ms(t[1]),
             ms(t[2]),
             ms(t[0] + t[1] + t[2]),
-            ms(t[3])
+            ms(t[3]),
         );
+        println!(
+            "{name:<24} {read:>10.3} {model:>10.3} {pipeline:>10.3} {total:>10.3} {urdf:>12.3}"
+        );
+        rows.push(format!(
+            "| {name} | {read:.3} | {model:.3} | {pipeline:.3} | {total:.3} | {urdf:.3} |"
+        ));
     }
+    let sh = |cmd: &str| {
+        std::process::Command::new("sh")
+            .args(["-c", cmd])
+            .output()
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+            .unwrap_or_default()
+    };
+    let page = format!(
+        "# Load time\n\nWritten by `cargo bench --bench load`; do not edit by hand.\n\n\
+         - date: {}\n- machine: {}, {} cores, Linux {}\n- command: `cargo bench --bench load -- {}`\n\
+         - method: each robot loaded {{9, or 3 above 1 MB}} times, median per stage: the read \
+         (urdf-rs, then loopdyn's checks with lines), the model (FATHER array, roles, numbers), \
+         the pipeline (loops closed and checked at the reference, η set up for every link mass, \
+         the node's default). The last column is urdf-rs's `read_from_string` alone, which is \
+         part of the read.\n\n\
+         | robot | read ms | model ms | pipeline ms | total ms | urdf-rs alone ms |\n|---|---:|---:|---:|---:|---:|\n{}\n",
+        sh("date -u '+%Y-%m-%d %H:%M UTC'"),
+        sh("grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//'"),
+        sh("nproc"),
+        sh("uname -r"),
+        sizes
+            .iter()
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>()
+            .join(" "),
+        rows.join("\n")
+    );
+    let out = format!("{root}/docs/speed/load.md");
+    std::fs::write(&out, page).unwrap_or_else(|e| panic!("{out}: {e}"));
 }

@@ -169,6 +169,15 @@ impl Description {
         let robot = urdf_rs::read_from_string(text)
             .map_err(|e| err(lines.of(root), format!("invalid URDF: {e}")))?;
 
+        // urdf-rs's links and joints by name (the first of a name, as a lookup by find gives).
+        let mut parsed_links: HashMap<&str, &urdf_rs::Link> = HashMap::new();
+        for l in &robot.links {
+            parsed_links.entry(l.name.as_str()).or_insert(l);
+        }
+        let mut parsed_joints: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+        for j in &robot.joints {
+            parsed_joints.entry(j.name.as_str()).or_insert(j);
+        }
         let mut links = Vec::new();
         let mut link_index: HashMap<String, usize> = HashMap::new();
         for node in &link_nodes {
@@ -179,7 +188,7 @@ impl Description {
             if link_index.insert(name.to_string(), links.len()).is_some() {
                 return Err(err(line, format!("link '{name}' is defined twice")));
             }
-            let parsed = robot.links.iter().find(|l| l.name == name).ok_or_else(|| {
+            let parsed = parsed_links.get(name).ok_or_else(|| {
                 err(
                     line,
                     format!("link '{name}' was not read by the URDF parser"),
@@ -215,19 +224,18 @@ impl Description {
         }
 
         let mut joints: Vec<JointDesc> = Vec::new();
+        let mut joint_names: std::collections::HashSet<&str> = Default::default();
         let mut parent_of: HashMap<usize, usize> = HashMap::new();
         for node in &joint_nodes {
             let line = lines.of(*node);
             let name = node
                 .attribute("name")
                 .ok_or_else(|| err(line, "a <joint> has no name".into()))?;
-            if joints.iter().any(|j| j.name == name) {
+            if !joint_names.insert(name) {
                 return Err(err(line, format!("joint '{name}' is defined twice")));
             }
-            let j = robot
-                .joints
-                .iter()
-                .find(|j| j.name == name)
+            let j = parsed_joints
+                .get(name)
                 .ok_or_else(|| {
                     err(
                         line,
