@@ -119,7 +119,7 @@ with open("docs/speed/pinocchio.md", "w") as f:
     f.write("# loopdyn and Pinocchio, side by side\n\n")
     f.write("Written by `benches/compare_pinocchio.sh`; do not edit by hand.\n\n")
     f.write(f"- date: {date}\n- machine: {machine}\n- command: `bash benches/compare_pinocchio.sh {rounds}`\n")
-    f.write(f"- method: {rounds} rounds; in each, the three programs run one after the other, each timing one batch of 2000 calls per cell on one state. A round's ratio is loopdyn over the faster Pinocchio build in that round; the table gives the median times (ns per call), the median ratio and the interquartile range of the ratios.\n\n")
+    f.write(f"- method: {rounds} rounds; in each, the three programs run one after the other, in an order that rotates every round, each timing one batch of 2000 calls per cell on one state. A round's ratio is loopdyn over the faster Pinocchio build in that round; the table gives the median times (ns per call), the median ratio and the interquartile range of the ratios.\n\n")
     f.write("| model | algorithm | loopdyn ns | Pinocchio wheel ns | Pinocchio native ns | ratio | spread |\n|---|---|---:|---:|---:|---:|---:|\n")
     f.write("\n".join(rows) + "\n\n")
     for line in lines:

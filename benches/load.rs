@@ -119,7 +119,7 @@ fn main() {
     let page = format!(
         "# Load time\n\nWritten by `cargo bench --bench load`; do not edit by hand.\n\n\
          - date: {}\n- machine: {}, {} cores, Linux {}\n- command: `cargo bench --bench load -- {}`\n\
-         - method: each robot loaded {{9, or 3 above 1 MB}} times, median per stage: the read \
+         - method: each robot loaded 9 times (3 above 1 MB), median per stage: the read \
          (urdf-rs, then loopdyn's checks with lines), the model (FATHER array, roles, numbers), \
          the pipeline (loops closed and checked at the reference, η set up for every link mass, \
          the node's default). The last column is urdf-rs's `read_from_string` alone, which is \

@@ -234,14 +234,12 @@ impl Description {
             if !joint_names.insert(name) {
                 return Err(err(line, format!("joint '{name}' is defined twice")));
             }
-            let j = parsed_joints
-                .get(name)
-                .ok_or_else(|| {
-                    err(
-                        line,
-                        format!("joint '{name}' was not read by the URDF parser"),
-                    )
-                })?;
+            let j = parsed_joints.get(name).ok_or_else(|| {
+                err(
+                    line,
+                    format!("joint '{name}' was not read by the URDF parser"),
+                )
+            })?;
             let kind = match &j.joint_type {
                 urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
                     JointType::Revolute
