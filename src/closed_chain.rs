@@ -83,6 +83,15 @@ impl ClosedChain<f64> {
     /// factor in `fws.chol`.
     pub fn mass_matrix(&mut self, fws: &mut ForwardWorkspace) -> Result<(), ForwardError> {
         crba(&self.model, &mut self.ws, &self.cws.q, &mut fws.d);
+        self.reduce_mass_matrix(fws)
+    }
+
+    /// D_c = Wᵀ D W from the tree's D already in `fws` (`fws.d`), checked and factored as by
+    /// [`ClosedChain::mass_matrix`].
+    pub(crate) fn reduce_mass_matrix(
+        &self,
+        fws: &mut ForwardWorkspace,
+    ) -> Result<(), ForwardError> {
         let w = &self.cws.w;
         fws.d.mul_to(w, &mut fws.dw);
         w.tr_mul_to(&fws.dw, &mut fws.dc);
@@ -148,7 +157,8 @@ impl std::error::Error for ForwardError {}
 /// Scratch of [`ClosedChain::mass_matrix`] and [`ClosedChain::forward_dynamics`].
 #[derive(Clone, Debug)]
 pub(crate) struct ForwardWorkspace {
-    d: DMatrix<f64>,
+    /// The tree's D (n × n).
+    pub d: DMatrix<f64>,
     dw: DMatrix<f64>,
     dc: DMatrix<f64>,
     /// The ratio of D_c's smallest to largest eigenvalue, at the last call.
