@@ -1,15 +1,29 @@
 //! ∂τ_c/∂q_a and ∂τ_c/∂q̇_a of the closed chain: total derivatives through the closure (the
-//! passive joints and W move with q_a), exact by dual numbers, one seeded input at a time.
+//! passive joints and W move with q_a).
+//!
+//! * An affine closure (W constant, J̇q̇ = 0) projects the tree's closed-form RNEA derivatives:
+//!   ∂τ_c/∂q_a = Wᵀ (∂τ/∂q) W, ∂τ_c/∂q̇_a = Wᵀ (∂τ/∂q̇) W, one pass, which also gives the
+//!   tree's D.
+//! * Any other runs the closure and the RNEA in dual numbers, one seeded input at a time
+//!   (2·n_a passes), exact to rounding.
 
 use nalgebra::DMatrix;
 
 use super::dual_chain::DualChain;
+use crate::closed_chain::ClosedChain;
 use crate::closure::{Assembly, ClosureError};
+use crate::dynamics::{RneaDerivatives, rnea_derivatives};
 use crate::model::Model;
 use crate::scalar::Dual;
 
+enum Method {
+    /// The tree's derivatives, and ∂τ/∂q W (n × n_a).
+    Affine(RneaDerivatives, DMatrix<f64>),
+    Dual(Box<DualChain>),
+}
+
 pub(crate) struct ClosedChainDerivatives {
-    chain: DualChain,
+    method: Method,
     /// n_a × n_a; column k is ∂τ_c/∂q_a[k].
     pub dtau_dqa: DMatrix<f64>,
     pub dtau_dqda: DMatrix<f64>,
@@ -17,24 +31,50 @@ pub(crate) struct ClosedChainDerivatives {
 
 impl ClosedChainDerivatives {
     pub fn new(model: &Model, assembly: &Assembly) -> Self {
-        let na = model.n_actuated();
+        let (n, na) = (model.n(), model.n_actuated());
+        let method = if assembly.is_affine() {
+            Method::Affine(RneaDerivatives::new(n), DMatrix::zeros(n, na))
+        } else {
+            Method::Dual(Box::new(DualChain::new(model.cast(), assembly.clone())))
+        };
         ClosedChainDerivatives {
-            chain: DualChain::new(model.cast(), assembly.clone()),
+            method,
             dtau_dqa: DMatrix::zeros(na, na),
             dtau_dqda: DMatrix::zeros(na, na),
         }
     }
 
-    /// At the state `(qa, qda, qdda)` whose closure `q` (every tree joint) is already solved.
+    /// At the state `(qa, qda, qdda)` that `chain` has just solved (its closure and RNEA);
+    /// overwrites `chain`'s RNEA workspace.
     pub fn compute(
         &mut self,
-        q: &[f64],
+        chain: &mut ClosedChain,
         (qa, qda, qdda): (&[f64], &[f64], &[f64]),
     ) -> Result<(), ClosureError> {
+        let (model, cws) = (&chain.model, &chain.cws);
+        let c = match &mut self.method {
+            Method::Affine(tree, scratch) => {
+                rnea_derivatives(
+                    model,
+                    &mut chain.ws,
+                    &cws.q,
+                    &cws.qd,
+                    &cws.qdd,
+                    &model.gravity,
+                    tree,
+                );
+                let w = &cws.w;
+                tree.dtau_dq.mul_to(w, scratch);
+                w.tr_mul_to(scratch, &mut self.dtau_dqa);
+                tree.dtau_dqd.mul_to(w, scratch);
+                w.tr_mul_to(scratch, &mut self.dtau_dqda);
+                return Ok(());
+            }
+            Method::Dual(c) => c,
+        };
         let na = qa.len();
         for k in 0..na {
             for by_velocity in [false, true] {
-                let c = &mut self.chain;
                 for i in 0..na {
                     let seed = |on: bool| if on && i == k { 1.0 } else { 0.0 };
                     c.qa[i] = Dual::new(qa[i], seed(!by_velocity));
@@ -42,9 +82,9 @@ impl ClosedChainDerivatives {
                     c.qdda[i] = Dual::new(qdda[i], 0.0);
                 }
                 if by_velocity {
-                    c.torques_at_positions(q)?;
+                    c.torques_at_positions(&cws.q)?;
                 } else {
-                    c.torques(q)?;
+                    c.torques(&cws.q)?;
                 }
                 let out = if by_velocity {
                     &mut self.dtau_dqda
@@ -52,10 +92,19 @@ impl ClosedChainDerivatives {
                     &mut self.dtau_dqa
                 };
                 for i in 0..na {
-                    out[(i, k)] = self.chain.tau_c()[i].eps;
+                    out[(i, k)] = c.tau_c()[i].eps;
                 }
             }
         }
         Ok(())
+    }
+
+    /// The tree's D at the last state, when [`ClosedChainDerivatives::compute`] had it as a
+    /// by-product (an affine closure).
+    pub fn tree_mass_matrix(&self) -> Option<&DMatrix<f64>> {
+        match &self.method {
+            Method::Affine(tree, _) => Some(&tree.d),
+            Method::Dual(_) => None,
+        }
     }
 }

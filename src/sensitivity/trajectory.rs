@@ -11,7 +11,6 @@ use super::derivatives::ClosedChainDerivatives;
 use super::torque::{TorqueSensitivity, UnusableParameter};
 use crate::closed_chain::{ClosedChain, ForwardError, ForwardWorkspace, IntegrationError};
 use crate::closure::{Assembly, Guess};
-use crate::dynamics::{RneaDerivatives, rnea_derivatives};
 use crate::linalg::cholesky_solve_in_place;
 use crate::model::{Model, ParamId};
 use crate::ode::{Dopri5, OdeError, Tolerances};
@@ -36,10 +35,6 @@ pub struct TrajectorySensitivity {
     /// The nominal (q_a, q̇_a, q̈_a) at a stage, and one right-hand side of D_c σ̈ = r.
     nominal: [Vec<f64>; 3],
     r: Vec<f64>,
-    /// For an affine closure (W constant, J̇q̇ = 0): the tree's closed-form RNEA derivatives,
-    /// whose projections are the closed chain's, ∂τ_c/∂q_a = Wᵀ (∂τ/∂q) W and likewise for q̇,
-    /// and D_c = Wᵀ D W (one pass instead of 2·n_a dual ones and a CRBA); and ∂τ/∂q W (n × n_a).
-    affine: Option<(RneaDerivatives, DMatrix<f64>)>,
 }
 
 /// Tolerances of the offline integration.
@@ -69,12 +64,6 @@ impl TrajectorySensitivity {
             nominal: [vec![0.0; na], vec![0.0; na], vec![0.0; na]],
             r: vec![0.0; na],
             tolerances: TOLERANCES,
-            affine: assembly.is_affine().then(|| {
-                (
-                    RneaDerivatives::new(model.n()),
-                    DMatrix::zeros(model.n(), na),
-                )
-            }),
         })
     }
 
@@ -129,32 +118,16 @@ impl TrajectorySensitivity {
         self.eta
             .compute(&self.chain, x)
             .map_err(ForwardError::Closure)?;
-        match &mut self.affine {
-            Some((tree, scratch)) => {
-                let (model, cws) = (&self.chain.model, &self.chain.cws);
-                rnea_derivatives(
-                    model,
-                    &mut self.chain.ws,
-                    &cws.q,
-                    &cws.qd,
-                    &cws.qdd,
-                    &model.gravity,
-                    tree,
-                );
-                let w = &cws.w;
-                tree.dtau_dq.mul_to(w, scratch);
-                w.tr_mul_to(scratch, &mut self.derivatives.dtau_dqa);
-                tree.dtau_dqd.mul_to(w, scratch);
-                w.tr_mul_to(scratch, &mut self.derivatives.dtau_dqda);
-                self.fws.d.copy_from(&tree.d);
+        self.derivatives
+            .compute(&mut self.chain, x)
+            .map_err(ForwardError::Closure)?;
+        // D_c from the tree's D the derivatives gave, or from a CRBA.
+        match self.derivatives.tree_mass_matrix() {
+            Some(d) => {
+                self.fws.d.copy_from(d);
                 self.chain.reduce_mass_matrix(&mut self.fws)?;
             }
-            None => {
-                self.derivatives
-                    .compute(&self.chain.cws.q, x)
-                    .map_err(ForwardError::Closure)?;
-                self.chain.mass_matrix(&mut self.fws)?;
-            }
+            None => self.chain.mass_matrix(&mut self.fws)?,
         }
         let na = x.0.len();
         let np = self.sigma.ncols();
