@@ -103,40 +103,6 @@ impl Names {
         Ok(full)
     }
 
-    /// The full name of `effort_command_topic`'s `topic`, refused when it is one of the node's
-    /// own topics (which carry other types).
-    #[cfg(feature = "ros")]
-    pub(crate) fn command_topic(&self, topic: &str) -> Result<String, String> {
-        let full = self
-            .resolve(topic)
-            .map_err(|e| format!("parameter 'effort_command_topic': {e}"))?;
-        let own = [
-            "joint_states",
-            "robot_description",
-            "~/torques",
-            "~/tree_joint_states",
-            "~/trajectory",
-            "~/trajectory_with_effort",
-            "~/transition_event",
-            "/diagnostics",
-            "/rosout",
-            "/parameter_events",
-            "/clock",
-        ];
-        let sensitivity = ["~/torque_sensitivity", "~/trajectory_sensitivity"];
-        let clash = own.iter().any(|t| self.resolve(t).is_ok_and(|t| t == full))
-            || sensitivity.iter().any(|t| {
-                self.expand(t)
-                    .is_ok_and(|t| full.starts_with(&format!("{t}/")))
-            });
-        if clash {
-            return Err(format!(
-                "parameter 'effort_command_topic': {full} is one of the node's own topics"
-            ));
-        }
-        Ok(full)
-    }
-
     /// `name` expanded, then remapped by the first matching rule (rules expand both sides).
     pub(crate) fn resolve(&self, name: &str) -> Result<String, String> {
         let full = self.expand(name)?;

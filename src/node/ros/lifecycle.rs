@@ -117,7 +117,7 @@ impl Lifecycle {
         }
     }
 
-    /// Answers a query (not a change of state); `false` for a request that is not one.
+    /// Answers a query; a change of state is answered by [`Lifecycle::answer_change`].
     pub fn answer_query(&self, request: &Request) -> Result<(), String> {
         use crate::node::lifecycle::{available_states, available_transitions, transition_graph};
         let sent = match request {

@@ -22,7 +22,7 @@ use ros2_client::{Context, NodeName, NodeOptions};
 use self::lifecycle::Lifecycle;
 use self::log::Logger;
 use self::node::Node;
-use self::outputs::publisher;
+use self::outputs::{command_topic_name, publisher};
 use self::parameters::{Accepted, Shared, accept, to_ros, validate};
 pub use self::qos::{context_from_env, qos};
 use crate::model::ParamId;
@@ -105,11 +105,7 @@ fn run(argv: Vec<String>) -> Result<(), StartError> {
         }
     }
     if !settings.effort_command_topic.is_empty() {
-        let full = names
-            .command_topic(&settings.effort_command_topic)
-            .map_err(Arguments)?;
-        ros2_client::Name::parse(&full)
-            .map_err(|e| Arguments(format!("parameter 'effort_command_topic': '{full}': {e:?}")))?;
+        command_topic_name(&names, &settings.effort_command_topic).map_err(Arguments)?;
     }
     // A managed node loads its robot when it is configured; any other, now: a robot that
     // does not load ends it.

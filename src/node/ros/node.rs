@@ -302,32 +302,10 @@ impl Node {
     /// Active: subscribed to `joint_states` and `~/trajectory`.
     pub fn activate(&mut self) -> Result<(), String> {
         let js = self.names.resolve("joint_states")?;
-        let t = self
-            .ros
-            .create_topic(
-                &Name::parse(&js).map_err(|e| format!("{js}: {e:?}"))?,
-                MessageTypeName::new("sensor_msgs", "JointState"),
-                &self.joint_states_qos,
-            )
-            .map_err(|e| format!("{js}: {e:?}"))?;
-        let joint_states = self
-            .ros
-            .create_subscription(&t, None)
-            .map_err(|e| format!("{js}: {e:?}"))?;
+        let q = self.joint_states_qos.clone();
+        let joint_states = self.subscription(&js, ("sensor_msgs", "JointState"), &q)?;
         let tr = self.names.resolve("~/trajectory")?;
-        let (pkg, ty) = JOINT_TRAJECTORY;
-        let t = self
-            .ros
-            .create_topic(
-                &Name::parse(&tr).map_err(|e| format!("{tr}: {e:?}"))?,
-                MessageTypeName::new(pkg, ty),
-                &qos(true, 10, false),
-            )
-            .map_err(|e| format!("{tr}: {e:?}"))?;
-        let trajectories = self
-            .ros
-            .create_subscription(&t, None)
-            .map_err(|e| format!("{tr}: {e:?}"))?;
+        let trajectories = self.subscription(&tr, JOINT_TRAJECTORY, &qos(true, 10, false))?;
         self.joint_states = Some(joint_states);
         self.trajectories = Some(trajectories);
         let msg = format!("subscribed to {js} and {tr}");
@@ -482,20 +460,29 @@ impl Node {
     }
 
     pub fn subscribe_robot_description(&mut self) -> Result<(), String> {
-        let name = &self.robot_description_topic;
+        let name = self.robot_description_topic.clone();
+        self.robot_description =
+            Some(self.subscription(&name, ("std_msgs", "String"), &qos(true, 1, true))?);
+        Ok(())
+    }
+
+    /// A subscription of `pkg/ty` on the full topic name `full`.
+    fn subscription<M: 'static>(
+        &mut self,
+        full: &str,
+        (pkg, ty): (&str, &str),
+        q: &QosProfile,
+    ) -> Result<Subscription<M>, String> {
         let t = self
             .ros
             .create_topic(
-                &Name::parse(name).map_err(|e| format!("{name}: {e:?}"))?,
-                MessageTypeName::new("std_msgs", "String"),
-                &qos(true, 1, true),
+                &Name::parse(full).map_err(|e| format!("{full}: {e:?}"))?,
+                MessageTypeName::new(pkg, ty),
+                q,
             )
-            .map_err(|e| format!("{name}: {e:?}"))?;
-        let sub = self
-            .ros
+            .map_err(|e| format!("{full}: {e:?}"))?;
+        self.ros
             .create_subscription(&t, None)
-            .map_err(|e| format!("{name}: {e:?}"))?;
-        self.robot_description = Some(sub);
-        Ok(())
+            .map_err(|e| format!("{full}: {e:?}"))
     }
 }

@@ -44,6 +44,40 @@ pub(super) fn publisher<M: serde::Serialize>(
     Ok((full, p))
 }
 
+/// The full name of `effort_command_topic`'s `topic`: a valid ROS name that is none of the
+/// node's own topics (which carry other types).
+pub(super) fn command_topic_name(names: &Names, topic: &str) -> Result<String, String> {
+    let why = |e: String| format!("parameter 'effort_command_topic': {e}");
+    let full = names.resolve(topic).map_err(why)?;
+    Name::parse(&full).map_err(|e| why(format!("'{full}': {e:?}")))?;
+    let own = [
+        "joint_states",
+        "robot_description",
+        "~/torques",
+        "~/tree_joint_states",
+        "~/trajectory",
+        "~/trajectory_with_effort",
+        "~/transition_event",
+        "/diagnostics",
+        "/rosout",
+        "/parameter_events",
+        "/clock",
+    ];
+    let sensitivity = ["~/torque_sensitivity", "~/trajectory_sensitivity"];
+    let clash = own
+        .iter()
+        .any(|t| names.resolve(t).is_ok_and(|t| t == full))
+        || sensitivity.iter().any(|t| {
+            names
+                .expand(t)
+                .is_ok_and(|t| full.starts_with(&format!("{t}/")))
+        });
+    if clash {
+        return Err(why(format!("{full} is one of the node's own topics")));
+    }
+    Ok(full)
+}
+
 const JOINT_STATE: (&str, &str) = ("sensor_msgs", "JointState");
 pub(super) const JOINT_TRAJECTORY: (&str, &str) = ("trajectory_msgs", "JointTrajectory");
 

@@ -8,6 +8,7 @@ use std::sync::{Arc, Mutex};
 use ros2_client::ParameterValue as Ros;
 
 use super::load::{self, LOAD_LIMIT, Source};
+use super::outputs::command_topic_name;
 use crate::model::Description;
 use crate::node::Processor;
 use crate::node::names::Names;
@@ -118,7 +119,7 @@ fn build(
 /// error is what `ros2 param set` shows, and it ends the set in progress.
 pub(super) fn validate(shared: &SharedRef, name: &str, value: &Ros) -> Result<(), String> {
     let lock = || shared.lock().map_err(|_| "internal error".to_string());
-    let (base, running) = {
+    let (base, running, names) = {
         let s = lock()?;
         if !s.started {
             return Ok(());
@@ -136,9 +137,8 @@ pub(super) fn validate(shared: &SharedRef, name: &str, value: &Ros) -> Result<()
             .map_or(s.description.clone(), |r| {
                 r.as_ref().map(|p| p.pipeline.description().clone())
             });
-        (base, running)
+        (base, running, s.names.clone())
     };
-    let names = lock()?.names.clone();
     let checked = check(name, value, base, running, &names);
     let mut s = lock()?;
     match checked {
@@ -168,9 +168,7 @@ fn check(
     let value = from_ros(value).ok_or_else(|| format!("parameter '{name}': unsupported type"))?;
     settings.apply(name, &value)?;
     if name == "effort_command_topic" && !settings.effort_command_topic.is_empty() {
-        let full = names.command_topic(&settings.effort_command_topic)?;
-        ros2_client::Name::parse(&full)
-            .map_err(|e| format!("parameter 'effort_command_topic': '{full}': {e:?}"))?;
+        command_topic_name(names, &settings.effort_command_topic)?;
     }
     // Built without holding the lock, on a thread of its own, within a time limit.
     let robot = if REBUILDS.contains(&name) {
