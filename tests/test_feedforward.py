@@ -222,6 +222,8 @@ def test_effort_command_for_an_effort_controller(start_node, ros, mode):
     t = np.arange(n) * 0.001
     states = [([0.2 + 0.3 * s, 1.1 + 0.5 * s, 0.4 - 0.2 * s], [0.3, 0.5, -0.2]) for s in t]
     publish_states(ros, pub, states)
+    # Every answer first (however slow the machine), then a quiet spell for any extra.
+    spin_until(ros, lambda: len(commands) >= n - 1 and len(torques) >= n - 1, timeout=120)
     spin_quiet(ros, lambda: (len(commands), len(torques)))
     assert len(torques) == n - 1, len(torques)  # the first sample primes the estimator
     assert len(commands) == len(torques)
@@ -231,6 +233,10 @@ def test_effort_command_for_an_effort_controller(start_node, ros, mode):
         if mode == "inverse_dynamics":
             expected = [tau[j] for j in order]
             np.testing.assert_allclose(list(c.data), expected, rtol=0, atol=0)
+            # Constant velocities: q̈ = 0 by the backward difference too. Pinocchio through eq. 9.
+            q, dq, ddq = closed(list(tq.position), list(tq.velocity), [0, 0, 0])
+            tau_c = W.T @ ref.tau(q, dq, ddq)
+            np.testing.assert_allclose(list(c.data), [tau_c[ACT.index(j)] for j in order], atol=1e-9)
         else:
             q, _, _ = closed(list(tq.position), [0, 0, 0], [0, 0, 0])
             g = W.T @ ref.tau(q, np.zeros(5), np.zeros(5))
@@ -339,6 +345,7 @@ def test_managed_node_lifecycle(start_node, ros, tmp_path):
     time.sleep(1.0)
     states = [([0.1 + 0.2 * k * 1e-3, 1.3, 0.5], [0.2, 0.0, 0.0]) for k in range(50)]
     publish_states(ros, pub, states)
+    spin_until(ros, lambda: len(torques) >= 49, timeout=120)
     spin_quiet(ros, lambda: len(torques))
     assert len(torques) == 49
     ref = FiveLinkTree()
