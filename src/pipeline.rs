@@ -155,6 +155,12 @@ impl Pipeline {
     }
 
     /// Every tree joint's position at the last sample (the solved passive ones included).
+    /// The assembled reference configuration (every tree joint, [`Model::joint_names`] order):
+    /// the loops closed from the URDF's `<loop:reference>`, where a stream's first sample starts.
+    pub fn reference_q(&self) -> &[f64] {
+        &self.chain.assembly.reference_q
+    }
+
     pub fn q(&self) -> &[f64] {
         &self.chain.cws.q
     }

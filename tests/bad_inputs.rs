@@ -82,13 +82,34 @@ fn negative_mass() {
 
 #[test]
 fn impossible_inertia() {
+    let t = MINI.replace(r#"ixx="1" ixy="0""#, r#"ixx="1" ixy="3""#);
+    expect(&t, &["not positive semi-definite"]);
+}
+
+/// Principal moments no rigid body has (1 + 1 < 5), but a positive-definite inertia: the
+/// dynamics are defined, so the robot loads as given, with a warning naming the link and line.
+#[test]
+fn a_link_breaking_the_triangle_inequality_loads_with_a_warning() {
     let t = MINI.replace(
         r#"ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1""#,
         r#"ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="5""#,
     );
-    expect(&t, &["link 'b'", "triangle inequality"]);
-    let t = MINI.replace(r#"ixx="1" ixy="0""#, r#"ixx="1" ixy="3""#);
-    expect(&t, &["not positive semi-definite"]);
+    let d = Description::from_str(&t, "odd.urdf").unwrap();
+    let w: Vec<String> = d.warnings().iter().map(|w| w.to_string()).collect();
+    assert_eq!(w.len(), 1, "{w:?}");
+    for part in ["odd.urdf:3", "link 'b'", "triangle inequality"] {
+        assert!(w[0].contains(part), "warning {w:?} lacks {part:?}");
+    }
+    // Used as written: the joint's torque is izz·q̈ about z (no gravity along the axis).
+    let mut p = Pipeline::new(Model::new(&d).unwrap(), &[]).unwrap();
+    p.step(&[0.3], &[0.0], &[2.0]).unwrap();
+    assert!((p.tau_c()[0] - 10.0).abs() < 1e-12, "{:?}", p.tau_c());
+    assert!(
+        Description::from_str(MINI, "mini.urdf")
+            .unwrap()
+            .warnings()
+            .is_empty()
+    );
 }
 
 #[test]

@@ -534,3 +534,36 @@ fn simulate_stops_at_trajectory_17s_singular_instant() {
         common::assert_close("q1 = t", r[1], r[0], 1e-6);
     }
 }
+
+/// A link whose principal moments no rigid body has loads; every command says so on stderr and
+/// `inspect` lists it.
+#[test]
+fn inspect_names_a_suspect_link() {
+    let dir = std::env::temp_dir().join(format!("loopdyn-suspect-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("odd.urdf");
+    let text = std::fs::read_to_string(common::urdf("two_link.urdf")).unwrap();
+    let (before, after) = text.split_once("<inertia ").unwrap();
+    let (_, rest) = after.split_once("/>").unwrap();
+    let odd = format!(
+        r#"{before}<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.1"/>{rest}"#
+    );
+    std::fs::write(&urdf, odd).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_loopdyn"))
+        .args(["inspect", "--json", urdf.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("warning: ") && stderr.contains("triangle inequality"),
+        "{stderr}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let w = v["warnings"].as_array().unwrap();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].as_str().unwrap().contains("odd.urdf:"), "{w:?}");
+    let text = cli(&["inspect", urdf.to_str().unwrap()]);
+    assert!(text.contains("warnings (loaded as given)"), "{text}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -73,6 +73,7 @@ pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
             json!({"joint": name(c.joint), "offset": c.offset, "terms": terms})
         })
         .collect();
+    let warnings: Vec<String> = d.warnings().iter().map(|w| w.to_string()).collect();
     let mut o = String::new();
     let names = |js: &[usize]| js.iter().map(|&j| name(j)).collect::<Vec<_>>();
     if as_json {
@@ -89,6 +90,7 @@ pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
             "affine_closure": p.is_affine(),
             "couplings": couplings,
             "parameters": params,
+            "warnings": warnings,
         });
         emit(&(serde_json::to_string_pretty(&out).expect("JSON of plain values") + "\n"));
         return Ok(());
@@ -157,6 +159,12 @@ pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
     }
     for c in &couplings {
         let _ = writeln!(o, "coupling: {c}");
+    }
+    if !warnings.is_empty() {
+        let _ = writeln!(o, "\nwarnings (loaded as given):");
+        for w in &warnings {
+            let _ = writeln!(o, "  {w}");
+        }
     }
     // One line per link or joint: `link2: mass com_x ...`.
     let _ = writeln!(o, "\nparameters ({}), as <owner>/<kind>:", params.len());

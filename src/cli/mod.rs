@@ -219,9 +219,18 @@ fn emit(text: &str) {
     let _ = std::io::stdout().lock().write_all(text.as_bytes());
 }
 
+/// A URDF file with its loop annotation; what loads but is physically suspect is said on stderr.
+fn read_robot(path: &Path) -> Result<Description> {
+    let d = Description::from_file(path)?;
+    for w in d.warnings() {
+        eprintln!("warning: {w}");
+    }
+    Ok(d)
+}
+
 /// The robot of a URDF file under `--gravity`, its loops checked, no sensitivity parameter.
 fn load(path: &Path, gravity: Option<Vec<f64>>) -> Result<Pipeline> {
-    let d = Description::from_file(path)?;
+    let d = read_robot(path)?;
     let m = Model::with_gravity(&d, gravity_arg(gravity)?)?;
     Ok(Pipeline::new(m, &[])?)
 }

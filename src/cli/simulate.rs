@@ -2,9 +2,9 @@
 
 use std::path::Path;
 
-use super::{Error, Result, emit, error::read, gravity_arg, progress};
+use super::{Error, Result, emit, error::read, gravity_arg, progress, read_robot};
 use crate::io::csv::{CsvError, Table, fmt_f64};
-use crate::model::{Description, Model, ParamId};
+use crate::model::{Model, ParamId};
 use crate::ode::Tolerances;
 use crate::pipeline::Pipeline;
 use crate::simulation::simulate as integrate;
@@ -18,7 +18,7 @@ pub(super) fn simulate(
     rtol: f64,
     atol: f64,
 ) -> Result<()> {
-    let mut d = Description::from_file(path)?;
+    let mut d = read_robot(path)?;
     for o in overrides {
         let (name, value) = o.split_once('=').ok_or_else(|| {
             Error::Argument(format!("--params-override '{o}': expected <param>=<value>"))

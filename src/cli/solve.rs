@@ -2,11 +2,11 @@
 
 use std::path::Path;
 
-use super::{Error, Result, emit, error::read, gravity_arg, load, progress};
+use super::{Error, Result, emit, error::read, gravity_arg, load, progress, read_robot};
 use crate::closure::WARN_CONDITION;
 use crate::io::bag::read_topic;
 use crate::io::csv::{CsvError, Table, fmt_f64};
-use crate::model::{Description, Model, ParamId};
+use crate::model::{Model, ParamId};
 use crate::node::feedforward::{FeedforwardMode, with_effort};
 use crate::node::messages::JointTrajectory;
 use crate::node::processor::PASSIVE_TOLERANCE;
@@ -99,7 +99,7 @@ pub(super) fn solve(
     gravity: Option<Vec<f64>>,
     trajectory: bool,
 ) -> Result<()> {
-    let d = Description::from_file(path)?;
+    let d = read_robot(path)?;
     let g = gravity_arg(gravity)?;
     let ids = ParamId::parse_list(&d, params)?;
     if trajectory && ids.is_empty() {

@@ -39,3 +39,18 @@ impl fmt::Display for ModelError {
 }
 
 impl std::error::Error for ModelError {}
+
+/// Something in a robot description that loads but is physically suspect: which file, which
+/// line, and what (a link whose principal moments no rigid body has, say).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelWarning {
+    pub source: String,
+    pub line: u32,
+    pub message: String,
+}
+
+impl fmt::Display for ModelWarning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}: {}", self.source, self.line, self.message)
+    }
+}

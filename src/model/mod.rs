@@ -18,7 +18,7 @@ use crate::scalar::{Dual, Scalar};
 use crate::spatial::{Inertia, M3, Transform, V3, lift3, rpy};
 pub(crate) use annotation::LoopKind;
 pub use annotation::NAMESPACE;
-pub use error::ModelError;
+pub use error::{ModelError, ModelWarning};
 pub(crate) use joint::JointForm;
 pub(crate) use loops::{Coupled, LoopJoint};
 pub use parameters::{ParamId, ParameterError};

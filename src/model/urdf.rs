@@ -7,7 +7,7 @@
 use std::collections::HashMap;
 
 use super::annotation::{self, Annotation};
-use super::{MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_RPY, ModelError};
+use super::{MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_RPY, ModelError, ModelWarning};
 
 /// Larger than any URDF (a 10 000-link robot's is a few MB).
 pub(crate) const MAX_SIZE: u64 = 64 << 20;
@@ -72,6 +72,8 @@ pub struct Description {
     pub(crate) links: Vec<LinkDesc>,
     pub(crate) joints: Vec<JointDesc>,
     pub(crate) annotation: Annotation,
+    /// What loads but no rigid body has (see [`Description::warnings`]).
+    pub(crate) warnings: Vec<ModelWarning>,
 }
 
 impl Description {
@@ -179,6 +181,7 @@ impl Description {
             parsed_joints.entry(j.name.as_str()).or_insert(j);
         }
         let mut links = Vec::new();
+        let mut warnings = Vec::new();
         let mut link_index: HashMap<String, usize> = HashMap::new();
         for node in &link_nodes {
             let name = node
@@ -212,7 +215,15 @@ impl Description {
                             i.inertia.izz,
                         ],
                     };
-                    check_inertial(&d).map_err(|why| err(l, format!("link '{name}': {why}")))?;
+                    let suspect = check_inertial(&d)
+                        .map_err(|why| err(l, format!("link '{name}': {why}")))?;
+                    if let Some(why) = suspect {
+                        warnings.push(ModelWarning {
+                            source: source.to_string(),
+                            line: l,
+                            message: format!("link '{name}': {why}"),
+                        });
+                    }
                     Some(d)
                 }
             };
@@ -379,7 +390,16 @@ impl Description {
             links,
             joints,
             annotation,
+            warnings,
         })
+    }
+
+    /// What the file states that loads but no rigid body has, with file and line: a link
+    /// whose principal moments break the triangle inequality (I₁ + I₂ ≥ I₃). Such a link still
+    /// has a positive-definite spatial inertia, so the dynamics are defined and computed as
+    /// given (as GRBDA and Pinocchio do); identified or hand-written values often look so.
+    pub fn warnings(&self) -> &[ModelWarning] {
+        &self.warnings
     }
 
     /// The robot's name (`<robot name>`).
@@ -550,7 +570,9 @@ fn check_values(lines: &Lines, top: roxmltree::Node) -> Result<(), (u32, String)
     Ok(())
 }
 
-fn check_inertial(d: &InertialDesc) -> Result<(), String> {
+/// An inertial that makes the dynamics undefined is an error; one that no rigid body has but
+/// that keeps the spatial inertia positive definite is `Ok(Some(why))`.
+fn check_inertial(d: &InertialDesc) -> Result<Option<String>, String> {
     let all = std::iter::once(d.mass)
         .chain(d.xyz)
         .chain(d.rpy)
@@ -590,10 +612,10 @@ fn check_inertial(d: &InertialDesc) -> Result<(), String> {
     let mut s = [ev[0], ev[1], ev[2]];
     s.sort_by(f64::total_cmp);
     if s[0] + s[1] < s[2] - tol {
-        return Err(format!(
-            "the principal moments {:.4e}, {:.4e}, {:.4e} violate the triangle inequality (no rigid body has them)",
+        return Ok(Some(format!(
+            "the principal moments {:.4e}, {:.4e}, {:.4e} violate the triangle inequality (no rigid body has them); loaded as given",
             s[0], s[1], s[2]
-        ));
+        )));
     }
-    Ok(())
+    Ok(None)
 }

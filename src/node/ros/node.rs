@@ -448,6 +448,10 @@ impl Node {
             return;
         };
         if let Some(p) = &robot {
+            for w in p.pipeline.description().warnings() {
+                self.log
+                    .log(Some(&self.ros), LogLevel::Warn, &w.to_string());
+            }
             let topic = &self.settings.effort_command_topic;
             if let Err(e) = outputs
                 .update(&mut self.ros, &self.names, p)
