@@ -90,9 +90,11 @@ fn main() {
         let g = p.model().gravity();
         writeln!(text, "gravity {:e} {:e} {:e}", g[0], g[1], g[2]).unwrap();
         let mut check = 0.0;
+        let mut iterations = 0;
         for (q, v, a) in &states {
             p.step(q, v, a)
                 .unwrap_or_else(|e| panic!("{name}: {e} at q_a = {q:?}"));
+            iterations += p.iterations();
             text.push_str("sample");
             row(&mut text, p.q());
             row(&mut text, p.qd());
@@ -111,5 +113,9 @@ fn main() {
         });
         println!("{name} tau_c {ns:.1}");
         println!("{name} check {check:.12e}");
+        println!(
+            "{name} newton_iterations {:.3}",
+            iterations as f64 / SAMPLES as f64
+        );
     }
 }

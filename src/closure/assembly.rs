@@ -153,7 +153,7 @@ impl Assembly {
         })?;
         // The actuated joints must be free: their constraint columns lie in the passive ones'
         // span.
-        let lhs = &cws.jp * &cws.x_pa + &cws.ja;
+        let lhs = &cws.jp * &cws.x_lc + &cws.ja;
         let scale = cws.ja.norm().max(1.0);
         if lhs.norm() > 1e-8 * scale {
             let line = d.annotation.actuated.as_ref().map_or(first.line, |a| a.1);

@@ -217,7 +217,8 @@ fn continuation<S: Scalar>(
         }
         for (k, &j) in model.passive.iter().enumerate() {
             let mut dv = S::zero();
-            for (l, &a) in model.actuated.iter().enumerate() {
+            for &l in &cws.loop_cols {
+                let a = model.actuated[l];
                 dv += cws.x_pa[(k, l)] * (cws.qa_step[l] - cws.q[a - 1]);
             }
             cws.q[j - 1] += dv;
@@ -335,9 +336,7 @@ fn jacobian<S: Scalar>(
             let on_p = l.parent.0 > 0 && model.topology.supports(j, l.parent.0);
             let on_c = l.child.0 > 0 && model.topology.supports(j, l.child.0);
             if !on_p && !on_c {
-                for e in 0..l.rows() {
-                    cws.jac[(row + e, j - 1)] = S::zero();
-                }
+                // A joint off the loop: its column stays as made, zero.
                 continue;
             }
             let mp = if on_p { cws.axis_w[j] } else { zero };
@@ -347,20 +346,24 @@ fn jacobian<S: Scalar>(
         }
         row += l.rows();
     }
+    // Column k of q_a's and q_p's Jacobian: the joint's own column plus those of the joints
+    // coupled to it.
+    let substituted = |jac: &DMatrix<S>, r: usize, k: usize| {
+        let mut v = jac[(r, model.independent[k] - 1)];
+        for cp in &model.coupled {
+            if cp.coef[k] != 0.0 {
+                v += jac[(r, cp.joint - 1)] * cp.coef[k];
+            }
+        }
+        v
+    };
     let na = model.actuated.len();
     for r in 0..row {
-        for (k, &j) in model.independent.iter().enumerate() {
-            let mut v = cws.jac[(r, j - 1)];
-            for cp in &model.coupled {
-                if cp.coef[k] != 0.0 {
-                    v += cws.jac[(r, cp.joint - 1)] * cp.coef[k];
-                }
-            }
-            if k < na {
-                cws.ja[(r, k)] = v;
-            } else {
-                cws.jp[(r, k - na)] = v;
-            }
+        for (c, &k) in cws.loop_cols.iter().enumerate() {
+            cws.ja[(r, c)] = substituted(&cws.jac, r, k);
+        }
+        for k in 0..model.passive.len() {
+            cws.jp[(r, k)] = substituted(&cws.jac, r, na + k);
         }
     }
     res
@@ -419,13 +422,15 @@ fn affine_sample<S: Scalar>(
         for (x, w) in cws.w.iter_mut().zip(af.w.iter()) {
             *x = S::from_f64(*w);
         }
-        cws.gather_w_rows();
+        cws.gather_w_rows(|_| false);
         for (k, &j) in model.passive.iter().enumerate() {
             for l in 0..na {
                 cws.x_pa[(k, l)] = cws.w[(j - 1, l)];
             }
         }
         cws.w_fixed = true;
+        // Should Newton's method take over, it lays W out again.
+        cws.w_layout = false;
     }
     cws.remember();
     true
@@ -441,29 +446,66 @@ fn velocity_map<S: Scalar>(
     if no_loops && cws.w_fixed {
         return Ok(());
     }
+    let np = model.passive.len();
     if !no_loops {
         for r in 0..cws.ja.nrows() {
-            for k in 0..na {
-                cws.neg_ja[(r, k)] = -cws.ja[(r, k)];
+            for c in 0..cws.ja.ncols() {
+                cws.neg_ja[(r, c)] = -cws.ja[(r, c)];
             }
         }
         cws.ls_vel
-            .solve(&cws.jp, &cws.neg_ja, &mut cws.x_pa)
+            .solve(&cws.jp, &cws.neg_ja, &mut cws.x_lc)
             .map_err(|e| ClosureError::Singular {
                 rank: e.rank,
-                needed: model.passive.len(),
+                needed: np,
                 ratio: e.ratio,
             })?;
         cws.condition = cws.ls_vel.condition();
         if cws.condition > SINGULAR_CONDITION {
             return Err(ClosureError::Singular {
-                rank: model.passive.len() - 1,
-                needed: model.passive.len(),
+                rank: np - 1,
+                needed: np,
                 ratio: 1.0 / cws.condition,
             });
         }
+        if !cws.w_layout {
+            cws.x_pa.fill(S::zero());
+        }
+        for (c, &l) in cws.loop_cols.iter().enumerate() {
+            for k in 0..np {
+                cws.x_pa[(k, l)] = cws.x_lc[(k, c)];
+            }
+        }
     } else {
         cws.condition = 1.0;
+    }
+    // A coupled joint's row of W: its coefficients, plus those of the passive joints it
+    // follows times their rows.
+    let coupled_entry = |x_pa: &DMatrix<S>, cp: &Coupled, l: usize| {
+        let mut v = S::from_f64(cp.coef[l]);
+        for k in 0..np {
+            if cp.coef[na + k] != 0.0 {
+                v += x_pa[(k, l)] * cp.coef[na + k];
+            }
+        }
+        v
+    };
+    let follows_passive = |cp: &Coupled| cp.coef[na..].iter().any(|&c| c != 0.0);
+    if cws.w_layout {
+        // Only the loop columns of the passive rows (and of the coupled rows that follow
+        // passive joints) change.
+        for (k, &j) in model.passive.iter().enumerate() {
+            for &l in &cws.loop_cols {
+                cws.w[(j - 1, l)] = cws.x_pa[(k, l)];
+            }
+        }
+        for cp in model.coupled.iter().filter(|cp| follows_passive(cp)) {
+            for &l in &cws.loop_cols {
+                cws.w[(cp.joint - 1, l)] = coupled_entry(&cws.x_pa, cp, l);
+            }
+        }
+        cws.refresh_w_rows();
+        return Ok(());
     }
     cws.w.fill(S::zero());
     for (k, &j) in model.actuated.iter().enumerate() {
@@ -476,18 +518,20 @@ fn velocity_map<S: Scalar>(
     }
     for cp in &model.coupled {
         for l in 0..na {
-            let mut v = S::from_f64(cp.coef[l]);
-            for k in 0..model.passive.len() {
-                if cp.coef[na + k] != 0.0 {
-                    v += cws.x_pa[(k, l)] * cp.coef[na + k];
-                }
-            }
-            cws.w[(cp.joint - 1, l)] = v;
+            cws.w[(cp.joint - 1, l)] = coupled_entry(&cws.x_pa, cp, l);
         }
     }
-    cws.gather_w_rows();
-    // Without loops W is made of the couplings' constant coefficients alone.
+    cws.gather_w_rows(|i| {
+        model.passive.contains(&(i + 1))
+            || model
+                .coupled
+                .iter()
+                .any(|cp| cp.joint == i + 1 && follows_passive(cp))
+    });
+    // Without loops W is made of the couplings' constant coefficients alone; with loops, its
+    // constant part and pattern stay for the next samples.
     cws.w_fixed = no_loops;
+    cws.w_layout = !no_loops;
     Ok(())
 }
 

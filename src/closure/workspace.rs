@@ -21,6 +21,16 @@ pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     /// inertial η cost that rather than n × n_a. Capacity n × n_a from the start.
     w_row_start: Vec<usize>,
     w_rows: Vec<(usize, S)>,
+    /// The entries of `w_rows` that change from sample to sample: (place in `w_rows`, row,
+    /// column of W). Those of the passive rows, and of coupled rows that depend on passive
+    /// joints, in the loop columns; every other entry of W is a constant of the model.
+    w_live: Vec<(usize, usize, usize)>,
+    /// Whether W's constant entries, `w_rows`' pattern and `w_live` are in place, so that a
+    /// sample only updates the loop columns.
+    pub(super) w_layout: bool,
+    /// The actuated joints (indices into q_a) that move a loop: the columns of J_a, ∂q_p/∂q_a
+    /// and W that the loops make nonzero. A long tree with one small loop has few.
+    pub(super) loop_cols: Vec<usize>,
     /// Whether `w` (with its rows and ∂q_p/∂q_a) holds a constant W — explicit couplings
     /// only, or an affine closure — that later samples keep without rebuilding it.
     pub(super) w_fixed: bool,
@@ -31,11 +41,14 @@ pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     /// solution (1 without loops). Near a singular configuration τ_c carries a relative
     /// error of about condition² × 1e-16, however exactly it is computed.
     pub(crate) condition: f64,
-    /// ∂q_p/∂q_a (n_p × n_a).
+    /// ∂q_p/∂q_a (n_p × n_a; zero outside the loop columns).
     pub(super) x_pa: DMatrix<S>,
+    /// ∂q_p/∂q_a in the loop columns only (n_p × loop columns), as solved.
+    pub(super) x_lc: DMatrix<S>,
     pub(super) jac: DMatrix<S>,
     pub(super) r: DMatrix<S>,
-    /// The constraint Jacobian's passive and actuated columns, couplings substituted.
+    /// The constraint Jacobian's passive columns and actuated loop columns, couplings
+    /// substituted.
     pub(super) jp: DMatrix<S>,
     pub(super) ja: DMatrix<S>,
     pub(super) neg_ja: DMatrix<S>,
@@ -56,10 +69,32 @@ pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     pub(super) qa_turns: Vec<f64>,
 }
 
+/// The actuated joints (indices into q_a, increasing) that move a loop's ends, directly or
+/// through a coupled joint that does.
+fn loop_columns<S: Scalar>(model: &Model<S>) -> Vec<usize> {
+    let moves_a_loop = |j: usize| {
+        model.loop_joints.iter().any(|l| {
+            (l.parent.0 > 0 && model.topology.supports(j, l.parent.0))
+                || (l.child.0 > 0 && model.topology.supports(j, l.child.0))
+        })
+    };
+    (0..model.actuated.len())
+        .filter(|&k| {
+            moves_a_loop(model.actuated[k])
+                || model
+                    .coupled
+                    .iter()
+                    .any(|c| c.coef[k] != 0.0 && moves_a_loop(c.joint))
+        })
+        .collect()
+}
+
 impl<S: Scalar> ClosureWorkspace<S> {
     pub(crate) fn new(model: &Model<S>) -> Self {
         let (n, na, np) = (model.n(), model.actuated.len(), model.passive.len());
         let rows: usize = model.loop_joints.iter().map(|l| l.rows()).sum();
+        let loop_cols = loop_columns(model);
+        let nl = loop_cols.len();
         ClosureWorkspace {
             q: vec![S::zero(); n],
             qd: vec![S::zero(); n],
@@ -67,21 +102,25 @@ impl<S: Scalar> ClosureWorkspace<S> {
             w: DMatrix::zeros(n, na),
             w_row_start: vec![0; n + 1],
             w_rows: Vec::with_capacity(n * na),
+            w_live: Vec::with_capacity(n * nl),
+            w_layout: false,
+            loop_cols,
             w_fixed: false,
             residual: 0.0,
             iterations: 0,
             condition: 1.0,
             x_pa: DMatrix::zeros(np, na),
+            x_lc: DMatrix::zeros(np, nl),
             jac: DMatrix::zeros(rows, n),
             r: DMatrix::zeros(rows, 1),
             jp: DMatrix::zeros(rows, np),
-            ja: DMatrix::zeros(rows, na),
-            neg_ja: DMatrix::zeros(rows, na),
+            ja: DMatrix::zeros(rows, nl),
+            neg_ja: DMatrix::zeros(rows, nl),
             delta: DMatrix::zeros(np, 1),
             bias: DMatrix::zeros(rows, 1),
             y: DMatrix::zeros(np, 1),
             ls: Lstsq::new(rows, np, 1),
-            ls_vel: Lstsq::new(rows, np, na.max(1)),
+            ls_vel: Lstsq::new(rows, np, nl.max(1)),
             axis_w: vec![Motion::zero(); n + 1],
             vel_w: vec![Motion::zero(); n + 1],
             acc_w: vec![Motion::zero(); n + 1],
@@ -113,18 +152,32 @@ impl<S: Scalar> ClosureWorkspace<S> {
         }
     }
 
-    pub(super) fn gather_w_rows(&mut self) {
+    /// `w_rows` from the whole of W: its nonzeros, and, in the rows `live` marks, every loop
+    /// column (which later samples change in place, see [`Self::refresh_w_rows`]).
+    pub(super) fn gather_w_rows(&mut self, live: impl Fn(usize) -> bool) {
         self.w_rows.clear();
+        self.w_live.clear();
         for i in 0..self.w.nrows() {
             self.w_row_start[i] = self.w_rows.len();
+            let changes = live(i);
             for a in 0..self.w.ncols() {
                 let x = self.w[(i, a)];
-                if x.re() != 0.0 || x.tangent() != 0.0 {
+                if changes && self.loop_cols.binary_search(&a).is_ok() {
+                    self.w_live.push((self.w_rows.len(), i, a));
+                    self.w_rows.push((a, x));
+                } else if x.re() != 0.0 || x.tangent() != 0.0 {
                     self.w_rows.push((a, x));
                 }
             }
         }
         self.w_row_start[self.w.nrows()] = self.w_rows.len();
+    }
+
+    /// The changing entries of `w_rows` from W, after a sample updated W's loop columns.
+    pub(super) fn refresh_w_rows(&mut self) {
+        for &(at, i, a) in &self.w_live {
+            self.w_rows[at].1 = self.w[(i, a)];
+        }
     }
 
     /// Keeps this sample (its q and ∂q_p/∂q_a) as the start of the stream's next one.
