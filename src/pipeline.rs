@@ -161,6 +161,12 @@ impl Pipeline {
         &self.chain.assembly.reference_q
     }
 
+    /// How [`Pipeline::reference_q`] was found when not as the file gives it (a mechanism drawn
+    /// at a singular configuration, see docs/loop-annotation.md).
+    pub fn reference_note(&self) -> Option<&str> {
+        self.chain.assembly.note.as_deref()
+    }
+
     pub fn q(&self) -> &[f64] {
         &self.chain.cws.q
     }

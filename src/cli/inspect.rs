@@ -91,14 +91,18 @@ pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
             "couplings": couplings,
             "parameters": params,
             "warnings": warnings,
+            "format": d.format(),
+            "reference": m.joint_names().iter().zip(p.reference_q()).map(|(j, v)| (j.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
+            "reference_note": p.reference_note(),
         });
         emit(&(serde_json::to_string_pretty(&out).expect("JSON of plain values") + "\n"));
         return Ok(());
     }
     let _ = writeln!(
         o,
-        "robot '{}': {} links, {} tree joints ({} actuated, {} passive, {} coupled)",
+        "robot '{}' ({}): {} links, {} tree joints ({} actuated, {} passive, {} coupled)",
         d.name,
+        d.format(),
         d.links.len(),
         n,
         m.actuated().len(),
@@ -159,6 +163,9 @@ pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
     }
     for c in &couplings {
         let _ = writeln!(o, "coupling: {c}");
+    }
+    if let Some(note) = p.reference_note() {
+        let _ = writeln!(o, "reference configuration: {note}");
     }
     if !warnings.is_empty() {
         let _ = writeln!(o, "\nwarnings (loaded as given):");

@@ -19,7 +19,13 @@ pub(crate) struct Assembly {
     pub(crate) reference_q: Vec<f64>,
     /// Set when the loops' solution is affine in the actuated joints: see [`Affine`].
     pub(crate) affine: Option<Affine>,
+    /// How the reference configuration was found, when not as the file gives it.
+    pub(crate) note: Option<String>,
 }
+
+/// Where the actuated joints go (rad or m) when the loops are singular at the reference a file
+/// leaves implicit (all joints at 0), tried in turn.
+const REFERENCE_SHIFTS: [f64; 4] = [0.1, -0.1, 0.3, -0.3];
 
 /// A closure whose every joint is affine in the actuated ones, q = q_0 + W (q_a − q_a0) with a
 /// constant W, so that J̇q̇ = 0. Found by testing that prediction at configurations spread
@@ -101,6 +107,7 @@ impl Assembly {
         let unchecked = Assembly {
             reference_q: model.reference_q.clone(),
             affine: None,
+            note: None,
         };
         let Some(first) = model.loop_joints.first() else {
             return Ok(unchecked);
@@ -115,20 +122,42 @@ impl Assembly {
             kind,
         };
         let na = model.actuated.len();
-        let mut poses = Poses::new(model);
-        let mut cws = ClosureWorkspace::new(model);
         let zeros = vec![0.0; na];
-        let start = &model.reference_q;
-        let qa: Vec<f64> = model.actuated.iter().map(|&j| start[j - 1]).collect();
-        solve(
-            model,
-            &unchecked,
-            &mut cws,
-            &mut poses,
-            (&qa, &zeros, &zeros),
-            Guess::Exact(start),
-        )
-        .map_err(|e| match e {
+        let attempt = |start: &[f64]| -> Result<ClosureWorkspace, ClosureError> {
+            let mut poses = Poses::new(model);
+            let mut cws = ClosureWorkspace::new(model);
+            let qa: Vec<f64> = model.actuated.iter().map(|&j| start[j - 1]).collect();
+            solve(
+                model,
+                &unchecked,
+                &mut cws,
+                &mut poses,
+                (&qa, &zeros, &zeros),
+                Guess::Exact(start),
+            )?;
+            Ok(cws)
+        };
+        let mut result = attempt(&model.reference_q);
+        let mut note = None;
+        if matches!(result, Err(ClosureError::Singular { .. })) && d.annotation.reference.is_empty()
+        {
+            // No configuration given (every URDF+ file), and the mechanism is drawn at a
+            // singular one (a four-bar laid flat): the actuated joints are moved off it.
+            for shift in REFERENCE_SHIFTS {
+                let mut start = model.reference_q.clone();
+                for &j in &model.actuated {
+                    start[j - 1] += shift;
+                }
+                if let Ok(c) = attempt(&start) {
+                    note = Some(format!(
+                        "the loops are singular with every joint at 0, so they were closed with the actuated joints at {shift} (rad or m); give <loop:reference> to choose another assembly"
+                    ));
+                    result = Ok(c);
+                    break;
+                }
+            }
+        }
+        let cws = result.map_err(|e| match e {
             ClosureError::Singular { rank, needed, .. } => error(
                 first.line,
                 AssemblyErrorKind::Singular {
@@ -169,6 +198,7 @@ impl Assembly {
         Ok(Assembly {
             reference_q: cws.q,
             affine,
+            note,
         })
     }
 
@@ -184,6 +214,7 @@ impl Assembly {
         Assembly {
             reference_q: self.reference_q.clone(),
             affine: None,
+            note: self.note.clone(),
         }
     }
 }

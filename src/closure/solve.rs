@@ -401,23 +401,6 @@ fn affine_sample<S: Scalar>(
         return false;
     };
     let na = model.actuated.len();
-    for i in 0..model.n() {
-        let (mut q, mut v, mut a) = (S::from_f64(af.q0[i]), S::zero(), S::zero());
-        for k in 0..na {
-            let w = af.w[(i, k)];
-            q += (qa[k] - S::from_f64(af.qa0[k])) * w;
-            v += qda[k] * w;
-            a += qdda[k] * w;
-        }
-        (cws.q[i], cws.qd[i], cws.qdd[i]) = (q, v, a);
-    }
-    let res = residual(model, cws, poses);
-    if res.is_nan() || res > CLOSED {
-        return false;
-    }
-    cws.residual = res;
-    cws.iterations = 0;
-    cws.condition = af.condition;
     if !cws.w_fixed {
         for (x, w) in cws.w.iter_mut().zip(af.w.iter()) {
             *x = S::from_f64(*w);
@@ -432,6 +415,23 @@ fn affine_sample<S: Scalar>(
         // Should Newton's method take over, it lays W out again.
         cws.w_layout = false;
     }
+    // Over W's nonzeros: a long tree with one parallelogram has few per row.
+    for i in 0..model.n() {
+        let (mut q, mut v, mut a) = (S::from_f64(af.q0[i]), S::zero(), S::zero());
+        for &(k, w) in cws.w_row(i) {
+            q += (qa[k] - S::from_f64(af.qa0[k])) * w;
+            v += qda[k] * w;
+            a += qdda[k] * w;
+        }
+        (cws.q[i], cws.qd[i], cws.qdd[i]) = (q, v, a);
+    }
+    let res = residual(model, cws, poses);
+    if res.is_nan() || res > CLOSED {
+        return false;
+    }
+    cws.residual = res;
+    cws.iterations = 0;
+    cws.condition = af.condition;
     cws.remember();
     true
 }

@@ -11,6 +11,7 @@ mod loops;
 mod parameters;
 mod topology;
 mod urdf;
+mod urdfplus;
 
 use std::sync::Arc;
 
@@ -23,7 +24,7 @@ pub(crate) use joint::JointForm;
 pub(crate) use loops::{Coupled, LoopJoint};
 pub use parameters::{ParamId, ParameterError};
 pub(crate) use topology::Topology;
-pub use urdf::{Description, JointType};
+pub use urdf::{Description, Format, JointType};
 
 pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 

@@ -7,6 +7,7 @@
 use std::collections::HashMap;
 
 use super::annotation::{self, Annotation};
+use super::urdfplus;
 use super::{MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_RPY, ModelError, ModelWarning};
 
 /// Larger than any URDF (a 10 000-link robot's is a few MB).
@@ -74,6 +75,27 @@ pub struct Description {
     pub(crate) annotation: Annotation,
     /// What loads but no rigid body has (see [`Description::warnings`]).
     pub(crate) warnings: Vec<ModelWarning>,
+    pub(crate) format: Format,
+}
+
+/// The robot description formats loopdyn reads, told apart by their content.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum Format {
+    /// URDF, closed chains in loopdyn's annotation (docs/loop-annotation.md).
+    #[serde(rename = "urdf")]
+    Urdf,
+    /// URDF+ (Chignoli et al. 2024): `<loop>`, `<coupling>`, `independent` joints.
+    #[serde(rename = "urdf+")]
+    UrdfPlus,
+}
+
+impl std::fmt::Display for Format {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Format::Urdf => "URDF",
+            Format::UrdfPlus => "URDF+",
+        })
+    }
 }
 
 impl Description {
@@ -383,7 +405,29 @@ impl Description {
                 ),
             ));
         }
-        let annotation = annotation::parse(&doc, &lines, source)?;
+        let mut annotation = annotation::parse(&doc, &lines, source)?;
+        let format = if urdfplus::is_urdf_plus(doc.root_element()) {
+            // URDF+ says what the annotation would; its one addition allowed is a reference.
+            let a = &annotation;
+            if let Some(line) = a
+                .loops
+                .first()
+                .map(|l| l.line)
+                .or(a.couplings.first().map(|c| c.line))
+                .or(a.actuated.as_ref().map(|a| a.1))
+            {
+                return Err(err(
+                    line,
+                    "the file is URDF+ (it has <loop>, <coupling> or independent=\"...\") and also loopdyn's loop annotation: describe the loops in one of the two (<loop:reference> may go with either)".into(),
+                ));
+            }
+            let reference = std::mem::take(&mut annotation.reference);
+            annotation = urdfplus::parse(&doc, &lines, source, &links, &joints, &mut warnings)?;
+            annotation.reference = reference;
+            Format::UrdfPlus
+        } else {
+            Format::Urdf
+        };
         Ok(Description {
             name: robot.name.clone(),
             source: source.to_string(),
@@ -391,7 +435,13 @@ impl Description {
             joints,
             annotation,
             warnings,
+            format,
         })
+    }
+
+    /// The format the file was read as.
+    pub fn format(&self) -> Format {
+        self.format
     }
 
     /// What the file states that loads but no rigid body has, with file and line: a link
