@@ -4,9 +4,9 @@
 # RBDL's InverseDynamicsConstraints is handed the full consistent state loopdyn solved (q, q̇,
 # q̈ of every joint) and computes the loop multipliers and the actuated torques, with only the
 # loops' independent constraint rows. Both give τ_c of the same samples; the script stops if they
-# differ. The robots: the four-bar, the five-link robot, the palletizer, and planar parallel
-# chains (benches/parallel_chain.py: GRBDA's benchmark robots) of depth 5 to 40 and loop size 3
-# to 9. The two programs alternate at the batch level for ROUNDS rounds (default 61), the order
+# differ. The robots: the four-bar, the five-link robot, the palletizer, GRBDA's two URDF+
+# parallel chains (tests/urdfplus/), and the same planar parallel chains rebuilt by
+# benches/parallel_chain.py at depth 5 to 40 and loop size 3 to 9. The two programs alternate at the batch level for ROUNDS rounds (default 61), the order
 # swapping every round; each run times one batch of 2000 samples per cell. Each round gives a
 # ratio per cell (loopdyn over RBDL); the table gives the median times, the median ratio and
 # its interquartile spread; last line `worst ratio R (model)`, from the median ratios.
@@ -50,7 +50,9 @@ if [ ! -x "$VENV/bin/python" ]; then python3 -m venv "$VENV"; fi
 cargo build --release --bench closed --quiet 2>/dev/null || cargo build --release --bench closed
 LOOPDYN=$(ls -t target/release/deps/closed-* | grep -v '\.d$' | head -1)
 OUT=$(mktemp -d)
-MODELS=(four_bar urdf/four_bar.urdf five_link urdf/five_link.urdf palletizer urdf/palletizer.urdf)
+MODELS=(four_bar urdf/four_bar.urdf five_link urdf/five_link.urdf palletizer urdf/palletizer.urdf
+        urdfplus_d5_l3 tests/urdfplus/parallel_chain_depth5_loop_size3.urdf
+        urdfplus_d10_l5 tests/urdfplus/parallel_chain_depth10_loop_size5.urdf)
 for depth in 5 10 20 40; do
   for loop in 3 5; do MODELS+=("chain_d${depth}_l$loop" "$OUT/chain_d${depth}_l$loop.urdf"); done
 done

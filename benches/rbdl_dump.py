@@ -1,4 +1,4 @@
-"""A loop-annotated URDF as the text benches/rbdl_timing.cpp builds its RBDL model from: the
+"""A loop-annotated URDF (or a URDF+ file) as the text benches/rbdl_timing.cpp builds its RBDL model from: the
 tree's bodies in topological order and the loop joints, every frame as a rotation matrix and a
 translation. Read here with the standard library's XML parser, apart from loopdyn's reader, so
 that the two programs share the file and nothing else.
@@ -34,13 +34,10 @@ def rpy_matrix(rpy):
 
 
 def frame(el):
-    """(R, p) of an element with xyz/rpy attributes, or of its <origin> child."""
-    o = el if el is not None and "xyz" in el.attrib or el is not None and "rpy" in el.attrib else None
-    if o is None and el is not None:
-        o = el.find("origin")
-    if o is None:
+    """(R, p) of an element's xyz/rpy attributes (identity for None or none given)."""
+    if el is None:
         return rpy_matrix([0, 0, 0]), [0.0, 0.0, 0.0]
-    return rpy_matrix(numbers(o.get("rpy"), [0, 0, 0])), numbers(o.get("xyz"), [0, 0, 0])
+    return rpy_matrix(numbers(el.get("rpy"), [0, 0, 0])), numbers(el.get("xyz"), [0, 0, 0])
 
 
 def flat(m):
@@ -56,7 +53,7 @@ def inertia(link):
     if el is None:
         return 0.0, [0.0] * 3, [0.0] * 9
     mass = float(el.find("mass").get("value"))
-    r, com = frame(el)
+    r, com = frame(el.find("origin"))
     i = el.find("inertia")
     g = {k: float(i.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
     ic = [[g["ixx"], g["ixy"], g["ixz"]], [g["ixy"], g["iyy"], g["iyz"]],
@@ -78,7 +75,7 @@ def main():
             sys.exit(f"joint {j.get('name')}: mimic joints are not dumped")
         children.setdefault(j.find("parent").get("link"), []).append(j)
         parent_of.add(j.find("child").get("link"))
-    if robot.find(NS + "coupling") is not None:
+    if robot.find(NS + "coupling") is not None or robot.find("coupling") is not None:
         sys.exit("couplings are not dumped")
     (root,) = [l for l in links if l not in parent_of]
     order, stack = [], [root]
@@ -97,6 +94,18 @@ def main():
         mass, com, il = inertia(links[child])
         print("body", j.get("name"), child, j.find("parent").get("link"), kind, fmt(flat(r)),
               fmt(p), fmt([a / n for a in axis]), fmt([mass]), fmt(com), fmt(il))
+    # URDF+ loops: <predecessor link><origin/></predecessor>, <successor ...>, <axis/>.
+    for lp in robot.findall("loop"):
+        ends = []
+        for tag in ("predecessor", "successor"):
+            e = lp.find(tag)
+            r, p = frame(e.find("origin"))
+            ends.append(f"{e.get('link')} {fmt(flat(r))} {fmt(p)}")
+        ax = lp.find("axis")
+        axis = numbers(ax.get("xyz") if ax is not None else None, [1, 0, 0])
+        n = math.sqrt(sum(a * a for a in axis))
+        kind = {"continuous": "revolute"}.get(lp.get("type"), lp.get("type"))
+        print("loop", lp.get("name"), kind, ends[0], ends[1], fmt([a / n for a in axis]))
     for lj in robot.findall(NS + "loop_joint"):
         ends = []
         for tag in ("parent", "child"):

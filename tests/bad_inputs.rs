@@ -665,3 +665,53 @@ fn bad_trajectories_are_refused_with_the_reason() {
         assert!(!err.contains("panicked"), "{name}: {err}");
     }
 }
+
+/// URDF+ errors name the file, the line and the element.
+#[test]
+fn urdf_plus_mistakes() {
+    let four_bar = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/urdfplus/four_bar.urdf"),
+    )
+    .unwrap();
+    let cases = [
+        (
+            four_bar.replace(r#"<successor link="link3">"#, r#"<successor link="link9">"#),
+            vec!["bad.urdf:86", "loop 'loop1'", "link 'link9', which is not defined"],
+        ),
+        (
+            four_bar.replace(r#"<loop name="loop1" type="revolute">"#, r#"<loop name="loop1" type="planar">"#),
+            vec!["bad.urdf:82", "type 'planar'"],
+        ),
+        (
+            four_bar
+                .replace(r#"<predecessor link="link2">"#, r#"<other link="link2">"#)
+                .replace("</predecessor>", "</other>"),
+            vec!["bad.urdf:82", "loop 'loop1' has no <predecessor>"],
+        ),
+        (
+            four_bar.replace(
+                "</robot>",
+                r#"<coupling name="c"><predecessor link="link1"/><successor link="link3"/></coupling></robot>"#,
+            ),
+            vec!["coupling 'c' has no <ratio>"],
+        ),
+        (
+            four_bar.replace(
+                r#"<robot name="four_bar""#,
+                r#"<robot xmlns:loop="https://github.com/loopdyn/urdf-loop" name="four_bar""#,
+            )
+            .replace("</robot>", r#"<loop:actuated joints="joint1"/></robot>"#),
+            vec!["also loopdyn's loop annotation"],
+        ),
+        (
+            four_bar.replace(
+                "</robot>",
+                r#"<coupling name="c"><predecessor link="link2"/><successor link="link3"/><ratio value="2"/></coupling></robot>"#,
+            ),
+            vec!["1 couplings (the first 'c') fix 2 joints", "joint2, joint3"],
+        ),
+    ];
+    for (text, parts) in cases {
+        expect(&text, &parts);
+    }
+}
