@@ -125,11 +125,14 @@ for l, style in ((3, "o"), (5, "s")):
         ax1.plot(ds, [med(t[f"chain_d{d}_l{l}"]["tau_c"]) / 1000 for d in ds], style + "-", color=c,
                  label=f"{who}, loop size {l}")
 ax1.set(xlabel="depth (links per chain)", ylabel="µs per sample", title="parallel chain: depth", xscale="log", yscale="log")
+ax1.set_xticks([5, 10, 20, 40], ["5", "10", "20", "40"])
+ax1.minorticks_off()
 ax1.legend(fontsize=8)
 ls = [l for l in (3, 5, 7, 9) if f"chain_d10_l{l}" in mine]
 for who, t, c in (("loopdyn", mine, "tab:blue"), ("RBDL", peer, "tab:red")):
     ax2.plot(ls, [med(t[f"chain_d10_l{l}"]["tau_c"]) / 1000 for l in ls], "o-", color=c, label=who)
 ax2.set(xlabel="loop size (moving links in the loop)", ylabel="µs per sample", title="parallel chain of depth 10: loop size")
+ax2.set_xticks([3, 5, 7, 9])
 ax2.set_ylim(bottom=0)
 ax2.legend(fontsize=8)
 fig.tight_layout()
