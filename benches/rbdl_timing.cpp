@@ -194,7 +194,8 @@ int main(int argc, char **argv) {
       InverseDynamicsConstraints(model, Q[k], QD[k], QDD[k], cs, qdd_out, tau);
       for (size_t i = 0; i < actuated.size(); ++i) {
         check += tau[actuated[i]];
-        maxdiff = std::max(maxdiff, std::abs(tau[actuated[i]] - tau_ref[k][i]));
+        double d = std::abs(tau[actuated[i]] - tau_ref[k][i]);
+        if (!(d <= maxdiff)) maxdiff = d;  // a NaN is the largest difference
         scale = std::max(scale, std::abs(tau_ref[k][i]));
       }
     }

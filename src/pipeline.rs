@@ -154,7 +154,6 @@ impl Pipeline {
         &self.chain.tau_tree
     }
 
-    /// Every tree joint's position at the last sample (the solved passive ones included).
     /// The assembled reference configuration (every tree joint, [`Model::joint_names`] order):
     /// the loops closed from the URDF's `<loop:reference>`, where a stream's first sample starts.
     pub fn reference_q(&self) -> &[f64] {
@@ -167,6 +166,7 @@ impl Pipeline {
         self.chain.assembly.note.as_deref()
     }
 
+    /// Every tree joint's position at the last sample (the solved passive ones included).
     pub fn q(&self) -> &[f64] {
         &self.chain.cws.q
     }

@@ -691,9 +691,9 @@ fn urdf_plus_mistakes() {
         (
             four_bar.replace(
                 "</robot>",
-                r#"<coupling name="c"><predecessor link="link1"/><successor link="link3"/></coupling></robot>"#,
+                r#"<coupling name="loop1"><predecessor link="link1"/><successor link="link3"/></coupling></robot>"#,
             ),
-            vec!["coupling 'c' has no <ratio>"],
+            vec!["coupling 'loop1': a loop or coupling of that name is defined already"],
         ),
         (
             four_bar.replace(

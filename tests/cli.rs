@@ -535,8 +535,8 @@ fn simulate_stops_at_trajectory_17s_singular_instant() {
     }
 }
 
-/// A link whose principal moments no rigid body has loads; every command says so on stderr and
-/// `inspect` lists it.
+/// A link whose principal moments no rigid body has loads; the commands say so on stderr and
+/// `inspect` lists it in its report.
 #[test]
 fn inspect_names_a_suspect_link() {
     let dir = std::env::temp_dir().join(format!("loopdyn-suspect-{}", std::process::id()));
@@ -550,7 +550,16 @@ fn inspect_names_a_suspect_link() {
     );
     std::fs::write(&urdf, odd).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_loopdyn"))
-        .args(["inspect", "--json", urdf.to_str().unwrap()])
+        .args([
+            "terms",
+            urdf.to_str().unwrap(),
+            "--q",
+            "0,0",
+            "--dq",
+            "0,0",
+            "--ddq",
+            "0,0",
+        ])
         .output()
         .unwrap();
     assert!(out.status.success());
@@ -559,6 +568,12 @@ fn inspect_names_a_suspect_link() {
         stderr.contains("warning: ") && stderr.contains("triangle inequality"),
         "{stderr}"
     );
+    // inspect puts them in its report (once, not on stderr too).
+    let out = Command::new(env!("CARGO_BIN_EXE_loopdyn"))
+        .args(["inspect", "--json", urdf.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success() && out.stderr.is_empty());
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let w = v["warnings"].as_array().unwrap();
     assert_eq!(w.len(), 1, "{w:?}");

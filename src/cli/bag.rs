@@ -32,7 +32,13 @@ pub(super) fn bag(
     let d = description(&settings)?.ok_or_else(|| {
         Error::Argument("no robot: set urdf_path or robot_description in the parameter file".into())
     })?;
+    for w in d.warnings() {
+        eprintln!("warning: {w}");
+    }
     let mut proc = processor(&d, &settings)?;
+    if let Some(note) = proc.pipeline.reference_note() {
+        eprintln!("warning: {}: {note}", d.source());
+    }
     let input_topic = names.resolve("joint_states").map_err(Error::Argument)?;
     let messages: Vec<(u64, JointState)> = read_topic(input, &input_topic)?;
     if messages.is_empty() {

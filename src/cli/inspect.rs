@@ -5,8 +5,9 @@ use std::path::Path;
 
 use serde_json::json;
 
-use super::{Result, emit, load};
-use crate::model::{JointType, Model, ParamId, Role};
+use super::{Result, emit};
+use crate::model::{Description, JointType, Model, ParamId, Role};
+use crate::pipeline::Pipeline;
 
 fn role(m: &Model, i: usize) -> &'static str {
     match m.role(i) {
@@ -17,7 +18,9 @@ fn role(m: &Model, i: usize) -> &'static str {
 }
 
 pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
-    let p = load(path, None)?;
+    // Warnings and how the reference was found go into the report, not (again) on stderr.
+    let d = Description::from_file(path)?;
+    let p = Pipeline::new(Model::new(&d)?, &[])?;
     let (d, m) = (p.description(), p.model());
     let n = m.n();
     let father: Vec<i64> = (0..=n)

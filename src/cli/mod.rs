@@ -3,6 +3,7 @@
 //! dynamic terms. One subcommand a file.
 
 mod bag;
+mod convert;
 mod error;
 mod inspect;
 mod plot;
@@ -33,6 +34,15 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The robot written in the other loop format: a loop-annotated URDF as URDF+, or URDF+ as a
+    /// loop-annotated URDF (the rest of the file kept as it is).
+    Convert {
+        input: PathBuf,
+        output: PathBuf,
+        /// loop-urdf or urdf+ (default: the format the input is not).
+        #[arg(long)]
+        to: Option<String>,
+    },
     /// Links, joints (actuated / passive / coupled / fixed), the FATHER array, loops and parameter names.
     Inspect {
         urdf: PathBuf,
@@ -144,6 +154,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect { urdf, json } => inspect::inspect(&urdf, json),
+        Command::Convert { input, output, to } => convert::run(&input, &output, to.as_deref()),
         Command::Solve {
             urdf,
             states: Some(states),
@@ -232,7 +243,16 @@ fn read_robot(path: &Path) -> Result<Description> {
 fn load(path: &Path, gravity: Option<Vec<f64>>) -> Result<Pipeline> {
     let d = read_robot(path)?;
     let m = Model::with_gravity(&d, gravity_arg(gravity)?)?;
-    Ok(Pipeline::new(m, &[])?)
+    checked(Pipeline::new(m, &[])?)
+}
+
+/// `p`, having said on stderr how its reference configuration was found when not as the file
+/// gives it (the assembly branch every result is on).
+fn checked(p: Pipeline) -> Result<Pipeline> {
+    if let Some(note) = p.reference_note() {
+        eprintln!("warning: {}: {note}", p.description().source());
+    }
+    Ok(p)
 }
 
 fn gravity_arg(gravity: Option<Vec<f64>>) -> Result<[f64; 3]> {

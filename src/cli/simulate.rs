@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use super::{Error, Result, emit, error::read, gravity_arg, progress, read_robot};
+use super::{Error, Result, checked, emit, error::read, gravity_arg, progress, read_robot};
 use crate::io::csv::{CsvError, Table, fmt_f64};
 use crate::model::{Model, ParamId};
 use crate::ode::Tolerances;
@@ -41,7 +41,10 @@ pub(super) fn simulate(
     if !(rtol > 0.0 && atol > 0.0) {
         return Err(Error::Argument("--rtol and --atol must be positive".into()));
     }
-    let mut p = Pipeline::new(Model::with_gravity(&d, gravity_arg(gravity)?)?, &[])?;
+    let mut p = checked(Pipeline::new(
+        Model::with_gravity(&d, gravity_arg(gravity)?)?,
+        &[],
+    )?)?;
     let m = p.model();
     let act: Vec<String> = m.actuated_names();
     let na = act.len();

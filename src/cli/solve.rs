@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use super::{Error, Result, emit, error::read, gravity_arg, load, progress, read_robot};
+use super::{Error, Result, checked, emit, error::read, gravity_arg, load, progress, read_robot};
 use crate::closure::WARN_CONDITION;
 use crate::io::bag::read_topic;
 use crate::io::csv::{CsvError, Table, fmt_f64};
@@ -107,7 +107,7 @@ pub(super) fn solve(
             "--trajectory-sensitivity needs --params".into(),
         ));
     }
-    let mut p = Pipeline::new(Model::with_gravity(&d, g)?, &ids)?;
+    let mut p = checked(Pipeline::new(Model::with_gravity(&d, g)?, &ids)?)?;
     let mut sigma = if trajectory {
         Some(
             p.streaming_trajectory(None)

@@ -6,7 +6,7 @@ use std::fmt;
 
 use nalgebra::DMatrix;
 
-use super::solve::{CLOSED, residual, solve};
+use super::solve::{CLOSED, residual, set_coupled, solve};
 use super::{ClosureError, ClosureWorkspace, Guess};
 use crate::kinematics::Poses;
 use crate::model::Model;
@@ -110,7 +110,13 @@ impl Assembly {
             note: None,
         };
         let Some(first) = model.loop_joints.first() else {
-            return Ok(unchecked);
+            // No loop to close: the coupled joints follow their relations.
+            let mut q = model.reference_q.clone();
+            set_coupled(&model.coupled, &model.independent, &mut q);
+            return Ok(Assembly {
+                reference_q: q,
+                ..unchecked
+            });
         };
         let names = |js: &[usize]| -> Vec<String> {
             js.iter().map(|&j| model.joint_names[j].clone()).collect()

@@ -48,7 +48,7 @@ pub(crate) enum Guess<'a> {
     Solved(&'a [f64]),
 }
 
-fn set_coupled<S: Scalar>(coupled: &[Coupled], independent: &[usize], q: &mut [S]) {
+pub(super) fn set_coupled<S: Scalar>(coupled: &[Coupled], independent: &[usize], q: &mut [S]) {
     for c in coupled {
         let mut v = S::from_f64(c.offset);
         for (k, &j) in independent.iter().enumerate() {

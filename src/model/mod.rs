@@ -12,6 +12,7 @@ mod parameters;
 mod topology;
 mod urdf;
 mod urdfplus;
+mod write;
 
 use std::sync::Arc;
 
@@ -25,6 +26,7 @@ pub(crate) use loops::{Coupled, LoopJoint};
 pub use parameters::{ParamId, ParameterError};
 pub(crate) use topology::Topology;
 pub use urdf::{Description, Format, JointType};
+pub use write::convert;
 
 pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 

@@ -444,10 +444,11 @@ impl Description {
         self.format
     }
 
-    /// What the file states that loads but no rigid body has, with file and line: a link
-    /// whose principal moments break the triangle inequality (I₁ + I₂ ≥ I₃). Such a link still
-    /// has a positive-definite spatial inertia, so the dynamics are defined and computed as
-    /// given (as GRBDA and Pinocchio do); identified or hand-written values often look so.
+    /// What the file states that loads but is physically suspect, with file and line: a link
+    /// whose principal moments break the triangle inequality (I₁ + I₂ ≥ I₃; no rigid body has
+    /// them, but the inertia is positive semi-definite as any other accepted one, so the
+    /// dynamics are computed as given, as GRBDA and Pinocchio do; identified or hand-written
+    /// values often look so), and a URDF+ coupling that marks none of its joints dependent.
     pub fn warnings(&self) -> &[ModelWarning] {
         &self.warnings
     }
@@ -620,8 +621,8 @@ fn check_values(lines: &Lines, top: roxmltree::Node) -> Result<(), (u32, String)
     Ok(())
 }
 
-/// An inertial that makes the dynamics undefined is an error; one that no rigid body has but
-/// that keeps the spatial inertia positive definite is `Ok(Some(why))`.
+/// A negative mass or an inertia that is not positive semi-definite is an error; principal
+/// moments no rigid body has (the triangle inequality broken) are `Ok(Some(why))`.
 fn check_inertial(d: &InertialDesc) -> Result<Option<String>, String> {
     let all = std::iter::once(d.mass)
         .chain(d.xyz)

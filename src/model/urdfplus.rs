@@ -116,6 +116,7 @@ pub(crate) fn parse(
 
     let mut out = Annotation::default();
     let mut couplings: Vec<(String, f64, usize, usize, u32)> = Vec::new();
+    let mut names = std::collections::HashSet::new();
     for node in root
         .children()
         .filter(|n| n.is_element() && n.tag_name().namespace().is_none())
@@ -151,6 +152,11 @@ pub(crate) fn parse(
             }
             Ok((e, link.to_string()))
         };
+        if !names.insert(name.clone()) {
+            return Err(err(format!(
+                "{tag} '{name}': a loop or coupling of that name is defined already (URDF+ constraint names are unique)"
+            )));
+        }
         let (pred, pred_link) = end("predecessor")?;
         let (succ, succ_link) = end("successor")?;
         if tag == "loop" {
@@ -183,6 +189,8 @@ pub(crate) fn parse(
                 })
             };
             let axis = match node.children().find(|n| is(n, "axis")) {
+                // As urdfdom: a fixed loop has no axis.
+                _ if kind == LoopKind::Fixed => [1.0, 0.0, 0.0],
                 Some(a) => {
                     triple(&a, "xyz", [1.0, 0.0, 0.0], MAX_ANNOTATION_NUMBER).map_err(|m| {
                         ModelError::at(source, lines.of(a), format!("loop '{name}', <axis>: {m}"))
@@ -194,9 +202,6 @@ pub(crate) fn parse(
             if n < 1e-12 {
                 return Err(err(format!("loop '{name}' has a zero axis")));
             }
-            if out.loops.iter().any(|l| l.name == name) {
-                return Err(err(format!("loop '{name}' is defined twice")));
-            }
             let (parent, child) = (frame(pred, pred_link)?, frame(succ, succ_link)?);
             out.loops.push(LoopJointDesc {
                 name,
@@ -207,16 +212,16 @@ pub(crate) fn parse(
                 line,
             });
         } else {
-            let ratio = node
-                .children()
-                .find(|n| is(n, "ratio"))
-                .ok_or_else(|| err(format!("coupling '{name}' has no <ratio>")))?;
-            let value = ratio
-                .attribute("value")
-                .ok_or_else(|| err(format!("coupling '{name}': <ratio> has no value")))
-                .and_then(|v| {
-                    number(v, "ratio").map_err(|m| err(format!("coupling '{name}': {m}")))
-                })?;
+            // Without <ratio>, urdfdom's is 1.
+            let value = match node.children().find(|n| is(n, "ratio")) {
+                None => 1.0,
+                Some(r) => r
+                    .attribute("value")
+                    .ok_or_else(|| err(format!("coupling '{name}': <ratio> has no value")))
+                    .and_then(|v| {
+                        number(v, "ratio").map_err(|m| err(format!("coupling '{name}': {m}")))
+                    })?,
+            };
             couplings.push((
                 name,
                 value,
@@ -258,6 +263,7 @@ pub(crate) fn parse(
             .expect("a tree's links share the root");
         let mut row: Vec<(usize, f64)> =
             path(*pred, nca).into_iter().map(|k| (k, *ratio)).collect();
+        let on_pred = row.len();
         row.extend(path(*succ, nca).into_iter().map(|k| (k, -1.0)));
         if row.is_empty() {
             return Err(ModelError::at(
@@ -271,7 +277,7 @@ pub(crate) fn parse(
         if row.iter().all(|&(k, _)| is_independent(&joints[k])) {
             // As the other URDF+ robots do (a rotor geared to its link): the successor's joint
             // follows. GRBDA would keep every joint of such a coupling free.
-            let Some(&(k, _)) = row.iter().find(|&&(_, c)| c == -1.0) else {
+            let Some(&(k, _)) = row.get(on_pred) else {
                 return Err(ModelError::at(
                     source,
                     *line,
@@ -370,10 +376,46 @@ pub(crate) fn parse(
             });
         }
     }
+    // A dependent joint no loop or coupling fixes (GRBDA would leave it free).
+    let mut on_loops: Vec<usize> = Vec::new();
+    for l in &out.loops {
+        let (a, b) = (
+            link_index[l.parent.link.as_str()],
+            link_index[l.child.link.as_str()],
+        );
+        let up = ancestors(a);
+        let nca = *ancestors(b)
+            .iter()
+            .find(|x| up.contains(x))
+            .expect("a tree's links share the root");
+        on_loops.extend(path(a, nca));
+        on_loops.extend(path(b, nca));
+    }
+    if let Some(j) = joints.iter().enumerate().find(|(k, j)| {
+        j.kind != JointType::Fixed
+            && j.mimic.is_none()
+            && !is_independent(j)
+            && !on_loops.contains(k)
+            && !dependent.contains(k)
+    }) {
+        return Err(ModelError::at(
+            source,
+            j.1.line,
+            format!(
+                "joint '{}' is independent=\"false\", but no <loop> or <coupling> fixes it",
+                j.1.name
+            ),
+        ));
+    }
     let actuated: Vec<String> = joints
         .iter()
         .enumerate()
-        .filter(|(k, j)| j.kind != JointType::Fixed && is_independent(j) && !implied.contains(k))
+        .filter(|(k, j)| {
+            j.kind != JointType::Fixed
+                && j.mimic.is_none()
+                && is_independent(j)
+                && !implied.contains(k)
+        })
         .map(|(_, j)| j.name.clone())
         .collect();
     out.actuated = Some((actuated, lines.of(root)));

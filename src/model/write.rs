@@ -1,0 +1,279 @@
+//! A robot description rewritten in the other loop format: the loop-annotated URDF ⇄ URDF+
+//! (docs/loop-annotation.md). The text is edited, not regenerated: links, joints, comments and
+//! everything else stay byte for byte; only the loop description changes.
+
+use std::collections::HashMap;
+use std::ops::Range;
+
+use super::ModelError;
+use super::annotation::{LoopFrame, LoopKind, NAMESPACE};
+use super::urdf::{Description, Format, JointType};
+
+/// `d` (read from `text`) written in `to`: the same tree, loops, actuated joints and couplings.
+pub fn convert(text: &str, d: &Description, to: Format) -> Result<String, ModelError> {
+    if d.format == to {
+        return Ok(text.to_string());
+    }
+    let doc = roxmltree::Document::parse(text)
+        .map_err(|e| ModelError::at(&d.source, e.pos().row, format!("malformed XML: {e}")))?;
+    let root = doc.root_element();
+    let mut edits: Vec<(Range<usize>, String)> = Vec::new();
+    let block = match to {
+        Format::UrdfPlus => {
+            for n in root.children().filter(|n| {
+                n.is_element()
+                    && n.tag_name().namespace() == Some(NAMESPACE)
+                    && n.tag_name().name() != "reference"
+            }) {
+                edits.push((whole_lines(text, n.range()), String::new()));
+            }
+            let actuated: Vec<&str> = match &d.annotation.actuated {
+                Some((names, _)) => names.iter().map(String::as_str).collect(),
+                None => {
+                    let coupled: Vec<&str> = d
+                        .annotation
+                        .couplings
+                        .iter()
+                        .map(|c| c.joint.as_str())
+                        .collect();
+                    d.joints
+                        .iter()
+                        .filter(|j| j.kind != JointType::Fixed && j.mimic.is_none())
+                        .map(|j| j.name.as_str())
+                        .filter(|j| !coupled.contains(j))
+                        .collect()
+                }
+            };
+            for n in root.children().filter(|n| is(n, "joint")) {
+                let name = n.attribute("name").unwrap_or("");
+                let moving = d
+                    .joints
+                    .iter()
+                    .any(|j| j.name == name && j.kind != JointType::Fixed);
+                if moving && !actuated.contains(&name) {
+                    let at = n.range().start + "<joint".len();
+                    edits.push((at..at, " independent=\"false\"".into()));
+                }
+            }
+            urdf_plus_block(d)?
+        }
+        Format::Urdf => {
+            for n in root
+                .children()
+                .filter(|n| is(n, "loop") || is(n, "coupling"))
+            {
+                edits.push((whole_lines(text, n.range()), String::new()));
+            }
+            for n in root.children().filter(|n| is(n, "joint")) {
+                if let Some(a) = n
+                    .attributes()
+                    .find(|a| a.name() == "independent" && a.namespace().is_none())
+                {
+                    let r = a.range();
+                    // With the blank before it.
+                    let start = text[..r.start].trim_end().len();
+                    edits.push((start..r.end, String::new()));
+                }
+            }
+            let prefix = match root.lookup_prefix(NAMESPACE) {
+                Some(p) => p.to_string(),
+                None => {
+                    if root.lookup_namespace_uri(Some("loop")).is_some() {
+                        return Err(ModelError::at(
+                            &d.source,
+                            1,
+                            "the prefix 'loop' is bound to another namespace: cannot add loopdyn's",
+                        ));
+                    }
+                    let at = root.range().start + "<robot".len();
+                    edits.push((at..at, format!(" xmlns:loop=\"{NAMESPACE}\"")));
+                    "loop".to_string()
+                }
+            };
+            loop_urdf_block(d, &prefix)
+        }
+    };
+    // The new elements go where <robot> closes.
+    let end = root.range().end;
+    let close = text[..end].rfind("</").unwrap_or(end);
+    edits.push((close..close, block));
+    edits.sort_by_key(|(r, _)| std::cmp::Reverse(r.start));
+    let mut out = text.to_string();
+    for (r, s) in edits {
+        out.replace_range(r, &s);
+    }
+    Ok(out)
+}
+
+fn is(n: &roxmltree::Node, tag: &str) -> bool {
+    n.is_element() && n.tag_name().name() == tag && n.tag_name().namespace().is_none()
+}
+
+/// `r` widened to its whole lines when nothing else is on them.
+fn whole_lines(text: &str, r: Range<usize>) -> Range<usize> {
+    let line_start = text[..r.start].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = text[r.end..]
+        .find('\n')
+        .map_or(text.len(), |i| r.end + i + 1);
+    if text[line_start..r.start].trim().is_empty() && text[r.end..line_end].trim().is_empty() {
+        line_start..line_end
+    } else {
+        r
+    }
+}
+
+fn triple(v: [f64; 3]) -> String {
+    format!("{} {} {}", v[0], v[1], v[2])
+}
+
+fn frame_attrs(f: &LoopFrame) -> String {
+    format!("xyz=\"{}\" rpy=\"{}\"", triple(f.xyz), triple(f.rpy))
+}
+
+fn kind_name(k: LoopKind) -> &'static str {
+    match k {
+        LoopKind::Revolute => "revolute",
+        LoopKind::Prismatic => "prismatic",
+        LoopKind::Spherical => "spherical",
+        LoopKind::Fixed => "fixed",
+    }
+}
+
+fn loop_urdf_block(d: &Description, p: &str) -> String {
+    let a = &d.annotation;
+    let mut s = String::from("\n");
+    for l in &a.loops {
+        s += &format!(
+            "  <{p}:loop_joint name=\"{}\" type=\"{}\">\n    <{p}:parent link=\"{}\" {}/>\n    <{p}:child link=\"{}\" {}/>\n    <{p}:axis xyz=\"{}\"/>\n  </{p}:loop_joint>\n",
+            l.name,
+            kind_name(l.kind),
+            l.parent.link,
+            frame_attrs(&l.parent),
+            l.child.link,
+            frame_attrs(&l.child),
+            triple(l.axis)
+        );
+    }
+    if let Some((names, _)) = &a.actuated {
+        s += &format!("  <{p}:actuated joints=\"{}\"/>\n", names.join(" "));
+    }
+    for c in &a.couplings {
+        s += &format!(
+            "  <{p}:coupling joint=\"{}\" offset=\"{}\">\n",
+            c.joint, c.offset
+        );
+        for (j, k) in &c.terms {
+            s += &format!("    <{p}:term joint=\"{j}\" coefficient=\"{k}\"/>\n");
+        }
+        s += &format!("  </{p}:coupling>\n");
+    }
+    s
+}
+
+fn urdf_plus_block(d: &Description) -> Result<String, ModelError> {
+    let a = &d.annotation;
+    let mut s = String::from("\n");
+    for l in &a.loops {
+        if l.kind == LoopKind::Spherical {
+            return Err(ModelError::at(
+                &d.source,
+                l.line,
+                format!(
+                    "loop joint '{}' is spherical: URDF+ has no spherical loop",
+                    l.name
+                ),
+            ));
+        }
+        s += &format!(
+            "  <loop name=\"{}\" type=\"{}\">\n    <predecessor link=\"{}\"><origin {}/></predecessor>\n    <successor link=\"{}\"><origin {}/></successor>\n    <axis xyz=\"{}\"/>\n  </loop>\n",
+            l.name,
+            kind_name(l.kind),
+            l.parent.link,
+            frame_attrs(&l.parent),
+            l.child.link,
+            frame_attrs(&l.child),
+            triple(l.axis)
+        );
+    }
+    // A URDF+ coupling is ratio · Σ q (common ancestor → predecessor) = Σ q (→ successor).
+    let parent_joint: HashMap<usize, usize> = d
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(k, j)| (j.child, k))
+        .collect();
+    let path_to = |mut link: usize, stop: usize| {
+        let mut js = Vec::new();
+        while link != stop {
+            let &k = parent_joint.get(&link)?;
+            if d.joints[k].kind != JointType::Fixed {
+                js.push(k);
+            }
+            link = d.joints[k].parent;
+        }
+        Some(js)
+    };
+    let ancestors = |mut link: usize| {
+        let mut v = vec![link];
+        while let Some(&k) = parent_joint.get(&link) {
+            link = d.joints[k].parent;
+            v.push(link);
+        }
+        v
+    };
+    for c in &a.couplings {
+        let fail = |why: &str| {
+            ModelError::at(
+                &d.source,
+                c.line,
+                format!(
+                    "the coupling of '{}' cannot be written in URDF+: {why}",
+                    c.joint
+                ),
+            )
+        };
+        if c.offset != 0.0 {
+            return Err(fail("it has an offset"));
+        }
+        let ratio = match c.terms.first() {
+            Some(&(_, k)) if c.terms.iter().all(|t| t.1 == k) => k,
+            _ => return Err(fail("its terms need one common coefficient (the ratio)")),
+        };
+        let joint = |n: &str| d.joint(n).ok_or_else(|| fail("it names an unknown joint"));
+        let dep = joint(&c.joint)?;
+        let terms: Vec<usize> = c
+            .terms
+            .iter()
+            .map(|(n, _)| joint(n))
+            .collect::<Result<_, _>>()?;
+        // The predecessor: the link of the term joint below all the others.
+        let pred = terms
+            .iter()
+            .map(|&k| d.joints[k].child)
+            .find(|&l| {
+                let up = ancestors(l);
+                terms.iter().all(|&k| up.contains(&d.joints[k].child))
+            })
+            .ok_or_else(|| fail("its joints are not on one branch"))?;
+        let succ = d.joints[dep].child;
+        let up = ancestors(pred);
+        let nca = *ancestors(succ)
+            .iter()
+            .find(|l| up.contains(l))
+            .ok_or_else(|| fail("its links share no ancestor"))?;
+        let mut on_pred = path_to(pred, nca).ok_or_else(|| fail("no path"))?;
+        on_pred.sort_unstable();
+        let mut want = terms.clone();
+        want.sort_unstable();
+        if on_pred != want || path_to(succ, nca).as_deref() != Some(&[dep][..]) {
+            return Err(fail(
+                "its terms are not the joints from a common link down to one link, nor is its joint alone on the other side",
+            ));
+        }
+        s += &format!(
+            "  <coupling name=\"{}_coupling\" type=\"rolling\">\n    <predecessor link=\"{}\"/>\n    <successor link=\"{}\"/>\n    <ratio value=\"{ratio}\"/>\n  </coupling>\n",
+            c.joint, d.links[pred].name, d.links[succ].name
+        );
+    }
+    Ok(s)
+}

@@ -1,0 +1,95 @@
+//! `model::convert` between the loop-annotated URDF and URDF+: A → B → A gives the same robot
+//! (FATHER array, joint roles, τ_c to 1e-12 on the same samples), and what URDF+ cannot say is
+//! an error naming the element.
+
+use loopdyn::model::{Description, Format, Model, convert};
+use loopdyn::pipeline::Pipeline;
+
+fn robots() -> Vec<std::path::PathBuf> {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut v: Vec<_> = ["urdf", "tests/urdfplus"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .collect();
+    v.sort();
+    v
+}
+
+/// τ_c along 50 samples about the reference (every actuated joint moving).
+fn torques(d: &Description) -> Vec<Vec<f64>> {
+    let mut p = Pipeline::new(Model::new(d).unwrap(), &[]).unwrap();
+    let m = p.model().clone();
+    let qa0: Vec<f64> = m
+        .actuated()
+        .iter()
+        .map(|&i| p.reference_q()[i - 1])
+        .collect();
+    (0..50)
+        .map(|k| {
+            let t = k as f64 * 1e-3;
+            let q: Vec<f64> = qa0
+                .iter()
+                .enumerate()
+                .map(|(j, q0)| q0 + 0.1 * ((1.0 + j as f64) * t).sin())
+                .collect();
+            let v: Vec<f64> = (0..q.len()).map(|j| 0.3 + 0.1 * j as f64).collect();
+            let a: Vec<f64> = (0..q.len()).map(|j| 1.0 - 0.2 * j as f64).collect();
+            p.step(&q, &v, &a).unwrap();
+            p.tau_c().to_vec()
+        })
+        .collect()
+}
+
+fn same_robot(a: &Description, b: &Description, what: &str) {
+    let (ma, mb) = (Model::new(a).unwrap(), Model::new(b).unwrap());
+    assert_eq!(ma.father(), mb.father(), "{what}: FATHER");
+    assert_eq!(ma.joint_names(), mb.joint_names(), "{what}: tree joints");
+    assert_eq!(ma.actuated_names(), mb.actuated_names(), "{what}: actuated");
+    assert_eq!(ma.passive(), mb.passive(), "{what}: passive");
+    let (ta, tb) = (torques(a), torques(b));
+    let scale = ta.iter().flatten().fold(1.0f64, |s, x| s.max(x.abs()));
+    for (x, y) in ta.iter().flatten().zip(tb.iter().flatten()) {
+        assert!((x - y).abs() <= 1e-12 * scale, "{what}: τ_c {x} vs {y}");
+    }
+}
+
+#[test]
+fn round_trips_keep_the_robot() {
+    let mut converted = 0;
+    for path in robots() {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let d = Description::from_str(&text, &name).unwrap();
+        let other = match d.format() {
+            Format::Urdf => Format::UrdfPlus,
+            Format::UrdfPlus => Format::Urdf,
+        };
+        let b = match convert(&text, &d, other) {
+            Ok(b) => b,
+            Err(e) => {
+                // Only an explicit relation with an offset is beyond URDF+ among these robots.
+                assert!(
+                    name.ends_with("five_link_explicit.urdf")
+                        && e.to_string().contains("cannot be written in URDF+"),
+                    "{name}: {e}"
+                );
+                continue;
+            }
+        };
+        let db = Description::from_str(&b, "converted")
+            .unwrap_or_else(|e| panic!("{name} → {other}: {e}\n{b}"));
+        let m = Model::new(&d).unwrap();
+        if m.n_actuated() < m.n() {
+            // Loops or couplings: the converted file says them in the other format.
+            assert_eq!(db.format(), other, "{name}");
+        }
+        same_robot(&d, &db, &format!("{name} → {other}"));
+        let back = convert(&b, &db, d.format()).unwrap();
+        let dback = Description::from_str(&back, "back").unwrap();
+        same_robot(&d, &dback, &format!("{name} → {other} → back"));
+        converted += 1;
+    }
+    assert!(converted >= 10, "{converted}");
+}
