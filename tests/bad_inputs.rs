@@ -54,7 +54,21 @@ fn malformed_xml() {
 
 #[test]
 fn root_element_is_not_robot() {
-    expect("<model name=\"r\"/>", &["root element is <model>"]);
+    expect(
+        "<model name=\"r\"/>",
+        &[
+            "root element is <model>",
+            "not a robot description loopdyn reads",
+        ],
+    );
+    expect(
+        "<sdf version=\"1.9\"><model name=\"r\"/></sdf>",
+        &["root element is <sdf>", "SDFormat"],
+    );
+    expect(
+        "<mujoco model=\"r\"/>",
+        &["root element is <mujoco>", "MJCF"],
+    );
 }
 
 #[test]

@@ -158,10 +158,15 @@ impl Description {
             ));
         }
         if root.tag_name().name() != "robot" || root.tag_name().namespace().is_some() {
+            let what = match root.tag_name().name() {
+                "sdf" => "an SDFormat file, which loopdyn does not read",
+                "mujoco" => "a MuJoCo MJCF file, which loopdyn does not read",
+                _ => "not a robot description loopdyn reads",
+            };
             return Err(err(
                 lines.of(root),
                 format!(
-                    "the root element is <{}>, not <robot>",
+                    "the root element is <{}>, not <robot>: {what} (it reads URDF with the loop annotation, and URDF+)",
                     root.tag_name().name()
                 ),
             ));
