@@ -93,3 +93,33 @@ fn round_trips_keep_the_robot() {
     }
     assert!(converted >= 10, "{converted}");
 }
+
+/// Names that need escaping survive, and a coupling URDF+ cannot say is refused by name.
+#[test]
+fn escaped_names_and_unsayable_couplings() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("urdf/four_bar.urdf"))
+        .unwrap()
+        .replace("\"coupler\"", "\"coupler&amp;rod\"");
+    let d = Description::from_str(&text, "amp.urdf").unwrap();
+    let plus = convert(&text, &d, Format::UrdfPlus).unwrap();
+    assert!(
+        plus.contains("<predecessor link=\"coupler&amp;rod\">"),
+        "{plus}"
+    );
+    let back = Description::from_str(&plus, "plus").unwrap();
+    same_robot(&d, &back, "escaped");
+    // joint3 follows the passive joint2: URDF+ fixes a coupling's joint from independent ones.
+    let text = std::fs::read_to_string(root.join("urdf/five_link.urdf")).unwrap().replace(
+        "<loop:actuated joints=\"joint1 joint2 joint4\"/>",
+        "<loop:actuated joints=\"joint2 joint4\"/><loop:coupling joint=\"joint1\"><loop:term joint=\"joint3\" coefficient=\"2\"/></loop:coupling>",
+    );
+    let d = Description::from_str(&text, "passive_term.urdf").unwrap();
+    let e = convert(&text, &d, Format::UrdfPlus)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("its term 'joint3' is not an actuated joint"),
+        "{e}"
+    );
+}

@@ -5,9 +5,9 @@
 use std::collections::HashMap;
 use std::ops::Range;
 
-use super::ModelError;
 use super::annotation::{LoopFrame, LoopKind, NAMESPACE};
 use super::urdf::{Description, Format, JointType};
+use super::{MAX_RPY, ModelError};
 
 /// `d` (read from `text`) written in `to`: the same tree, loops, actuated joints and couplings.
 pub fn convert(text: &str, d: &Description, to: Format) -> Result<String, ModelError> {
@@ -55,7 +55,7 @@ pub fn convert(text: &str, d: &Description, to: Format) -> Result<String, ModelE
                     edits.push((at..at, " independent=\"false\"".into()));
                 }
             }
-            urdf_plus_block(d)?
+            urdf_plus_block(d, &actuated)?
         }
         Format::Urdf => {
             for n in root
@@ -90,7 +90,7 @@ pub fn convert(text: &str, d: &Description, to: Format) -> Result<String, ModelE
                     "loop".to_string()
                 }
             };
-            loop_urdf_block(d, &prefix)
+            loop_urdf_block(d, &prefix)?
         }
     };
     // The new elements go where <robot> closes.
@@ -122,6 +122,14 @@ fn whole_lines(text: &str, r: Range<usize>) -> Range<usize> {
     }
 }
 
+/// `v` as an XML attribute value.
+fn esc(v: &str) -> String {
+    v.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
 fn triple(v: [f64; 3]) -> String {
     format!("{} {} {}", v[0], v[1], v[2])
 }
@@ -139,41 +147,65 @@ fn kind_name(k: LoopKind) -> &'static str {
     }
 }
 
-fn loop_urdf_block(d: &Description, p: &str) -> String {
+fn loop_urdf_block(d: &Description, p: &str) -> Result<String, ModelError> {
     let a = &d.annotation;
-    let mut s = String::from("\n");
+    let mut s = String::new();
     for l in &a.loops {
         s += &format!(
             "  <{p}:loop_joint name=\"{}\" type=\"{}\">\n    <{p}:parent link=\"{}\" {}/>\n    <{p}:child link=\"{}\" {}/>\n    <{p}:axis xyz=\"{}\"/>\n  </{p}:loop_joint>\n",
-            l.name,
+            esc(&l.name),
             kind_name(l.kind),
-            l.parent.link,
+            esc(&l.parent.link),
             frame_attrs(&l.parent),
-            l.child.link,
+            esc(&l.child.link),
             frame_attrs(&l.child),
             triple(l.axis)
         );
     }
-    if let Some((names, _)) = &a.actuated {
-        s += &format!("  <{p}:actuated joints=\"{}\"/>\n", names.join(" "));
+    if let Some((names, line)) = &a.actuated {
+        if let Some(n) = names.iter().find(|n| n.chars().any(char::is_whitespace)) {
+            return Err(ModelError::at(
+                &d.source,
+                *line,
+                format!("joint '{n}' has a blank in its name: <loop:actuated> cannot list it"),
+            ));
+        }
+        s += &format!("  <{p}:actuated joints=\"{}\"/>\n", esc(&names.join(" ")));
     }
     for c in &a.couplings {
         s += &format!(
             "  <{p}:coupling joint=\"{}\" offset=\"{}\">\n",
-            c.joint, c.offset
+            esc(&c.joint),
+            c.offset
         );
         for (j, k) in &c.terms {
-            s += &format!("    <{p}:term joint=\"{j}\" coefficient=\"{k}\"/>\n");
+            s += &format!("    <{p}:term joint=\"{}\" coefficient=\"{k}\"/>\n", esc(j));
         }
         s += &format!("  </{p}:coupling>\n");
     }
-    s
+    Ok(s)
 }
 
-fn urdf_plus_block(d: &Description) -> Result<String, ModelError> {
+fn urdf_plus_block(d: &Description, actuated: &[&str]) -> Result<String, ModelError> {
     let a = &d.annotation;
-    let mut s = String::from("\n");
+    let mut s = String::new();
+    let mut names: Vec<String> = a.loops.iter().map(|l| l.name.clone()).collect();
     for l in &a.loops {
+        if l.parent
+            .rpy
+            .iter()
+            .chain(&l.child.rpy)
+            .any(|v| v.abs() > MAX_RPY)
+        {
+            return Err(ModelError::at(
+                &d.source,
+                l.line,
+                format!(
+                    "loop joint '{}': an rpy beyond ±{MAX_RPY:e} rad, which a URDF+ <origin> cannot have",
+                    l.name
+                ),
+            ));
+        }
         if l.kind == LoopKind::Spherical {
             return Err(ModelError::at(
                 &d.source,
@@ -186,11 +218,11 @@ fn urdf_plus_block(d: &Description) -> Result<String, ModelError> {
         }
         s += &format!(
             "  <loop name=\"{}\" type=\"{}\">\n    <predecessor link=\"{}\"><origin {}/></predecessor>\n    <successor link=\"{}\"><origin {}/></successor>\n    <axis xyz=\"{}\"/>\n  </loop>\n",
-            l.name,
+            esc(&l.name),
             kind_name(l.kind),
-            l.parent.link,
+            esc(&l.parent.link),
             frame_attrs(&l.parent),
-            l.child.link,
+            esc(&l.child.link),
             frame_attrs(&l.child),
             triple(l.axis)
         );
@@ -241,6 +273,15 @@ fn urdf_plus_block(d: &Description) -> Result<String, ModelError> {
         };
         let joint = |n: &str| d.joint(n).ok_or_else(|| fail("it names an unknown joint"));
         let dep = joint(&c.joint)?;
+        if let Some((n, _)) = c
+            .terms
+            .iter()
+            .find(|(n, _)| !actuated.contains(&n.as_str()))
+        {
+            return Err(fail(&format!(
+                "its term '{n}' is not an actuated joint (a URDF+ coupling fixes its one dependent joint from independent ones)"
+            )));
+        }
         let terms: Vec<usize> = c
             .terms
             .iter()
@@ -270,9 +311,16 @@ fn urdf_plus_block(d: &Description) -> Result<String, ModelError> {
                 "its terms are not the joints from a common link down to one link, nor is its joint alone on the other side",
             ));
         }
+        let mut name = format!("{}_coupling", c.joint);
+        while names.contains(&name) {
+            name.push('_');
+        }
+        names.push(name.clone());
         s += &format!(
-            "  <coupling name=\"{}_coupling\" type=\"rolling\">\n    <predecessor link=\"{}\"/>\n    <successor link=\"{}\"/>\n    <ratio value=\"{ratio}\"/>\n  </coupling>\n",
-            c.joint, d.links[pred].name, d.links[succ].name
+            "  <coupling name=\"{}\" type=\"rolling\">\n    <predecessor link=\"{}\"/>\n    <successor link=\"{}\"/>\n    <ratio value=\"{ratio}\"/>\n  </coupling>\n",
+            esc(&name),
+            esc(&d.links[pred].name),
+            esc(&d.links[succ].name)
         );
     }
     Ok(s)

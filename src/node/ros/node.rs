@@ -448,9 +448,14 @@ impl Node {
             return;
         };
         if let Some(p) = &robot {
-            for w in p.pipeline.description().warnings() {
+            let d = p.pipeline.description();
+            for w in d.warnings() {
                 self.log
                     .log(Some(&self.ros), LogLevel::Warn, &w.to_string());
+            }
+            if let Some(note) = p.pipeline.reference_note() {
+                let msg = format!("{}: {note}", d.source());
+                self.log.log(Some(&self.ros), LogLevel::Warn, &msg);
             }
             let topic = &self.settings.effort_command_topic;
             if let Err(e) = outputs
