@@ -64,6 +64,62 @@ pub(crate) struct JointDesc {
     pub(crate) line: u32,
 }
 
+/// The tree the joints make, link by link: for the loop formats' reader and writer, which
+/// relate the joints on the paths between two links.
+pub(crate) struct LinkTree<'a> {
+    joints: &'a [JointDesc],
+    /// The joint above each link (`None` for the root).
+    parent_joint: Vec<Option<usize>>,
+}
+
+impl<'a> LinkTree<'a> {
+    pub(crate) fn new(links: usize, joints: &'a [JointDesc]) -> Self {
+        let mut parent_joint = vec![None; links];
+        for (k, j) in joints.iter().enumerate() {
+            parent_joint[j.child] = Some(k);
+        }
+        LinkTree {
+            joints,
+            parent_joint,
+        }
+    }
+
+    /// `link` and its ancestors, up to the root.
+    pub(crate) fn ancestors(&self, mut link: usize) -> Vec<usize> {
+        let mut a = vec![link];
+        while let Some(k) = self.parent_joint[link] {
+            link = self.joints[k].parent;
+            a.push(link);
+        }
+        a
+    }
+
+    /// The nearest common ancestor of links `a` and `b`.
+    pub(crate) fn common_ancestor(&self, a: usize, b: usize) -> usize {
+        let up = self.ancestors(a);
+        *self
+            .ancestors(b)
+            .iter()
+            .find(|l| up.contains(l))
+            .expect("a tree's links share the root")
+    }
+
+    /// The moving joints from `link` up to its ancestor `stop` (exclusive), nearest first.
+    pub(crate) fn path(&self, mut link: usize, stop: usize) -> Vec<usize> {
+        let mut js = Vec::new();
+        while link != stop {
+            let Some(k) = self.parent_joint[link] else {
+                break;
+            };
+            if self.joints[k].kind != JointType::Fixed {
+                js.push(k);
+            }
+            link = self.joints[k].parent;
+        }
+        js
+    }
+}
+
 /// The robot as the file states it: links and joints in file order, plus the loop annotation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Description {

@@ -34,7 +34,7 @@ use std::collections::HashMap;
 use nalgebra::DMatrix;
 
 use super::annotation::{Annotation, CouplingDesc, LoopFrame, LoopJointDesc, LoopKind};
-use super::urdf::{JointDesc, JointType, Lines, LinkDesc};
+use super::urdf::{JointDesc, JointType, Lines, LinkDesc, LinkTree};
 use super::{MAX_ANNOTATION_NUMBER, MAX_LENGTH, MAX_RPY, ModelError, ModelWarning};
 
 /// Whether the robot uses URDF+: a `<loop>` or `<coupling>` under `<robot>`, or a joint with an
@@ -108,11 +108,7 @@ pub(crate) fn parse(
         .filter_map(|n| Some((n.attribute("name")?, n)))
         .collect();
     let is_independent = |j: &JointDesc| joint_nodes.get(j.name.as_str()).is_none_or(independent);
-    // The joint above each link.
-    let mut parent_joint: Vec<Option<usize>> = vec![None; links.len()];
-    for (k, j) in joints.iter().enumerate() {
-        parent_joint[j.child] = Some(k);
-    }
+    let tree = LinkTree::new(links.len(), joints);
 
     let mut out = Annotation::default();
     let mut couplings: Vec<(String, f64, usize, usize, u32)> = Vec::new();
@@ -233,38 +229,18 @@ pub(crate) fn parse(
     }
 
     // Coupling rows K q = 0 over the joints on the couplings' paths.
-    let path = |mut link: usize, stop: usize| {
-        let mut js = Vec::new();
-        while link != stop {
-            let Some(k) = parent_joint[link] else { break };
-            if joints[k].kind != JointType::Fixed {
-                js.push(k);
-            }
-            link = joints[k].parent;
-        }
-        js
-    };
-    let ancestors = |mut link: usize| {
-        let mut a = vec![link];
-        while let Some(k) = parent_joint[link] {
-            link = joints[k].parent;
-            a.push(link);
-        }
-        a
-    };
     let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
     // Joints a coupling fixes although the file marks none of its joints dependent.
     let mut implied: Vec<usize> = Vec::new();
     for (name, ratio, pred, succ, line) in &couplings {
-        let up = ancestors(*pred);
-        let nca = *ancestors(*succ)
-            .iter()
-            .find(|l| up.contains(l))
-            .expect("a tree's links share the root");
-        let mut row: Vec<(usize, f64)> =
-            path(*pred, nca).into_iter().map(|k| (k, *ratio)).collect();
+        let nca = tree.common_ancestor(*pred, *succ);
+        let mut row: Vec<(usize, f64)> = tree
+            .path(*pred, nca)
+            .into_iter()
+            .map(|k| (k, *ratio))
+            .collect();
         let on_pred = row.len();
-        row.extend(path(*succ, nca).into_iter().map(|k| (k, -1.0)));
+        row.extend(tree.path(*succ, nca).into_iter().map(|k| (k, -1.0)));
         if row.is_empty() {
             return Err(ModelError::at(
                 source,
@@ -383,13 +359,9 @@ pub(crate) fn parse(
             link_index[l.parent.link.as_str()],
             link_index[l.child.link.as_str()],
         );
-        let up = ancestors(a);
-        let nca = *ancestors(b)
-            .iter()
-            .find(|x| up.contains(x))
-            .expect("a tree's links share the root");
-        on_loops.extend(path(a, nca));
-        on_loops.extend(path(b, nca));
+        let nca = tree.common_ancestor(a, b);
+        on_loops.extend(tree.path(a, nca));
+        on_loops.extend(tree.path(b, nca));
     }
     if let Some(j) = joints.iter().enumerate().find(|(k, j)| {
         j.kind != JointType::Fixed

@@ -2,11 +2,10 @@
 //! (docs/loop-annotation.md). The text is edited, not regenerated: links, joints, comments and
 //! everything else stay byte for byte; only the loop description changes.
 
-use std::collections::HashMap;
 use std::ops::Range;
 
 use super::annotation::{LoopFrame, LoopKind, NAMESPACE};
-use super::urdf::{Description, Format, JointType};
+use super::urdf::{Description, Format, JointType, LinkTree};
 use super::{MAX_RPY, ModelError};
 
 /// `d` (read from `text`) written in `to`: the same tree, loops, actuated joints and couplings.
@@ -228,31 +227,7 @@ fn urdf_plus_block(d: &Description, actuated: &[&str]) -> Result<String, ModelEr
         );
     }
     // A URDF+ coupling is ratio · Σ q (common ancestor → predecessor) = Σ q (→ successor).
-    let parent_joint: HashMap<usize, usize> = d
-        .joints
-        .iter()
-        .enumerate()
-        .map(|(k, j)| (j.child, k))
-        .collect();
-    let path_to = |mut link: usize, stop: usize| {
-        let mut js = Vec::new();
-        while link != stop {
-            let &k = parent_joint.get(&link)?;
-            if d.joints[k].kind != JointType::Fixed {
-                js.push(k);
-            }
-            link = d.joints[k].parent;
-        }
-        Some(js)
-    };
-    let ancestors = |mut link: usize| {
-        let mut v = vec![link];
-        while let Some(&k) = parent_joint.get(&link) {
-            link = d.joints[k].parent;
-            v.push(link);
-        }
-        v
-    };
+    let tree = LinkTree::new(d.links.len(), &d.joints);
     for c in &a.couplings {
         let fail = |why: &str| {
             ModelError::at(
@@ -292,21 +267,17 @@ fn urdf_plus_block(d: &Description, actuated: &[&str]) -> Result<String, ModelEr
             .iter()
             .map(|&k| d.joints[k].child)
             .find(|&l| {
-                let up = ancestors(l);
+                let up = tree.ancestors(l);
                 terms.iter().all(|&k| up.contains(&d.joints[k].child))
             })
             .ok_or_else(|| fail("its joints are not on one branch"))?;
         let succ = d.joints[dep].child;
-        let up = ancestors(pred);
-        let nca = *ancestors(succ)
-            .iter()
-            .find(|l| up.contains(l))
-            .ok_or_else(|| fail("its links share no ancestor"))?;
-        let mut on_pred = path_to(pred, nca).ok_or_else(|| fail("no path"))?;
+        let nca = tree.common_ancestor(pred, succ);
+        let mut on_pred = tree.path(pred, nca);
         on_pred.sort_unstable();
         let mut want = terms.clone();
         want.sort_unstable();
-        if on_pred != want || path_to(succ, nca).as_deref() != Some(&[dep][..]) {
+        if on_pred != want || tree.path(succ, nca) != [dep] {
             return Err(fail(
                 "its terms are not the joints from a common link down to one link, nor is its joint alone on the other side",
             ));
