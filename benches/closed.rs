@@ -9,10 +9,12 @@
 
 use std::fmt::Write as _;
 use std::hint::black_box;
-use std::time::Instant;
 
 use loopdyn::model::Model;
 use loopdyn::pipeline::Pipeline;
+
+mod support;
+use support::time_ns;
 
 /// A 1 kHz stream of actuated states oscillating about `qa0` by 0.1 rad, at 1 to 7 rad/s.
 fn stream_state(qa0: &[f64], k: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
@@ -34,28 +36,6 @@ fn stream_state(qa0: &[f64], k: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 
 /// Samples in the stream: the peer is timed over the same ones, in the same order.
 const SAMPLES: usize = 1000;
-
-fn batches() -> usize {
-    std::env::var("BATCHES")
-        .ok()
-        .and_then(|b| b.parse().ok())
-        .filter(|&b| b > 0)
-        .unwrap_or(15)
-}
-
-fn time_ns(mut f: impl FnMut()) -> f64 {
-    let mut t: Vec<f64> = (0..batches())
-        .map(|_| {
-            let s = Instant::now();
-            for _ in 0..2000 {
-                f();
-            }
-            s.elapsed().as_nanos() as f64 / 2000.0
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    t[t.len() / 2]
-}
 
 fn row(out: &mut String, v: &[f64]) {
     for x in v {

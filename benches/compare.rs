@@ -7,7 +7,6 @@
 //! node's per-sample work), which the script compares with Pinocchio's plain tree RNEA.
 
 use std::hint::black_box;
-use std::time::Instant;
 
 use nalgebra::DMatrix;
 
@@ -16,30 +15,7 @@ use loopdyn::model::{Description, Model, ParamId};
 use loopdyn::pipeline::Pipeline;
 
 mod support;
-
-/// Batches per cell: `BATCHES` (default 15); benches/compare_pinocchio.sh runs one per cell and
-/// alternates the programs every run.
-fn batches() -> usize {
-    std::env::var("BATCHES")
-        .ok()
-        .and_then(|b| b.parse().ok())
-        .filter(|&b| b > 0)
-        .unwrap_or(15)
-}
-
-fn time_ns(mut f: impl FnMut()) -> f64 {
-    let mut t: Vec<f64> = (0..batches())
-        .map(|_| {
-            let s = Instant::now();
-            for _ in 0..2000 {
-                f();
-            }
-            s.elapsed().as_nanos() as f64 / 2000.0
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    t[t.len() / 2]
-}
+use support::time_ns;
 
 fn main() {
     let args: Vec<String> = std::env::args()
