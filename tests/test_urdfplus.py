@@ -23,6 +23,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from test_pinocchio import pin_configuration
+
 REPO = pathlib.Path(__file__).resolve().parent.parent
 LOOPDYN = os.environ.get("LOOPDYN_BIN", str(REPO / "target" / "release" / "loopdyn"))
 ROBOTS = sorted((REPO / "tests" / "urdfplus").glob("*.urdf"))
@@ -61,16 +63,6 @@ def pose(el):
     xyz = [float(x) for x in o.get("xyz", "0 0 0").split()] if o is not None else [0.0] * 3
     rpy = [float(x) for x in o.get("rpy", "0 0 0").split()] if o is not None else [0.0] * 3
     return pin.rpy.rpyToMatrix(*rpy), np.array(xyz)
-
-
-def pin_q(model, theta):
-    q = np.zeros(model.nq)
-    for j in model.joints[1:]:
-        if j.nq == 2:
-            q[j.idx_q:j.idx_q + 2] = np.cos(theta[j.idx_v]), np.sin(theta[j.idx_v])
-        else:
-            q[j.idx_q] = theta[j.idx_v]
-    return q
 
 
 @pytest.mark.parametrize("urdf", ROBOTS, ids=[p.stem for p in ROBOTS])
@@ -175,7 +167,7 @@ def test_urdfplus_robot(urdf, tmp_path):
             for r, j in enumerate(names):
                 W[r, k] = (float(hi[f"q:{j}"]) - float(lo[f"q:{j}"])) / (2 * eps) if j not in act else float(j == act[k])
         ddq = (dq[i + 1] - dq[i - 1]) / (2 * H)
-        tree = pin.rnea(model, data, pin_q(model, theta[i]), vel[i], ddq[order])
+        tree = pin.rnea(model, data, pin_configuration(model, theta[i]), vel[i], ddq[order])
         tau_tree = np.zeros(len(names))
         tau_tree[order] = tree
         want = W.T @ tau_tree
@@ -184,7 +176,7 @@ def test_urdfplus_robot(urdf, tmp_path):
 
     energy = []
     for i in range(len(t)):
-        qp = pin_q(model, theta[i])
+        qp = pin_configuration(model, theta[i])
         pin.forwardKinematics(model, data, qp, vel[i])
         pin.updateFramePlacements(model, data)
         # Loops: the two constraint frames meet.
