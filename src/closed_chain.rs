@@ -1,5 +1,6 @@
 //! The closed chain's dynamics, from the tree's and the closure's: inverse dynamics
-//! τ_c = Wᵀ τ(q, q̇, q̈) (eq. 7), the mass matrix D_c = Wᵀ D W, and forward dynamics in the
+//! τ_c = Wᵀ τ(q, q̇, q̈) + f_o (eq. 7; τ with the joints' drive terms, f_o the actuators'
+//! offsets), the mass matrix D_c = Wᵀ (D + I_a) W, and forward dynamics in the
 //! actuated coordinates, D_c q̈_a = τ_c − h_c with h_c = Wᵀ (D Ẇq̇_a + C + G), the closed chain's
 //! torques at q̈_a = 0 (the closure supplies Ẇq̇_a as the passive accelerations then).
 
@@ -8,7 +9,7 @@ use std::fmt;
 use nalgebra::DMatrix;
 
 use crate::closure::{Assembly, AssemblyError, ClosureError, ClosureWorkspace, Guess, solve};
-use crate::dynamics::{Workspace, crba, rnea_at_poses};
+use crate::dynamics::{ARMATURE, OFFSET, Workspace, add_drive_torques, crba, rnea_at_poses};
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, symmetric_eigenvalues};
 use crate::model::Model;
 use crate::scalar::Scalar;
@@ -73,7 +74,13 @@ impl<S: Scalar> ClosedChain<S> {
             &self.model.gravity,
             &mut self.tau_tree,
         );
+        add_drive_torques(&self.model, &self.cws.qd, &self.cws.qdd, &mut self.tau_tree);
         self.cws.project(&self.tau_tree, &mut self.tau_c);
+        if self.model.has_drive {
+            for (t, &j) in self.tau_c.iter_mut().zip(&self.model.actuated) {
+                *t += self.model.drive[j][OFFSET];
+            }
+        }
         Ok(())
     }
 }
@@ -86,12 +93,17 @@ impl ClosedChain<f64> {
         self.reduce_mass_matrix(fws)
     }
 
-    /// D_c = Wᵀ D W from the tree's D already in `fws` (`fws.d`), checked and factored as by
-    /// [`ClosedChain::mass_matrix`].
+    /// D_c = Wᵀ (D + I_a) W from the tree's D already in `fws` (`fws.d`; the joints' armatures
+    /// I_a are added here), checked and factored as by [`ClosedChain::mass_matrix`].
     pub(crate) fn reduce_mass_matrix(
         &self,
         fws: &mut ForwardWorkspace,
     ) -> Result<(), ForwardError> {
+        if self.model.has_drive {
+            for i in 1..=self.model.n() {
+                fws.d[(i - 1, i - 1)] += self.model.drive[i][ARMATURE];
+            }
+        }
         let w = &self.cws.w;
         fws.d.mul_to(w, &mut fws.dw);
         w.tr_mul_to(&fws.dw, &mut fws.dc);

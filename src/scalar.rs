@@ -49,6 +49,7 @@ pub trait Scalar:
         sin_cos_one_by_one(x, out);
     }
     fn sqrt(self) -> Self;
+    fn tanh(self) -> Self;
     fn abs(self) -> Self {
         if self.re() < 0.0 { -self } else { self }
     }
@@ -88,6 +89,9 @@ impl Scalar for f64 {
         } else {
             sin_cos_one_by_one(x, out);
         }
+    }
+    fn tanh(self) -> Self {
+        f64::tanh(self)
     }
     fn sqrt(self) -> Self {
         f64::sqrt(self)
@@ -181,6 +185,10 @@ impl Scalar for Dual {
     fn sin_cos(self) -> (Self, Self) {
         let (s, c) = self.re.sin_cos();
         (Dual::new(s, self.eps * c), Dual::new(c, -self.eps * s))
+    }
+    fn tanh(self) -> Self {
+        let t = self.re.tanh();
+        Dual::new(t, self.eps * (1.0 - t * t))
     }
     fn sqrt(self) -> Self {
         let s = self.re.sqrt();

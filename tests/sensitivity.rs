@@ -15,7 +15,11 @@ fn tau_c(d: &Description, qa: &[f64], dqa: &[f64], ddqa: &[f64]) -> Vec<f64> {
 }
 
 fn check_robot(file: &str, qa: &[f64], seed: u64) -> (usize, Vec<String>) {
-    let d = description(file);
+    check_description(&description(file), file, qa, seed)
+}
+
+fn check_description(d: &Description, file: &str, qa: &[f64], seed: u64) -> (usize, Vec<String>) {
+    let d = d.clone();
     let mut rng = Rng::new(seed);
     let n = qa.len();
     let (dqa, ddqa) = (rng.vec(n, -1.5, 1.5), rng.vec(n, -2.0, 2.0));
@@ -127,4 +131,33 @@ fn four_bar_all_parameters_that_keep_the_loop() {
 fn palletizer_all_parameters_that_keep_the_loops() {
     let (n, rejected) = check_robot("palletizer.urdf", &[0.5, 0.2, -0.3, 1.0], 15);
     assert!(n >= 130, "{n} checked, rejected {rejected:?}");
+}
+
+/// Every drive term (viscous, Coulomb, armature of each moving joint, offset of each actuated
+/// one), with the inertial and geometric parameters beside them.
+#[test]
+fn drive_terms_all_parameters() {
+    for (file, qa, moving, actuated) in [
+        ("five_link.urdf", vec![0.3, 2.1, 0.4], 5, 3),
+        ("palletizer.urdf", vec![0.5, 0.2, -0.3, 1.0], 10, 4),
+        ("two_link.urdf", vec![0.4, -0.9], 2, 2),
+    ] {
+        let d = with_drives(file);
+        let drive: Vec<String> = ParamId::all(&d)
+            .iter()
+            .map(|p| p.name(&d))
+            .filter(|n| {
+                ["viscous", "coulomb", "armature", "offset"]
+                    .iter()
+                    .any(|k| n.ends_with(k))
+            })
+            .collect();
+        assert_eq!(drive.len(), 3 * moving + actuated, "{file}: {drive:?}");
+        let (n, rejected) = check_description(&d, file, &qa, 21);
+        assert!(
+            rejected.iter().all(|r| !drive.contains(r)),
+            "{file}: drive parameters rejected: {rejected:?}"
+        );
+        assert!(n >= drive.len(), "{file}: {n} checked");
+    }
 }

@@ -79,6 +79,7 @@ fn run(d: &Description, nominal: &Description, traj: Traj, times: &[f64]) -> Vec
 fn forward_and_inverse_dynamics_round_trip() {
     for (file, traj) in [
         ("five_link.urdf", five_link_traj as Traj),
+        ("five_link.urdf with drives", five_link_traj as Traj),
         ("palletizer.urdf", palletizer_traj),
         (
             "four_bar.urdf",
@@ -89,7 +90,10 @@ fn forward_and_inverse_dynamics_round_trip() {
             },
         ),
     ] {
-        let d = description(file);
+        let d = match file.strip_suffix(" with drives") {
+            Some(f) => with_drives(f),
+            None => description(file),
+        };
         let times: Vec<f64> = (0..=10).map(|k| 0.1 * k as f64).collect();
         let states = run(&d, &d, traj, &times);
         let na = states[0].len() / 2;
@@ -105,7 +109,11 @@ fn forward_and_inverse_dynamics_round_trip() {
 }
 
 fn check_sigma(file: &str, traj: Traj, params: &[&str]) {
-    let d = description(file);
+    check_sigma_of(&description(file), file, traj, params)
+}
+
+fn check_sigma_of(d: &Description, file: &str, traj: Traj, params: &[&str]) {
+    let d = d.clone();
     let ids = ParamId::parse_list(
         &d,
         &params.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
@@ -144,6 +152,34 @@ fn check_sigma(file: &str, traj: Traj, params: &[&str]) {
             }
         }
     }
+}
+
+/// Drive terms: the armature in D_c, friction in the bias and in ∂τ_c/∂q̇_a, on the affine
+/// five-link loop and the palletizer's (not affine) loops.
+#[test]
+fn drive_term_trajectory_sensitivity_matches_perturbed_simulations() {
+    check_sigma_of(
+        &with_drives("five_link.urdf"),
+        "five_link.urdf with drives",
+        five_link_traj,
+        &[
+            "joint1/viscous",
+            "joint3/coulomb",
+            "joint5/armature",
+            "joint4/offset",
+            "link2/mass",
+        ],
+    );
+    check_sigma_of(
+        &with_drives("palletizer.urdf"),
+        "palletizer.urdf with drives",
+        palletizer_traj,
+        &[
+            "push_rod_joint/viscous",
+            "j3_crank/armature",
+            "j1_base/coulomb",
+        ],
+    );
 }
 
 #[test]

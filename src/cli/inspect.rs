@@ -6,7 +6,7 @@ use std::path::Path;
 use serde_json::json;
 
 use super::{Result, emit};
-use crate::model::{Description, JointType, Model, ParamId, Role};
+use crate::model::{DRIVE_KINDS, Description, JointDesc, JointType, Model, ParamId, Role};
 use crate::pipeline::Pipeline;
 
 fn role(m: &Model, i: usize) -> &'static str {
@@ -15,6 +15,15 @@ fn role(m: &Model, i: usize) -> &'static str {
         Role::Passive => "passive",
         Role::Coupled => "coupled",
     }
+}
+
+/// The drive terms joint `j`'s description states, by kind; `None` if it states none.
+fn drive_terms(j: &JointDesc) -> Option<Vec<(&'static str, f64)>> {
+    let terms: Vec<_> = (0..DRIVE_KINDS.len())
+        .filter(|&k| j.drive.stated[k])
+        .map(|k| (DRIVE_KINDS[k], j.drive.values[k]))
+        .collect();
+    (!terms.is_empty()).then_some(terms)
 }
 
 pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
@@ -48,6 +57,7 @@ pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
                 "number": number,
                 "parent": d.links[j.parent].name,
                 "child": d.links[j.child].name,
+                "drive": drive_terms(j).map(|terms| terms.into_iter().map(|(k, v)| (k.to_string(), json!(v))).collect::<serde_json::Map<_, _>>()),
             })
         })
         .collect();
@@ -166,6 +176,12 @@ pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
     }
     for c in &couplings {
         let _ = writeln!(o, "coupling: {c}");
+    }
+    for j in &d.joints {
+        if let Some(terms) = drive_terms(j) {
+            let terms: Vec<String> = terms.iter().map(|(k, v)| format!("{k} {v}")).collect();
+            let _ = writeln!(o, "drive terms of '{}': {}", j.name, terms.join(", "));
+        }
     }
     if let Some(note) = p.reference_note() {
         let _ = writeln!(o, "reference configuration: {note}");

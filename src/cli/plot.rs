@@ -276,6 +276,10 @@ fn parameter_unit(kind: &str) -> Option<&'static str> {
         "com_x" | "com_y" | "com_z" | "origin_x" | "origin_y" | "origin_z" => "m",
         "ixx" | "ixy" | "ixz" | "iyy" | "iyz" | "izz" => "kg·m²",
         "origin_roll" | "origin_pitch" | "origin_yaw" => "rad",
+        // Revolute joints: N·m·s/rad is N·m·s, the radian being a ratio.
+        "viscous" => "N·m·s",
+        "coulomb" | "offset" => "N·m",
+        "armature" => "kg·m²",
         _ => return None,
     })
 }

@@ -37,7 +37,7 @@ pub(super) fn simulate(
         d = id.with_value(&d, v);
     }
     // An override is held to what the file itself would be.
-    d.check_inertials()?;
+    d.check_values()?;
     if !(rtol > 0.0 && atol > 0.0) {
         return Err(Error::Argument("--rtol and --atol must be positive".into()));
     }

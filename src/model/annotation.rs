@@ -16,6 +16,8 @@
 //!   <loop:reference>
 //!     <loop:position joint="joint2" value="1.5707963267948966"/>
 //!   </loop:reference>
+//!   <!-- optional: drive terms URDF has no element for (friction is <dynamics>) -->
+//!   <loop:drive joint="joint1" armature="0.012" offset="0.3"/>
 //! </robot>
 //! ```
 //! urdf-rs drops unknown elements, so they are read here with roxmltree from the same text.
@@ -73,6 +75,16 @@ pub(crate) struct Annotation {
     pub(crate) couplings: Vec<CouplingDesc>,
     /// Joint positions of an assembled configuration: `(joint, value, line)`.
     pub(crate) reference: Vec<(String, f64, u32)>,
+    pub(crate) drives: Vec<DriveAnnotation>,
+}
+
+/// `<loop:drive joint armature offset>`: the drive terms URDF has no element for.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct DriveAnnotation {
+    pub(crate) joint: String,
+    pub(crate) armature: Option<f64>,
+    pub(crate) offset: Option<f64>,
+    pub(crate) line: u32,
 }
 
 pub(crate) fn parse(
@@ -210,9 +222,44 @@ pub(crate) fn parse(
                     out.reference.push((j, v, l));
                 }
             }
+            "drive" => {
+                let joint = attr(&node, "joint").map_err(&err)?.to_string();
+                let value = |name: &str| -> Result<Option<f64>, ModelError> {
+                    node.attribute(name)
+                        .map(|s| {
+                            s.trim().parse::<f64>().map_err(|_| {
+                                err(format!(
+                                    "<loop:drive> of '{joint}': {name} '{s}' is not a number"
+                                ))
+                            })
+                        })
+                        .transpose()
+                };
+                let (armature, offset) = (value("armature")?, value("offset")?);
+                if let Some(a) = node
+                    .attributes()
+                    .find(|a| !["joint", "armature", "offset"].contains(&a.name()))
+                {
+                    return Err(err(format!(
+                        "<loop:drive> of '{joint}' has an attribute '{}' (it takes armature and offset; viscous and Coulomb friction are <dynamics damping friction> of the joint)",
+                        a.name()
+                    )));
+                }
+                if armature.is_none() && offset.is_none() {
+                    return Err(err(format!(
+                        "<loop:drive> of '{joint}' states neither armature nor offset"
+                    )));
+                }
+                out.drives.push(DriveAnnotation {
+                    joint,
+                    armature,
+                    offset,
+                    line,
+                });
+            }
             other => {
                 return Err(err(format!(
-                    "unknown annotation element <loop:{other}> (known: loop_joint, actuated, coupling, reference)"
+                    "unknown annotation element <loop:{other}> (known: loop_joint, actuated, coupling, reference, drive)"
                 )));
             }
         }

@@ -9,7 +9,7 @@ use std::collections::HashMap;
 use super::ModelError;
 use super::annotation::{LoopFrame, LoopKind};
 use super::topology::Topology;
-use super::urdf::{Description, JointType};
+use super::urdf::{Description, JointType, OFFSET};
 use crate::scalar::Scalar;
 use crate::spatial::{Transform, V3, lift3, rpy};
 
@@ -153,6 +153,18 @@ impl Roles {
             None => (1..=n).filter(|i| !relation_of.contains_key(i)).collect(),
         };
         actuated.sort_by_key(|&i| topo.joint[i]);
+        if let Some(i) =
+            (1..=n).find(|i| !actuated.contains(i) && d.joints[topo.joint[*i]].drive.stated[OFFSET])
+        {
+            let j = &d.joints[topo.joint[i]];
+            return Err(err(
+                j.drive.line,
+                format!(
+                    "<loop:drive> of '{}': the joint is not actuated, and only an actuated joint has an offset (its motor's)",
+                    j.name
+                ),
+            ));
+        }
         let passive: Vec<usize> = (1..=n)
             .filter(|i| !actuated.contains(i) && !relation_of.contains_key(i))
             .collect();

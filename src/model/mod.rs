@@ -25,6 +25,7 @@ pub(crate) use joint::JointForm;
 pub(crate) use loops::{Coupled, LoopJoint};
 pub use parameters::{ParamId, ParameterError};
 pub(crate) use topology::Topology;
+pub(crate) use urdf::{DRIVE_KINDS, JointDesc};
 pub use urdf::{Description, Format, JointType};
 pub use write::convert;
 
@@ -41,6 +42,8 @@ pub const MAX_RPY: f64 = 1e3;
 /// The largest link mass (kg) and moment of inertia (kg m²).
 pub const MAX_MASS: f64 = 1e9;
 pub const MAX_INERTIA: f64 = 1e12;
+/// The largest drive term (N·m·s/rad, N·m, kg·m²; N and m for a prismatic joint).
+pub const MAX_DRIVE: f64 = 1e9;
 /// The largest number of the loop annotation (coupling coefficients and offsets, reference
 /// positions).
 pub const MAX_ANNOTATION_NUMBER: f64 = 1e6;
@@ -96,6 +99,10 @@ pub struct Model<S: Scalar = f64> {
     pub(crate) link_frame: Vec<(usize, Transform<S>)>,
     /// Gravity in base coordinates.
     pub(crate) gravity: V3<S>,
+    /// Joint `i`'s drive terms: viscous, Coulomb, armature, offset (`dynamics::drive`).
+    pub(crate) drive: Vec<[S; 4]>,
+    /// Whether any drive term is nonzero (or seeded): else their pass is skipped.
+    pub(crate) has_drive: bool,
     /// Name of the URDF joint that moves link `i` (entry 0 is empty).
     pub(crate) joint_names: Vec<String>,
     /// Tree indices of the actuated joints, in URDF order (the order of τ_c everywhere).
@@ -149,6 +156,8 @@ impl Model<f64> {
             inertia: Vec::new(),
             link_frame: Vec::new(),
             gravity: V3::zeros(),
+            drive: Vec::new(),
+            has_drive: false,
             joint_names,
             actuated: roles.actuated,
             passive: roles.passive,
@@ -261,6 +270,26 @@ impl<S: Scalar> Model<S> {
             );
             form.push(JointForm::of(j.kind, &j.axis.into(), &x_tree[i]));
         }
+        let mut drive = vec![[T::zero(); 4]; n + 1];
+        for (i, terms) in drive.iter_mut().enumerate().skip(1) {
+            let ji = topology.joint[i];
+            for (kind, t) in terms.iter_mut().enumerate() {
+                let v = d.joints[ji].drive.values[kind];
+                *t = if seed == Some(ParamId::Drive { joint: ji, kind }) {
+                    T::seeded(v)
+                } else {
+                    T::from_f64(v)
+                };
+            }
+        }
+        let has_drive = matches!(seed, Some(ParamId::Drive { .. }))
+            || (1..=n).any(|i| {
+                d.joints[topology.joint[i]]
+                    .drive
+                    .values
+                    .iter()
+                    .any(|&v| v != 0.0)
+            });
         let mut inertia = vec![Inertia::zero(); n + 1];
         for l in 0..d.links.len() {
             let (body, x) = &link_frame[l];
@@ -280,6 +309,8 @@ impl<S: Scalar> Model<S> {
             loop_joints: loops::loop_joints(d, &self.loop_links, &link_frame),
             link_frame,
             gravity: lift3(&self.gravity_f64.into()),
+            drive,
+            has_drive,
             joint_names: self.joint_names.clone(),
             actuated: self.actuated.clone(),
             passive: self.passive.clone(),
@@ -314,6 +345,12 @@ impl<S: Scalar> Model<S> {
     /// Every tree joint's name, in tree order (joint `i` at index `i - 1`).
     pub fn joint_names(&self) -> &[String] {
         &self.joint_names[1..]
+    }
+
+    /// Tree number (1-based) of URDF joint `joint` (an index into the description's joints);
+    /// `None` for a fixed joint.
+    pub(crate) fn tree_index_of_joint(&self, joint: usize) -> Option<usize> {
+        (1..=self.n()).find(|&i| self.topology.joint[i] == joint)
     }
 
     /// Tree number (1-based) of the joint named `name`.
@@ -381,6 +418,17 @@ impl<S: Scalar> Model<S> {
     /// Whether the tree is closed by loop joints (else every passive joint is coupled).
     pub fn has_loops(&self) -> bool {
         !self.loop_joints.is_empty()
+    }
+
+    /// Tree joint `i`'s (1-based) drive terms: viscous, Coulomb, armature, offset
+    /// ([`crate::dynamics::coulomb_sign`] shapes the Coulomb term).
+    pub fn drive(&self, i: usize) -> [S; 4] {
+        self.drive[i]
+    }
+
+    /// Whether any joint has a nonzero drive term.
+    pub fn has_drive(&self) -> bool {
+        self.has_drive
     }
 
     /// Gravity in base coordinates (m/s²), as the tree algorithms take it.

@@ -8,13 +8,15 @@
 //! | `<link>/ixx`, `ixy`, `ixz`, `iyy`, `iyz`, `izz` | `<inertial><inertia>` (about the centre of mass, `<inertial>` axes) |
 //! | `<joint>/origin_x`, `origin_y`, `origin_z` | `<joint><origin xyz>` |
 //! | `<joint>/origin_roll`, `origin_pitch`, `origin_yaw` | `<joint><origin rpy>` |
+//! | `<joint>/viscous`, `coulomb` | `<joint><dynamics damping friction>` |
+//! | `<joint>/armature`, `offset` | `<loop:drive joint armature offset>` |
 //!
 //! Perturbing `mass` keeps the centre of mass and the inertia about it; perturbing `com_*`
 //! moves the centre of mass and keeps the inertia about it.
 
 use std::fmt;
 
-use super::urdf::Description;
+use super::urdf::{DRIVE_KINDS, Description, JointType};
 
 pub(crate) const INERTIAL_KINDS: [&str; 10] = [
     "mass", "com_x", "com_y", "com_z", "ixx", "ixy", "ixz", "iyy", "iyz", "izz",
@@ -48,6 +50,11 @@ pub enum ParameterError {
         name: String,
         joint: String,
     },
+    /// A drive term of a fixed joint.
+    FixedJoint {
+        name: String,
+        joint: String,
+    },
     UnknownKind {
         name: String,
         kind: String,
@@ -73,11 +80,16 @@ impl fmt::Display for ParameterError {
             ParameterError::NoJoint { name, joint } => {
                 write!(f, "parameter '{name}': no joint named '{joint}'")
             }
+            ParameterError::FixedJoint { name, joint } => write!(
+                f,
+                "parameter '{name}': joint '{joint}' is fixed, and only a moving joint has drive terms"
+            ),
             ParameterError::UnknownKind { name, kind } => write!(
                 f,
-                "parameter '{name}': unknown kind '{kind}' (inertial: {}; geometric: {})",
+                "parameter '{name}': unknown kind '{kind}' (inertial: {}; geometric: {}; drive: {})",
                 INERTIAL_KINDS.join(", "),
-                ORIGIN_KINDS.join(", ")
+                ORIGIN_KINDS.join(", "),
+                DRIVE_KINDS.join(", ")
             ),
             ParameterError::ListedTwice { name } => {
                 write!(f, "parameter '{name}' is listed twice")
@@ -89,11 +101,13 @@ impl fmt::Display for ParameterError {
 impl std::error::Error for ParameterError {}
 
 /// A parameter of the description (named `<link>/<kind>` or `<joint>/<kind>`): a link and one of
-/// its ten inertial numbers, or a joint and one of its six origin numbers.
+/// its ten inertial numbers, a joint and one of its six origin numbers, or a moving joint and
+/// one of its four drive terms.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ParamId {
     Inertial { link: usize, kind: usize },
     Origin { joint: usize, kind: usize },
+    Drive { joint: usize, kind: usize },
 }
 
 impl ParamId {
@@ -102,7 +116,8 @@ impl ParamId {
     }
 
     /// Every parameter of the description: the inertial ones of each link that has an
-    /// `<inertial>` (masses first, in link order), then the origins of every joint.
+    /// `<inertial>` (masses first, in link order), the origins of every joint, then the drive
+    /// terms the file states.
     pub fn all(d: &Description) -> Vec<ParamId> {
         let links: Vec<usize> = (0..d.links.len())
             .filter(|&l| d.links[l].inertial.is_some())
@@ -116,6 +131,13 @@ impl ParamId {
         }
         for joint in 0..d.joints.len() {
             out.extend((0..ORIGIN_KINDS.len()).map(|kind| ParamId::Origin { joint, kind }));
+        }
+        for (joint, j) in d.joints.iter().enumerate() {
+            out.extend(
+                (0..DRIVE_KINDS.len())
+                    .filter(|&kind| j.drive.stated[kind])
+                    .map(|kind| ParamId::Drive { joint, kind }),
+            );
         }
         out
     }
@@ -151,6 +173,19 @@ impl ParamId {
                 joint: owner.to_string(),
             })?;
             return Ok(ParamId::Origin { joint, kind: k });
+        }
+        if let Some(k) = DRIVE_KINDS.iter().position(|&s| s == kind) {
+            let joint = d.joint(owner).ok_or_else(|| ParameterError::NoJoint {
+                name: name.to_string(),
+                joint: owner.to_string(),
+            })?;
+            if d.joints[joint].kind == JointType::Fixed {
+                return Err(ParameterError::FixedJoint {
+                    name: name.to_string(),
+                    joint: owner.to_string(),
+                });
+            }
+            return Ok(ParamId::Drive { joint, kind: k });
         }
         Err(ParameterError::UnknownKind {
             name: name.to_string(),
@@ -201,6 +236,7 @@ impl ParamId {
                     j.rpy[kind - 3]
                 }
             }
+            ParamId::Drive { joint, kind } => d.joints[joint].drive.values[kind],
         }
     }
 
@@ -228,6 +264,11 @@ impl ParamId {
                     j.rpy[kind - 3] = v
                 }
             }
+            ParamId::Drive { joint, kind } => {
+                let drive = &mut d.joints[joint].drive;
+                drive.values[kind] = v;
+                drive.stated[kind] = true;
+            }
         }
         d
     }
@@ -243,6 +284,9 @@ impl fmt::Display for Named<'_> {
             }
             ParamId::Origin { joint, kind } => {
                 write!(f, "{}/{}", self.1.joints[joint].name, ORIGIN_KINDS[kind])
+            }
+            ParamId::Drive { joint, kind } => {
+                write!(f, "{}/{}", self.1.joints[joint].name, DRIVE_KINDS[kind])
             }
         }
     }

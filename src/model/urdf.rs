@@ -8,7 +8,7 @@ use std::collections::HashMap;
 
 use super::annotation::{self, Annotation};
 use super::urdfplus;
-use super::{MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_RPY, ModelError, ModelWarning};
+use super::{MAX_DRIVE, MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_RPY, ModelError, ModelWarning};
 
 /// Larger than any URDF (a 10 000-link robot's is a few MB).
 pub(crate) const MAX_SIZE: u64 = 64 << 20;
@@ -61,8 +61,27 @@ pub(crate) struct JointDesc {
     /// Unit vector in the joint frame.
     pub(crate) axis: [f64; 3],
     pub(crate) mimic: Option<MimicDesc>,
+    pub(crate) drive: DriveDesc,
     pub(crate) line: u32,
 }
+
+/// A joint's drive terms, [`DRIVE_KINDS`] order (docs/loop-annotation.md "Drive terms"): what
+/// its torque carries beside the rigid bodies'. All zero where the file states none.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub(crate) struct DriveDesc {
+    /// viscous (N·m·s/rad), Coulomb (N·m), armature (kg·m²), offset (N·m); N and m for a
+    /// prismatic joint.
+    pub(crate) values: [f64; 4],
+    /// Which of them the file states (`<dynamics>`, `<loop:drive>`).
+    pub(crate) stated: [bool; 4],
+    /// The line of the `<loop:drive>` that states the armature or offset.
+    pub(crate) line: u32,
+}
+
+/// The drive terms' parameter kinds, in [`DriveDesc::values`] order.
+pub(crate) const DRIVE_KINDS: [&str; 4] = ["viscous", "coulomb", "armature", "offset"];
+/// The index of the offset in [`DRIVE_KINDS`]: the one term only an actuated joint has.
+pub(crate) const OFFSET: usize = 3;
 
 /// The tree the joints make, link by link: for the loop formats' reader and writer, which
 /// relate the joints on the paths between two links.
@@ -403,6 +422,27 @@ impl Description {
                     ),
                 ));
             }
+            let mut drive = DriveDesc::default();
+            if let (Some(dy), Some(dnode)) =
+                (&j.dynamics, node.children().find(|n| is(n, "dynamics")))
+            {
+                for (k, attr, v) in [(0, "damping", dy.damping), (1, "friction", dy.friction)] {
+                    if dnode.attribute(attr).is_none() {
+                        continue;
+                    }
+                    check_drive_value(DRIVE_KINDS[k], v).map_err(|why| {
+                        err(
+                            lines.of(dnode),
+                            format!("joint '{name}': <dynamics {attr}>: {why}"),
+                        )
+                    })?;
+                    // A fixed joint never moves: URDF tools ignore its <dynamics>, and so does loopdyn.
+                    if kind != JointType::Fixed {
+                        drive.values[k] = v;
+                        drive.stated[k] = true;
+                    }
+                }
+            }
             let mimic = j.mimic.as_ref().map(|m| MimicDesc {
                 joint: m.joint.clone(),
                 multiplier: m.multiplier.unwrap_or(1.0),
@@ -417,6 +457,7 @@ impl Description {
                 rpy,
                 axis,
                 mimic,
+                drive,
                 line,
             });
         }
@@ -467,8 +508,9 @@ impl Description {
             ));
         }
         let mut annotation = annotation::parse(&doc, &lines, source)?;
+        apply_drives(&annotation, &mut joints, source)?;
         let format = if urdfplus::is_urdf_plus(doc.root_element()) {
-            // URDF+ says what the annotation would; its one addition allowed is a reference.
+            // URDF+ says what the annotation would; the additions allowed are a reference and drives.
             let a = &annotation;
             if let Some(line) = a
                 .loops
@@ -479,12 +521,14 @@ impl Description {
             {
                 return Err(err(
                     line,
-                    "the file is URDF+ (it has <loop>, <coupling> or independent=\"...\") and also loopdyn's loop annotation: describe the loops in one of the two (<loop:reference> may go with either)".into(),
+                    "the file is URDF+ (it has <loop>, <coupling> or independent=\"...\") and also loopdyn's loop annotation: describe the loops in one of the two (<loop:reference> and <loop:drive> may go with either)".into(),
                 ));
             }
             let reference = std::mem::take(&mut annotation.reference);
+            let drives = std::mem::take(&mut annotation.drives);
             annotation = urdfplus::parse(&doc, &lines, source, &links, &joints, &mut warnings)?;
             annotation.reference = reference;
+            annotation.drives = drives;
             Format::UrdfPlus
         } else {
             Format::Urdf
@@ -524,10 +568,10 @@ impl Description {
         &self.source
     }
 
-    /// Every link's inertial checked again (as when it was read): for a description whose
-    /// values were changed after reading (`ParamId::with_value`).
+    /// Every link's inertial and every joint's drive terms checked again (as when they were
+    /// read): for a description whose values were changed after reading (`ParamId::with_value`).
     #[cfg(feature = "cli")]
-    pub(crate) fn check_inertials(&self) -> Result<(), ModelError> {
+    pub(crate) fn check_values(&self) -> Result<(), ModelError> {
         for link in &self.links {
             if let Some(i) = &link.inertial {
                 check_inertial(i).map_err(|why| {
@@ -536,6 +580,13 @@ impl Description {
                         link.line,
                         format!("link '{}': {why}", link.name),
                     )
+                })?;
+            }
+        }
+        for j in &self.joints {
+            for (kind, v) in DRIVE_KINDS.iter().zip(j.drive.values) {
+                check_drive_value(kind, v).map_err(|why| {
+                    ModelError::at(&self.source, j.line, format!("joint '{}': {why}", j.name))
                 })?;
             }
         }
@@ -678,6 +729,64 @@ fn check_values(lines: &Lines, top: roxmltree::Node) -> Result<(), (u32, String)
                 ));
             }
         }
+    }
+    Ok(())
+}
+
+/// `<loop:drive>`'s armature and offset onto the joints they name.
+fn apply_drives(
+    annotation: &Annotation,
+    joints: &mut [JointDesc],
+    source: &str,
+) -> Result<(), ModelError> {
+    for d in &annotation.drives {
+        let err = |msg: String| ModelError::at(source, d.line, msg);
+        let j = joints
+            .iter_mut()
+            .find(|j| j.name == d.joint)
+            .ok_or_else(|| {
+                err(format!(
+                    "<loop:drive>: '{}' is not a joint of the URDF",
+                    d.joint
+                ))
+            })?;
+        if j.kind == JointType::Fixed {
+            return Err(err(format!(
+                "<loop:drive>: joint '{}' is fixed; only a moving joint has drive terms",
+                d.joint
+            )));
+        }
+        if j.drive.line != 0 {
+            return Err(err(format!(
+                "<loop:drive>: joint '{}' has a second <loop:drive> (the first is on line {})",
+                d.joint, j.drive.line
+            )));
+        }
+        for (k, v) in [(2, d.armature), (OFFSET, d.offset)] {
+            if let Some(v) = v {
+                check_drive_value(DRIVE_KINDS[k], v)
+                    .map_err(|why| err(format!("<loop:drive> of '{}': {why}", d.joint)))?;
+                j.drive.values[k] = v;
+                j.drive.stated[k] = true;
+            }
+        }
+        j.drive.line = d.line;
+    }
+    Ok(())
+}
+
+/// A drive term's value: finite and bounded; friction and armature not negative (the offset
+/// has either sign).
+pub(crate) fn check_drive_value(kind: &str, v: f64) -> Result<(), String> {
+    if !v.is_finite() || v.abs() > MAX_DRIVE {
+        return Err(format!(
+            "{kind} {v:e} is not a finite number within ±{MAX_DRIVE:e}"
+        ));
+    }
+    if kind != DRIVE_KINDS[OFFSET] && v < 0.0 {
+        return Err(format!(
+            "{kind} {v} is negative (no drive has negative {kind})"
+        ));
     }
     Ok(())
 }

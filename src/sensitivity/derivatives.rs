@@ -12,7 +12,7 @@ use nalgebra::DMatrix;
 use super::dual_chain::DualChain;
 use crate::closed_chain::ClosedChain;
 use crate::closure::{Assembly, ClosureError};
-use crate::dynamics::{RneaDerivatives, rnea_derivatives};
+use crate::dynamics::{COULOMB, RneaDerivatives, VISCOUS, coulomb_sign_slope, rnea_derivatives};
 use crate::model::Model;
 use crate::scalar::Dual;
 
@@ -63,6 +63,14 @@ impl ClosedChainDerivatives {
                     &model.gravity,
                     tree,
                 );
+                // The drive terms depend on q̇ alone, each on its own joint's.
+                if model.has_drive {
+                    for i in 1..=model.n() {
+                        let d = model.drive[i];
+                        tree.dtau_dqd[(i - 1, i - 1)] +=
+                            d[VISCOUS] + d[COULOMB] * coulomb_sign_slope(cws.qd[i - 1]);
+                    }
+                }
                 let w = &cws.w;
                 tree.dtau_dq.mul_to(w, scratch);
                 w.tr_mul_to(scratch, &mut self.dtau_dqa);

@@ -9,5 +9,5 @@ mod trajectory;
 
 pub use streaming::StreamingTrajectory;
 pub(crate) use torque::TorqueSensitivity;
-pub use torque::UnusableParameter;
+pub use torque::{Unusable, UnusableParameter};
 pub use trajectory::{Nominal, TrajectorySensitivity};

@@ -6,6 +6,8 @@
 //!   exact. That one combination of Y's columns is the torque of a single link force
 //!   ([`inertia_change_torques`]), from the motion the closed chain's RNEA just computed.
 //!   W does not depend on inertias, so η = Wᵀ ∂τ/∂p.
+//! * Drive terms: a viscous, Coulomb or armature term adds to its own joint's torque alone
+//!   (q̇_j, s(q̇_j), q̈_j), carried by W's row j; an actuator's offset adds to its τ_c one for one.
 //! * Geometric parameters (joint origins) also move the loop solution and W. Those run the whole
 //!   pipeline — closure, RNEA, projection — in [`Dual`] numbers seeded on the parameter: the
 //!   tangent of τ_c is η, exact to rounding.
@@ -17,21 +19,35 @@ use nalgebra::DMatrix;
 use super::dual_chain::DualChain;
 use crate::closed_chain::ClosedChain;
 use crate::closure::{Assembly, ClosureError};
-use crate::dynamics::inertia_change_torques;
+use crate::dynamics::{COULOMB, OFFSET, VISCOUS, coulomb_sign, inertia_change_torques};
 use crate::model::{Model, ParamId};
 use crate::spatial::Inertia;
 
-/// A parameter that has no torque sensitivity here, and why (a geometric parameter that would
-/// open a loop).
+/// A parameter that has no torque sensitivity here, and why.
 #[derive(Clone, Debug, PartialEq)]
 pub struct UnusableParameter {
     pub name: String,
-    pub reason: ClosureError,
+    pub reason: Unusable,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Unusable {
+    /// A geometric parameter that would open a loop.
+    OpensLoop(ClosureError),
+    /// An actuator offset of a joint no actuator drives.
+    NotActuated,
 }
 
 impl fmt::Display for UnusableParameter {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "parameter '{}': {}", self.name, self.reason)
+        match &self.reason {
+            Unusable::OpensLoop(e) => write!(f, "parameter '{}': {e}", self.name),
+            Unusable::NotActuated => write!(
+                f,
+                "parameter '{}': the joint is not actuated, and only an actuated joint has an offset",
+                self.name
+            ),
+        }
     }
 }
 
@@ -44,6 +60,14 @@ enum Method {
         dpi: Inertia<f64>,
     },
     Forward(Box<DualChain>),
+    /// Tree joint `joint`'s viscous, Coulomb or armature term: one tree torque, q̇_j, s(q̇_j)
+    /// or q̈_j.
+    Drive {
+        joint: usize,
+        kind: usize,
+    },
+    /// Actuator `a`'s offset: τ_c[a] moves one for one.
+    Offset(usize),
 }
 
 /// Everything needed to evaluate η for a fixed list of parameters, sized once.
@@ -80,11 +104,27 @@ impl TorqueSensitivity {
                     let qa: Vec<f64> = model.actuated.iter().map(|&j| q_ref[j - 1]).collect();
                     f.set_inputs(&qa, &vec![0.0; na], &vec![0.0; na]);
                     // A parameter that would open a loop has no torque sensitivity: say so now.
-                    f.torques(q_ref).map_err(|reason| UnusableParameter {
+                    f.torques(q_ref).map_err(|e| UnusableParameter {
                         name: p.name(model.description()),
-                        reason,
+                        reason: Unusable::OpensLoop(e),
                     })?;
                     Method::Forward(Box::new(f))
+                }
+                ParamId::Drive { joint, kind } => {
+                    let i = model
+                        .tree_index_of_joint(joint)
+                        .expect("a drive parameter's joint moves");
+                    if kind == OFFSET {
+                        let a = model.actuated.iter().position(|&j| j == i).ok_or_else(|| {
+                            UnusableParameter {
+                                name: p.name(model.description()),
+                                reason: Unusable::NotActuated,
+                            }
+                        })?;
+                        Method::Offset(a)
+                    } else {
+                        Method::Drive { joint: i, kind }
+                    }
                 }
             });
         }
@@ -128,6 +168,25 @@ impl TorqueSensitivity {
                         }
                         j = model.father[j];
                     }
+                }
+                &mut Method::Drive { joint, kind } => {
+                    let (v, a) = (cws.qd[joint - 1], cws.qdd[joint - 1]);
+                    let t = match kind {
+                        VISCOUS => v,
+                        COULOMB => coulomb_sign(v),
+                        _ => a,
+                    };
+                    self.eta_tree.column_mut(k).fill(0.0);
+                    self.eta_tree[(joint - 1, k)] = t;
+                    self.eta.column_mut(k).fill(0.0);
+                    for &(a, wja) in cws.w_row(joint - 1) {
+                        self.eta[(a, k)] += wja * t;
+                    }
+                }
+                &mut Method::Offset(a) => {
+                    self.eta_tree.column_mut(k).fill(0.0);
+                    self.eta.column_mut(k).fill(0.0);
+                    self.eta[(a, k)] = 1.0;
                 }
                 Method::Forward(f) => {
                     f.set_inputs(qa, qda, qdda);

@@ -103,3 +103,62 @@ pub fn assert_close(what: &str, got: f64, want: f64, tol: f64) {
         (got - want).abs()
     );
 }
+
+/// The drive terms [`with_drives`] gives joint `k` (tree order) of a robot: viscous, Coulomb,
+/// armature, and for an actuated joint `a` (URDF order of the actuated joints) its offset.
+pub fn drive_of(k: usize) -> [f64; 3] {
+    [
+        0.2 + 0.1 * k as f64,
+        0.3 + 0.05 * k as f64,
+        0.01 + 0.004 * k as f64,
+    ]
+}
+pub fn offset_of(a: usize) -> f64 {
+    if a % 2 == 0 {
+        0.15 + 0.1 * a as f64
+    } else {
+        -0.2
+    }
+}
+
+/// A robot's URDF text with drive terms on every moving joint: `<dynamics damping friction>`
+/// and `<loop:drive armature>`, with an offset on the actuated joints ([`drive_of`],
+/// [`offset_of`]).
+pub fn with_drives_text(name: &str) -> String {
+    let text = std::fs::read_to_string(urdf(name)).unwrap();
+    let plain = Model::new(&description(name)).unwrap();
+    let mut out = text.clone();
+    let mut annotation = String::new();
+    for (k, joint) in plain.joint_names().iter().enumerate() {
+        let [viscous, coulomb, armature] = drive_of(k);
+        let start = out
+            .find(&format!("<joint name=\"{joint}\""))
+            .unwrap_or_else(|| panic!("{name}: no <joint name=\"{joint}\""));
+        let end = start + out[start..].find("</joint>").unwrap();
+        out.insert_str(
+            end,
+            &format!("<dynamics damping=\"{viscous}\" friction=\"{coulomb}\"/>"),
+        );
+        let offset = plain
+            .actuated()
+            .iter()
+            .position(|&i| i == k + 1)
+            .map(|a| format!(" offset=\"{}\"", offset_of(a)))
+            .unwrap_or_default();
+        annotation.push_str(&format!(
+            "<loop:drive joint=\"{joint}\" armature=\"{armature}\"{offset}/>\n"
+        ));
+    }
+    if !out.contains("xmlns:loop=") {
+        out = out.replacen(
+            "<robot ",
+            "<robot xmlns:loop=\"https://github.com/loopdyn/urdf-loop\" ",
+            1,
+        );
+    }
+    out.replace("</robot>", &(annotation + "</robot>"))
+}
+
+pub fn with_drives(name: &str) -> Description {
+    Description::from_str(&with_drives_text(name), name).unwrap_or_else(|e| panic!("{e}"))
+}
