@@ -17,7 +17,7 @@ pub(super) enum Source {
     /// What the settings name (`robot_description`, else `urdf_path`, else none).
     Settings,
     /// A description already read.
-    Given(Description),
+    Given(Box<Description>),
     /// Text from the `robot_description` topic, and the name errors give it.
     Text(String, String),
 }
@@ -65,7 +65,7 @@ pub(super) fn in_background(
 fn build(source: Source, settings: &Settings) -> Result<Option<Processor>, RobotError> {
     let d = match source {
         Source::Settings => description(settings)?,
-        Source::Given(d) => Some(d),
+        Source::Given(d) => Some(*d),
         Source::Text(text, name) => Some(Description::from_str(&text, &name)?),
     };
     d.map(|d| processor(&d, settings)).transpose()

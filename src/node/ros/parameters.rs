@@ -95,7 +95,7 @@ pub(super) fn to_ros(v: ParameterValue) -> Ros {
 fn source(name: &str, running: Option<Description>) -> Source {
     match (name, running) {
         ("urdf_path" | "robot_description", _) | (_, None) => Source::Settings,
-        (_, Some(d)) => Source::Given(d),
+        (_, Some(d)) => Source::Given(Box::new(d)),
     }
 }
 
