@@ -25,6 +25,7 @@ pub(crate) use joint::JointForm;
 pub(crate) use loops::{Coupled, LoopJoint};
 pub use parameters::{ParamId, ParameterError};
 pub(crate) use topology::Topology;
+#[cfg(feature = "cli")]
 pub(crate) use urdf::{DRIVE_KINDS, JointDesc};
 pub use urdf::{Description, Format, JointType};
 pub use write::convert;
