@@ -114,7 +114,7 @@ pub fn drive_of(k: usize) -> [f64; 3] {
     ]
 }
 pub fn offset_of(a: usize) -> f64 {
-    if a % 2 == 0 {
+    if a.is_multiple_of(2) {
         0.15 + 0.1 * a as f64
     } else {
         -0.2
