@@ -15,8 +15,8 @@
 //!    integrates D_c σ̈ + (∂τ_c/∂q̇_a) σ̇ + (∂τ_c/∂q_a) σ = −η along a motion.
 //!
 //! The layers import one way: [`model`] (constant) → `kinematics` → [`closure`] and
-//! [`dynamics`] (the open tree; neither knows the other) → [`closed_chain`] → [`sensitivity`] →
-//! [`pipeline`] → [`simulation`] → `node` → `io` → `cli` (`tests/layers.rs` checks it). The
+//! [`dynamics`] (the open tree; neither knows the other) → [`closed_chain`] → [`sensitivity`]
+//! and [`identification`] → [`pipeline`] → [`simulation`] → `node` → `io` → `cli` (`tests/layers.rs` checks it). The
 //! math knows nothing of ROS: without its default features (`cli`, `ros`) the crate is the
 //! dynamics alone.
 //!
@@ -36,6 +36,7 @@
 pub mod closed_chain;
 pub mod closure;
 pub mod dynamics;
+pub mod identification;
 mod interpolation;
 mod kinematics;
 mod linalg;

@@ -8,7 +8,7 @@ use std::collections::BTreeSet;
 use std::path::Path;
 
 /// Top-level module → layer.
-const LAYERS: [(&str, u32); 17] = [
+const LAYERS: [(&str, u32); 18] = [
     ("scalar", 0),
     ("ode", 0),
     ("interpolation", 0),
@@ -20,6 +20,7 @@ const LAYERS: [(&str, u32); 17] = [
     ("dynamics", 4),
     ("closed_chain", 5),
     ("sensitivity", 6),
+    ("identification", 6),
     ("pipeline", 7),
     ("simulation", 8),
     ("node", 9),

@@ -57,6 +57,11 @@ pub(crate) enum Error {
     },
     /// A command-line argument that cannot be used, and why.
     Argument(String),
+    /// The base parameters of the robot in `source` could not be found.
+    Base {
+        source: String,
+        error: crate::identification::BaseError,
+    },
 }
 
 pub(crate) type Result<T> = std::result::Result<T, Error>;
@@ -99,6 +104,7 @@ impl fmt::Display for Error {
             ),
             Error::Io { path, error } => write!(f, "{path}: {error}"),
             Error::Argument(why) => write!(f, "{why}"),
+            Error::Base { source, error } => write!(f, "{source}: {error}"),
         }
     }
 }

@@ -5,7 +5,10 @@ use std::path::Path;
 
 use serde_json::json;
 
+use super::error::Error;
 use super::{Result, emit};
+use crate::identification::BaseParameters;
+use crate::identification::base::short;
 use crate::model::{DRIVE_KINDS, Description, JointDesc, JointType, Model, ParamId, Role};
 use crate::pipeline::Pipeline;
 
@@ -26,7 +29,7 @@ fn drive_terms(j: &JointDesc) -> Option<Vec<(&'static str, f64)>> {
     (!terms.is_empty()).then_some(terms)
 }
 
-pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
+pub(super) fn inspect(path: &Path, as_json: bool, base_parameters: bool) -> Result<()> {
     // Warnings and how the reference was found go into the report, not (again) on stderr.
     let d = Description::from_file(path)?;
     let p = Pipeline::new(Model::new(&d)?, &[])?;
@@ -87,6 +90,14 @@ pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
         })
         .collect();
     let warnings: Vec<String> = d.warnings().iter().map(|w| w.to_string()).collect();
+    let base = if base_parameters {
+        Some(BaseParameters::of(m).map_err(|error| Error::Base {
+            source: d.source().to_string(),
+            error,
+        })?)
+    } else {
+        None
+    };
     let mut o = String::new();
     let names = |js: &[usize]| js.iter().map(|&j| name(j)).collect::<Vec<_>>();
     if as_json {
@@ -108,6 +119,10 @@ pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
             "reference": m.joint_names().iter().zip(p.reference_q()).map(|(j, v)| (j.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
             "reference_note": p.reference_note(),
         });
+        let mut out = out;
+        if let Some(b) = &base {
+            out["base_parameters"] = base_json(b);
+        }
         emit(&(serde_json::to_string_pretty(&out).expect("JSON of plain values") + "\n"));
         return Ok(());
     }
@@ -208,6 +223,74 @@ pub(super) fn inspect(path: &Path, as_json: bool) -> Result<()> {
     for (owner, kinds) in &groups {
         let _ = writeln!(o, "  {owner:<w$}  {}", kinds.join(" "));
     }
+    if let Some(b) = &base {
+        base_text(&mut o, b);
+    }
     emit(&o);
     Ok(())
+}
+
+fn base_json(b: &BaseParameters) -> serde_json::Value {
+    let theta = &b.theta;
+    let nominal = b.values(&theta.values);
+    let parameters: Vec<_> = b
+        .base
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let mut terms = serde_json::Map::new();
+            terms.insert(theta.names[p.kept].clone(), json!(1.0));
+            for &(j, c) in &p.regrouped {
+                terms.insert(theta.names[j].clone(), json!(c));
+            }
+            json!({
+                "name": theta.names[p.kept],
+                "expression": b.expression(k),
+                "terms": terms,
+                "nominal": nominal[k],
+            })
+        })
+        .collect();
+    let standard: Vec<_> = theta
+        .names
+        .iter()
+        .zip(&theta.values)
+        .map(|(n, v)| json!({"name": n, "nominal": v}))
+        .collect();
+    json!({
+        "count": b.base.len(),
+        "parameters": parameters,
+        "unidentifiable": b.unidentifiable.iter().map(|&j| &theta.names[j]).collect::<Vec<_>>(),
+        "standard": standard,
+        "states": b.states,
+    })
+}
+
+fn base_text(o: &mut String, b: &BaseParameters) {
+    let theta = &b.theta;
+    let nominal = b.values(&theta.values);
+    let _ = writeln!(
+        o,
+        "\nbase parameters: {} of {} standard parameters (each body's Ixx … Izz about its origin, mx my mz, mass; each joint's armature, viscous, coulomb, offset), from {} random states:",
+        b.base.len(),
+        theta.len(),
+        b.states
+    );
+    let w = b.base.len().to_string().len();
+    for (k, v) in nominal.iter().enumerate() {
+        let _ = writeln!(o, "  {:>w$}  {} = {}", k + 1, b.expression(k), short(*v));
+    }
+    if !b.unidentifiable.is_empty() {
+        let names: Vec<&str> = b
+            .unidentifiable
+            .iter()
+            .map(|&j| theta.names[j].as_str())
+            .collect();
+        let _ = writeln!(
+            o,
+            "no torque depends on ({}): {}",
+            names.len(),
+            names.join(" ")
+        );
+    }
 }

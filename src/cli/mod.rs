@@ -48,6 +48,10 @@ enum Command {
         urdf: PathBuf,
         #[arg(long)]
         json: bool,
+        /// Also the base parameters: the combinations of the standard parameters (each body's
+        /// ten inertial parameters, each joint's drive terms) that τ_c determines.
+        #[arg(long)]
+        base_parameters: bool,
     },
     /// Closed-chain torques τ_c = Wᵀτ and torque sensitivities for every row of a CSV of states,
     /// or the efforts of planned trajectories (`--trajectory`).
@@ -153,7 +157,11 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Inspect { urdf, json } => inspect::inspect(&urdf, json),
+        Command::Inspect {
+            urdf,
+            json,
+            base_parameters,
+        } => inspect::inspect(&urdf, json, base_parameters),
         Command::Convert { input, output, to } => convert::run(&input, &output, to.as_deref()),
         Command::Solve {
             urdf,
