@@ -8,6 +8,7 @@
 //! are what torque data can determine.
 
 pub mod base;
+pub mod signals;
 pub mod standard;
 
 pub use base::{BaseError, BaseParameter, BaseParameters};
