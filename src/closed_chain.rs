@@ -1,8 +1,8 @@
 //! The closed chain's dynamics, from the tree's and the closure's: inverse dynamics
 //! τ_c = Wᵀ τ(q, q̇, q̈) + f_o (eq. 7; τ with the joints' drive terms, f_o the actuators'
 //! offsets), the mass matrix D_c = Wᵀ (D + I_a) W, and forward dynamics in the
-//! actuated coordinates, D_c q̈_a = τ_c − h_c with h_c = Wᵀ (D Ẇq̇_a + C + G), the closed chain's
-//! torques at q̈_a = 0 (the closure supplies Ẇq̇_a as the passive accelerations then).
+//! actuated coordinates, D_c q̈_a = τ_c − h_c with h_c = Wᵀ (D Ẇq̇_a + C + G + friction +
+//! I_a Ẇq̇_a) + f_o, the closed chain's torques at q̈_a = 0 (the closure supplies Ẇq̇_a as the passive accelerations then).
 
 use std::fmt;
 

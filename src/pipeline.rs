@@ -21,7 +21,8 @@ pub enum SetupError {
     Parameter(ParameterError),
     /// The loops cannot be assembled as described.
     Assembly(AssemblyError),
-    /// A parameter without a torque sensitivity (one that opens a loop).
+    /// A parameter without a torque sensitivity (one that opens a loop, an offset of a joint
+    /// no actuator drives).
     Unusable(UnusableParameter),
 }
 

@@ -53,7 +53,7 @@ fn two_link_counts_and_regroupings() {
     assert_eq!(b.theta.len(), 2 * 14);
     assert_close(
         "Iyy1 ← m2 (l₁²)",
-        coefficient(&b, "link1/Iyy", "link2/mass"),
+        coefficient(&b, "link1/Iyy", "link2/m"),
         1.0,
         1e-9,
     );
@@ -65,7 +65,7 @@ fn two_link_counts_and_regroupings() {
     );
     assert_close(
         "mz1 ← m2 (−l₁)",
-        coefficient(&b, "link1/mz", "link2/mass"),
+        coefficient(&b, "link1/mz", "link2/m"),
         -1.0,
         1e-9,
     );
@@ -76,7 +76,7 @@ fn two_link_counts_and_regroupings() {
         .map(|&j| b.theta.names[j].as_str())
         .collect();
     for p in [
-        "link1/mass",
+        "link1/m",
         "link1/my",
         "link2/my",
         "link1/Ixx",
@@ -101,13 +101,13 @@ fn four_bar_counts_and_regroupings() {
     assert_eq!(counts(&b), (16, 8));
     assert_close(
         "crank Iyy ← coupler mass",
-        coefficient(&b, "crank/Iyy", "coupler/mass"),
+        coefficient(&b, "crank/Iyy", "coupler/m"),
         0.25,
         1e-9,
     );
     assert_close(
         "crank mx ← coupler mass",
-        coefficient(&b, "crank/mx", "coupler/mass"),
+        coefficient(&b, "crank/mx", "coupler/m"),
         0.5,
         1e-9,
     );
@@ -140,29 +140,6 @@ fn five_link_counts_and_regroupings() {
             1e-9,
         );
     }
-}
-
-/// Perturbed values of every inertial parameter (±30 % masses, centres moved, inertias made
-/// full) and of every drive term.
-fn perturbed(d: &Description, seed: u64) -> Description {
-    let mut rng = Rng::new(seed);
-    let mut d = d.clone();
-    for p in ParamId::all(&d) {
-        let name = p.name(&d);
-        let v = p.value(&d);
-        let kind = name.rsplit_once('/').unwrap().1;
-        let new = match kind {
-            "mass" => v * (1.0 + 0.3 * rng.vec(1, -1.0, 1.0)[0]),
-            "com_x" | "com_y" | "com_z" => v + rng.vec(1, -0.05, 0.05)[0],
-            "ixx" | "iyy" | "izz" => v + rng.vec(1, 0.02, 0.05)[0],
-            "ixy" | "ixz" | "iyz" => v + rng.vec(1, -0.005, 0.005)[0],
-            "viscous" | "coulomb" | "armature" => v * (1.0 + 0.3 * rng.vec(1, -1.0, 1.0)[0]),
-            "offset" => v + rng.vec(1, -0.1, 0.1)[0],
-            _ => continue,
-        };
-        d = p.with_value(&d, new);
-    }
-    d
 }
 
 #[test]

@@ -30,7 +30,7 @@ ROBOTS = {
 }
 
 # FIGAROH's names of a body's ten parameters (Pinocchio's regressor order) → loopdyn's kinds.
-KINDS = {"m": "mass", "mx": "mx", "my": "my", "mz": "mz", "Ixx": "Ixx", "Ixy": "Ixy",
+KINDS = {"m": "m", "mx": "mx", "my": "my", "mz": "mz", "Ixx": "Ixx", "Ixy": "Ixy",
          "Iyy": "Iyy", "Ixz": "Ixz", "Iyz": "Iyz", "Izz": "Izz"}
 DRIVE = ("armature", "viscous", "coulomb", "offset")
 
@@ -101,8 +101,9 @@ def test_base_parameters_span_what_figaroh_finds(robot, tmp_path):
         F[:, inertial.index(name)] = M[:, j]
     r_ours, r_fig = rank(ours_inertial), rank(F)
     assert r_ours == r_fig == M.shape[0], (robot, r_ours, r_fig, fig_expressions)
-    # Each drive term adds one functional at most (a base joint's armature regroups).
-    assert r_ours <= ours["count"] <= r_ours + len(drive)
+    # Every drive term is a base parameter of its own but the first joint's armature, which
+    # turns about an axis fixed to the base as that link's inertia about it does.
+    assert ours["count"] == r_ours + len(drive) - 1, (robot, ours["count"], r_ours, len(drive))
     assert rank(np.vstack([ours_inertial, F])) == r_fig, (robot, fig_expressions)
     # Both call the same parameters unidentifiable (zero columns), among the inertial ones.
     fig_zero = {n for n in inertial if n not in fig_names}

@@ -58,6 +58,7 @@ pub(super) fn run(input: &Path, output: &Path, to: Option<&str>) -> Result<()> {
         .iter()
         .zip(pb.reference_q())
         .all(|(x, y)| (x - y).abs() <= 1e-9);
+    let drives_agree = (1..=a.n()).all(|i| a.drive(i) == b.drive(i));
     if a.father() != b.father()
         || a.actuated_names() != b.actuated_names()
         || a.joint_names() != b.joint_names()
@@ -65,6 +66,7 @@ pub(super) fn run(input: &Path, output: &Path, to: Option<&str>) -> Result<()> {
         || !relations_agree
         || !loops_agree
         || !reference_agrees
+        || !drives_agree
     {
         return Err(Error::Argument(format!(
             "{}: the converted robot differs from the original (a bug: please report it)",

@@ -57,6 +57,11 @@ pub(crate) enum Error {
     },
     /// A command-line argument that cannot be used, and why.
     Argument(String),
+    /// An identification from the data in `source` that found no estimate.
+    Estimate {
+        source: String,
+        error: crate::identification::estimate::EstimateError,
+    },
     /// The base parameters of the robot in `source` could not be found.
     Base {
         source: String,
@@ -105,6 +110,7 @@ impl fmt::Display for Error {
             Error::Io { path, error } => write!(f, "{path}: {error}"),
             Error::Argument(why) => write!(f, "{why}"),
             Error::Base { source, error } => write!(f, "{source}: {error}"),
+            Error::Estimate { source, error } => write!(f, "{source}: {error}"),
         }
     }
 }

@@ -271,7 +271,7 @@ fn base_text(o: &mut String, b: &BaseParameters) {
     let nominal = b.values(&theta.values);
     let _ = writeln!(
         o,
-        "\nbase parameters: {} of {} standard parameters (each body's Ixx … Izz about its origin, mx my mz, mass; each joint's armature, viscous, coulomb, offset), from {} random states:",
+        "\nbase parameters: {} of {} standard parameters (each body's Ixx … Izz about its origin, mx my mz, m its mass with the links fixed to it; each joint's armature, viscous, coulomb, offset), from {} random states:",
         b.base.len(),
         theta.len(),
         b.states

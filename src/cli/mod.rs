@@ -5,6 +5,7 @@
 mod bag;
 mod convert;
 mod error;
+mod identify;
 mod inspect;
 mod plot;
 mod progress;
@@ -52,6 +53,43 @@ enum Command {
         /// ten inertial parameters, each joint's drive terms) that τ_c determines.
         #[arg(long)]
         base_parameters: bool,
+    },
+    /// The robot's inertial parameters and drive terms from measured torques: a description
+    /// with the identified values, a report, the torques before and after
+    /// (docs/identification.md).
+    Identify {
+        urdf: PathBuf,
+        /// CSVs (t, q:<joint>, tau:<joint>, optional dq:, ddq:) or rosbag2 bags of JointState
+        /// with efforts, of the actuated joints.
+        #[arg(long, required = true, num_args = 1..)]
+        data: Vec<PathBuf>,
+        /// Data kept out of the fit, to check the identified model on.
+        #[arg(long, num_args = 1..)]
+        validate: Vec<PathBuf>,
+        /// The identified description (the input file with its values replaced).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// A JSON report: base parameters (nominal, estimate, standard deviation), condition
+        /// number, residuals.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        /// A CSV of measured, nominal and identified torques, for `loopdyn plot`.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// ols, wls or physical (every link physically consistent, drive terms ≥ 0).
+        #[arg(long, default_value = "physical")]
+        method: String,
+        /// Low-pass cutoff (Hz) of the zero-phase filter on positions and torques.
+        #[arg(long, default_value_t = 10.0)]
+        cutoff: f64,
+        /// `physical`: the pull toward the description's values, relative to the data.
+        #[arg(long, default_value_t = 1e-8)]
+        prior_weight: f64,
+        /// The JointState topic of bags.
+        #[arg(long, default_value = "/joint_states")]
+        topic: String,
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        gravity: Option<Vec<f64>>,
     },
     /// Closed-chain torques τ_c = Wᵀτ and torque sensitivities for every row of a CSV of states,
     /// or the efforts of planned trajectories (`--trajectory`).
@@ -163,6 +201,45 @@ pub fn main() -> ExitCode {
             base_parameters,
         } => inspect::inspect(&urdf, json, base_parameters),
         Command::Convert { input, output, to } => convert::run(&input, &output, to.as_deref()),
+        Command::Identify {
+            urdf,
+            data,
+            validate,
+            output,
+            report,
+            csv,
+            method,
+            cutoff,
+            prior_weight,
+            topic,
+            gravity,
+        } => {
+            let method = match method.as_str() {
+                "ols" => Ok(crate::identification::estimate::Method::Ols),
+                "wls" => Ok(crate::identification::estimate::Method::Wls),
+                "physical" => Ok(crate::identification::estimate::Method::Physical),
+                other => Err(error::Error::Argument(format!(
+                    "--method {other}: use ols, wls or physical"
+                ))),
+            };
+            method.and_then(|method| {
+                identify::identify(
+                    &urdf,
+                    &identify::Options {
+                        data,
+                        validate,
+                        output,
+                        report,
+                        csv,
+                        method,
+                        cutoff,
+                        prior_weight,
+                        topic,
+                        gravity,
+                    },
+                )
+            })
+        }
         Command::Solve {
             urdf,
             states: Some(states),

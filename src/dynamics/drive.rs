@@ -44,10 +44,3 @@ pub(crate) fn add_drive_torques<S: Scalar>(model: &Model<S>, qd: &[S], qdd: &[S]
         tau[i - 1] += viscous * v + coulomb * coulomb_sign(v) + armature * a;
     }
 }
-
-/// The drive regressor of joint `i`'s row: τ_i's derivatives by its viscous, Coulomb and
-/// armature terms (the offset's is 1 on an actuated joint's τ_c, not a tree torque).
-#[inline]
-pub fn drive_columns(qd: f64, qdd: f64) -> [f64; 3] {
-    [qd, coulomb_sign(qd), qdd]
-}

@@ -19,7 +19,7 @@ mod workspace;
 pub use crba::{Convention, crba, crba_in};
 pub use derivatives::{RneaDerivatives, rnea_derivatives};
 pub(crate) use drive::{ARMATURE, COULOMB, OFFSET, VISCOUS, add_drive_torques, coulomb_sign_slope};
-pub use drive::{COULOMB_VELOCITY, coulomb_sign, drive_columns};
+pub use drive::{COULOMB_VELOCITY, coulomb_sign};
 pub(crate) use regressor::inertia_change_torques;
 pub use regressor::regressor;
 pub(crate) use rnea::rnea_at_poses;

@@ -103,6 +103,15 @@ impl Rng {
 impl BaseParameters {
     pub fn of(model: &Model) -> Result<BaseParameters, BaseError> {
         let theta = StandardParameters::of(model);
+        if model.n_actuated() == 0 {
+            // Nothing moves: no torque, no parameter it determines.
+            return Ok(BaseParameters {
+                unidentifiable: (0..theta.len()).collect(),
+                theta,
+                base: Vec::new(),
+                states: 0,
+            });
+        }
         let mut chain = ClosedChain::check(model.clone()).map_err(BaseError::Assembly)?;
         let na = model.n_actuated();
         let p = theta.len();
@@ -139,14 +148,15 @@ impl BaseParameters {
         }
         // Each regrouped column in the kept ones: Y_r = Y_k K, so Y_k θ_k + Y_r θ_r =
         // Y_k (θ_k + K θ_r).
-        let yk = DMatrix::from_columns(&kept.iter().map(|&j| y.column(j)).collect::<Vec<_>>());
-        let yr = DMatrix::from_columns(&regrouped.iter().map(|&j| y.column(j)).collect::<Vec<_>>());
-        let k = if regrouped.is_empty() {
-            DMatrix::zeros(kept.len(), 0)
+        let k = if regrouped.is_empty() || kept.is_empty() {
+            DMatrix::zeros(kept.len(), regrouped.len())
         } else {
-            yk.clone()
-                .svd(true, true)
-                .solve(&yr, 1e-12)
+            let yk = DMatrix::from_columns(&kept.iter().map(|&j| y.column(j)).collect::<Vec<_>>());
+            let yr =
+                DMatrix::from_columns(&regrouped.iter().map(|&j| y.column(j)).collect::<Vec<_>>());
+            let svd = yk.svd(true, true);
+            let top = svd.singular_values.iter().fold(0.0f64, |a, &b| a.max(b));
+            svd.solve(&yr, 1e-12 * top)
                 .expect("the SVD has both factors")
         };
         let base = kept

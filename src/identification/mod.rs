@@ -8,6 +8,7 @@
 //! are what torque data can determine.
 
 pub mod base;
+pub mod estimate;
 pub mod signals;
 pub mod standard;
 

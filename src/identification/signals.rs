@@ -1,5 +1,5 @@
 //! Measured signals made fit for the regressor: zero-phase low-pass filtering (a Butterworth
-//! filter run forward and backward), derivatives of the filtered positions, decimation.
+//! filter run forward and backward) and derivatives of the filtered positions.
 //!
 //! Positions and torques go through the same filter, so the torques stay in phase with the
 //! accelerations computed from the positions (a filter on the torques alone would shift them).
@@ -45,8 +45,13 @@ pub struct LowPass {
 }
 
 impl LowPass {
-    /// `cutoff` and `rate` in Hz, `0 < cutoff < rate / 2`.
+    /// `cutoff` and `rate` in Hz, `0 < cutoff < rate / 2` (the caller checks: beyond it the
+    /// pre-warp has no meaning).
     pub fn new(cutoff: f64, rate: f64) -> LowPass {
+        debug_assert!(
+            cutoff > 0.0 && cutoff < rate / 2.0,
+            "cutoff {cutoff} Hz at {rate} Hz"
+        );
         let k = (std::f64::consts::PI * cutoff / rate).tan();
         let sections = (1..=ORDER / 2)
             .map(|s| {
@@ -112,7 +117,7 @@ pub fn derivative(t: &[f64], x: &[f64], out: &mut [f64]) {
     for k in 0..n {
         let (i, j, m) = match k {
             0 => (0, 1, 2.min(n - 1)),
-            _ if k == n - 1 => ((n - 3).min(n - 2), n - 2, n - 1),
+            _ if k == n - 1 => (n.saturating_sub(3), n - 2, n - 1),
             _ => (k - 1, k, k + 1),
         };
         out[k] = if i == j || j == m {
@@ -186,5 +191,9 @@ mod tests {
         for (k, t) in t.iter().enumerate() {
             assert!((d[k] - (6.0 * t - 2.0)).abs() < 1e-12, "{k}: {}", d[k]);
         }
+        // Two samples: the chord's slope at both.
+        let mut d2 = [0.0; 2];
+        derivative(&[0.0, 0.5], &[1.0, 2.0], &mut d2);
+        assert_eq!(d2, [2.0, 2.0]);
     }
 }

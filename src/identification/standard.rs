@@ -2,11 +2,12 @@
 //!
 //! Per numbered body i (its link and everything fixed to it, in tree order), the ten inertial
 //! parameters in its own frame, about its origin (the joint axis' point):
-//! `<link>/Ixx Ixy Ixz Iyy Iyz Izz mx my mz mass`, then the drive terms of joint i:
+//! `<link>/Ixx Ixy Ixz Iyy Iyz Izz mx my mz m`, then the drive terms of joint i:
 //! `<joint>/armature viscous coulomb`, and `<joint>/offset` if it is actuated. The link named
 //! is the one the joint moves. The rotational inertia here is about the body's origin, not the
 //! centre of mass as in `<inertial>` (`ixx` … in [`crate::model::ParamId`]): the regressor is
-//! linear in these, not in those.
+//! linear in these, not in those. Likewise `m` is the body's mass, the links fixed to it
+//! included, where `<link>/mass` is the link's own.
 
 use nalgebra::DMatrix;
 
@@ -16,7 +17,7 @@ use crate::model::Model;
 
 /// The kinds of a body's inertial standard parameters, in θ's order.
 pub const INERTIAL: [&str; 10] = [
-    "Ixx", "Ixy", "Ixz", "Iyy", "Iyz", "Izz", "mx", "my", "mz", "mass",
+    "Ixx", "Ixy", "Ixz", "Iyy", "Iyz", "Izz", "mx", "my", "mz", "m",
 ];
 /// Where each of [`INERTIAL`] sits in the tree regressor's ten columns of a body
 /// ([`crate::dynamics::regressor`]: m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz).
@@ -69,7 +70,7 @@ impl StandardParameters {
                 parameters.push(StandardParameter::Offset { actuator });
             }
         }
-        let link = |i: usize| &d.links[d.joints[model.topology.joint[i]].child].name;
+        let link = |i: usize| &d.links[model.moving_link_index(i)].name;
         let joint = |i: usize| &model.joint_names[i];
         let names = parameters
             .iter()
@@ -184,4 +185,18 @@ impl ClosedRegressor {
             }
         }
     }
+}
+
+/// The URDF link joint `i` moves (the body's own link; the others of the body are fixed to it).
+pub(crate) fn moving_link(model: &Model, i: usize) -> &str {
+    let d = model.description();
+    &d.links[model.moving_link_index(i)].name
+}
+
+/// What the links fixed to body `i` add to its ten parameters (θ's order), from the
+/// description: the body's inertia less its own link's.
+pub(crate) fn fixed_to_body(model: &Model, i: usize) -> [f64; 10] {
+    let total = model.inertial_parameters(i);
+    let own = model.link_parameters(model.moving_link_index(i));
+    std::array::from_fn(|k| total[FROM_TREE[k]] - own[FROM_TREE[k]])
 }

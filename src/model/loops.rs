@@ -157,11 +157,15 @@ impl Roles {
             (1..=n).find(|i| !actuated.contains(i) && d.joints[topo.joint[*i]].drive.stated[OFFSET])
         {
             let j = &d.joints[topo.joint[i]];
+            let what = if j.drive.line == 0 {
+                format!("the offset of '{}' (set from outside the file)", j.name)
+            } else {
+                format!("<loop:drive> of '{}'", j.name)
+            };
             return Err(err(
-                j.drive.line,
+                j.drive.line.max(j.line),
                 format!(
-                    "<loop:drive> of '{}': the joint is not actuated, and only an actuated joint has an offset (its motor's)",
-                    j.name
+                    "{what}: the joint is not actuated, and only an actuated joint has an offset (its motor's)"
                 ),
             ));
         }

@@ -29,6 +29,7 @@ pub(crate) use topology::Topology;
 pub(crate) use urdf::{DRIVE_KINDS, JointDesc};
 pub use urdf::{Description, Format, JointType};
 pub use write::convert;
+pub(crate) use write::{NewInertial, with_values};
 
 pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 
@@ -457,6 +458,24 @@ impl<S: Scalar> Model<S> {
             Inertia::from_params(&own.to_params().map(|v| v.eps))
         });
         Some((*body, tangent))
+    }
+
+    /// The index (into the description's joints) of tree joint `i`.
+    pub(crate) fn description_joint(&self, i: usize) -> usize {
+        self.topology.joint[i]
+    }
+
+    /// The index (into the description's links) of the link tree joint `i` moves.
+    pub(crate) fn moving_link_index(&self, i: usize) -> usize {
+        self.description.joints[self.topology.joint[i]].child
+    }
+
+    /// URDF link `link`'s own ten inertial parameters in its body's frame ([`Model::inertial_parameters`]'s
+    /// order; zero without `<inertial>`).
+    pub(crate) fn link_parameters(&self, link: usize) -> [f64; 10] {
+        let d = &*self.description;
+        let x = frame::<f64>(d, &self.topology.link_body[link].1, None);
+        link_inertia(d, link, None, &x).map_or([0.0; 10], |i| i.to_params())
     }
 
     /// Link `i`'s ten inertial parameters (mass, first moment, rotational inertia about the

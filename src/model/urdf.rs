@@ -427,7 +427,8 @@ impl Description {
                 (&j.dynamics, node.children().find(|n| is(n, "dynamics")))
             {
                 for (k, attr, v) in [(0, "damping", dy.damping), (1, "friction", dy.friction)] {
-                    if dnode.attribute(attr).is_none() {
+                    // A fixed joint never moves: URDF tools ignore its <dynamics>, and so does loopdyn.
+                    if dnode.attribute(attr).is_none() || kind == JointType::Fixed {
                         continue;
                     }
                     check_drive_value(DRIVE_KINDS[k], v).map_err(|why| {
@@ -436,11 +437,8 @@ impl Description {
                             format!("joint '{name}': <dynamics {attr}>: {why}"),
                         )
                     })?;
-                    // A fixed joint never moves: URDF tools ignore its <dynamics>, and so does loopdyn.
-                    if kind != JointType::Fixed {
-                        drive.values[k] = v;
-                        drive.stated[k] = true;
-                    }
+                    drive.values[k] = v;
+                    drive.stated[k] = true;
                 }
             }
             let mimic = j.mimic.as_ref().map(|m| MimicDesc {
@@ -745,10 +743,15 @@ fn apply_drives(
             .iter_mut()
             .find(|j| j.name == d.joint)
             .ok_or_else(|| {
-                err(format!(
-                    "<loop:drive>: '{}' is not a joint of the URDF",
-                    d.joint
-                ))
+                let cut = annotation.loops.iter().any(|l| l.name == d.joint);
+                err(if cut {
+                    format!(
+                        "<loop:drive>: '{}' is a loop joint, which has no drive terms (the cut carries no torque of its own)",
+                        d.joint
+                    )
+                } else {
+                    format!("<loop:drive>: '{}' is not a joint of the URDF", d.joint)
+                })
             })?;
         if j.kind == JointType::Fixed {
             return Err(err(format!(

@@ -22,7 +22,7 @@ pub fn convert(text: &str, d: &Description, to: Format) -> Result<String, ModelE
             for n in root.children().filter(|n| {
                 n.is_element()
                     && n.tag_name().namespace() == Some(NAMESPACE)
-                    && n.tag_name().name() != "reference"
+                    && !matches!(n.tag_name().name(), "reference" | "drive")
             }) {
                 edits.push((whole_lines(text, n.range()), String::new()));
             }
@@ -295,4 +295,139 @@ fn urdf_plus_block(d: &Description, actuated: &[&str]) -> Result<String, ModelEr
         );
     }
     Ok(s)
+}
+
+/// A link's new inertial: mass, centre of mass (link frame), inertia about it in link axes
+/// `[ixx, ixy, ixz, iyy, iyz, izz]`.
+pub(crate) struct NewInertial {
+    pub(crate) link: usize,
+    pub(crate) mass: f64,
+    pub(crate) com: [f64; 3],
+    pub(crate) inertia: [f64; 6],
+}
+
+/// `text` (read as `d`) with new values: each `links` entry's `<inertial>` replaced (added
+/// where it has none), each moving joint's `<dynamics>` set to `drives[joint]` (viscous,
+/// Coulomb) and its `<loop:drive>` to the armature and, for an actuated joint, the offset.
+/// Everything else stays byte for byte.
+pub(crate) fn with_values(
+    text: &str,
+    d: &Description,
+    links: &[NewInertial],
+    drives: &[(usize, [f64; 4], bool)],
+) -> Result<String, ModelError> {
+    let doc = roxmltree::Document::parse(text)
+        .map_err(|e| ModelError::at(&d.source, e.pos().row, format!("malformed XML: {e}")))?;
+    let root = doc.root_element();
+    let mut edits: Vec<(Range<usize>, String)> = Vec::new();
+    let indent = |n: &roxmltree::Node| {
+        let start = n.range().start;
+        let line = text[..start].rfind('\n').map_or(0, |i| i + 1);
+        let pad = &text[line..start];
+        if pad.trim().is_empty() {
+            pad.to_string()
+        } else {
+            String::new()
+        }
+    };
+    for new in links {
+        let name = &d.links[new.link].name;
+        let node = root
+            .children()
+            .find(|n| is(n, "link") && n.attribute("name") == Some(name))
+            .expect("the description's links are the text's");
+        let inner = format!("{}  ", indent(&node));
+        let [xx, xy, xz, yy, yz, zz] = new.inertia;
+        let inertial = format!(
+            "<inertial>\n{inner}  <origin xyz=\"{}\" rpy=\"0 0 0\"/>\n{inner}  <mass value=\"{}\"/>\n{inner}  <inertia ixx=\"{xx}\" ixy=\"{xy}\" ixz=\"{xz}\" iyy=\"{yy}\" iyz=\"{yz}\" izz=\"{zz}\"/>\n{inner}</inertial>",
+            triple(new.com),
+            new.mass
+        );
+        match node.children().find(|n| is(n, "inertial")) {
+            Some(old) => edits.push((old.range(), inertial)),
+            None => insert_child(text, &node, &inner, &inertial, &mut edits),
+        }
+    }
+    for &(joint, [viscous, coulomb, _, _], _) in drives {
+        let name = &d.joints[joint].name;
+        let node = root
+            .children()
+            .find(|n| is(n, "joint") && n.attribute("name") == Some(name))
+            .expect("the description's joints are the text's");
+        let dynamics = format!("<dynamics damping=\"{viscous}\" friction=\"{coulomb}\"/>");
+        match node.children().find(|n| is(n, "dynamics")) {
+            Some(old) => edits.push((old.range(), dynamics)),
+            None => {
+                let inner = format!("{}  ", indent(&node));
+                insert_child(text, &node, &inner, &dynamics, &mut edits)
+            }
+        }
+    }
+    // The drives' annotation, all at the end: the old elements go.
+    for n in root.children().filter(|n| {
+        n.is_element()
+            && n.tag_name().namespace() == Some(NAMESPACE)
+            && n.tag_name().name() == "drive"
+    }) {
+        edits.push((whole_lines(text, n.range()), String::new()));
+    }
+    let prefix = match root.lookup_prefix(NAMESPACE) {
+        Some(p) => p.to_string(),
+        None => {
+            let at = root.range().start + "<robot".len();
+            edits.push((at..at, format!(" xmlns:loop=\"{NAMESPACE}\"")));
+            "loop".to_string()
+        }
+    };
+    let mut block = String::new();
+    for &(joint, [_, _, armature, offset], actuated) in drives {
+        let offset = if actuated {
+            format!(" offset=\"{offset}\"")
+        } else {
+            String::new()
+        };
+        block += &format!(
+            "  <{prefix}:drive joint=\"{}\" armature=\"{armature}\"{offset}/>\n",
+            esc(&d.joints[joint].name)
+        );
+    }
+    let end = root.range().end - "</robot>".len();
+    let line = text[..end].rfind('\n').map_or(end, |i| i + 1);
+    let at = if text[line..end].trim().is_empty() {
+        line
+    } else {
+        end
+    };
+    edits.push((at..at, block));
+    edits.sort_by_key(|(r, _)| std::cmp::Reverse((r.start, r.end)));
+    let mut out = text.to_string();
+    for (r, s) in edits {
+        out.replace_range(r, &s);
+    }
+    Ok(out)
+}
+
+/// `child` inserted as the last child of `node` (a self-closing `<x/>` opened first).
+fn insert_child(
+    text: &str,
+    node: &roxmltree::Node,
+    inner: &str,
+    child: &str,
+    edits: &mut Vec<(Range<usize>, String)>,
+) {
+    let r = node.range();
+    if text[..r.end].ends_with("/>") {
+        let open = text[r.start..r.end - 2].trim_end();
+        let tag = node.tag_name().name();
+        let outer = &inner[..inner.len().saturating_sub(2)];
+        edits.push((r, format!("{open}>\n{inner}{child}\n{outer}</{tag}>")));
+    } else {
+        let close = r.end - format!("</{}>", node.tag_name().name()).len();
+        let line = text[..close].rfind('\n').map_or(close, |i| i + 1);
+        if text[line..close].trim().is_empty() {
+            edits.push((line..line, format!("{inner}{child}\n")));
+        } else {
+            edits.push((close..close, child.to_string()));
+        }
+    }
 }

@@ -162,3 +162,32 @@ pub fn with_drives_text(name: &str) -> String {
 pub fn with_drives(name: &str) -> Description {
     Description::from_str(&with_drives_text(name), name).unwrap_or_else(|e| panic!("{e}"))
 }
+
+/// Perturbed values of every inertial parameter (±30 % masses, centres moved, inertias made
+/// full) and of every drive term.
+pub fn perturbed(d: &Description, seed: u64) -> Description {
+    let mut rng = Rng::new(seed);
+    let mut d = d.clone();
+    for p in ParamId::all(&d) {
+        let name = p.name(&d);
+        let v = p.value(&d);
+        let kind = name.rsplit_once('/').unwrap().1;
+        let new = match kind {
+            "mass" => v * (1.0 + 0.3 * rng.vec(1, -1.0, 1.0)[0]),
+            "com_x" | "com_y" | "com_z" => v + rng.vec(1, -0.05, 0.05)[0],
+            "ixx" | "iyy" | "izz" => v + rng.vec(1, 0.02, 0.05)[0],
+            "ixy" | "ixz" | "iyz" => v + rng.vec(1, -0.005, 0.005)[0],
+            "viscous" | "coulomb" | "armature" => v * (1.0 + 0.3 * rng.vec(1, -1.0, 1.0)[0]),
+            "offset" => v + rng.vec(1, -0.1, 0.1)[0],
+            _ => continue,
+        };
+        d = p.with_value(&d, new);
+    }
+    d
+}
+
+/// A standard normal sample (Box–Muller).
+pub fn gaussian(rng: &mut Rng) -> f64 {
+    let (u, v) = (rng.uniform(1e-300, 1.0), rng.uniform(0.0, 1.0));
+    (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+}

@@ -1,0 +1,544 @@
+//! `loopdyn identify`: the robot's parameters from measured torques (docs/identification.md).
+
+use std::path::{Path, PathBuf};
+
+use serde_json::json;
+
+use super::error::{Error, read};
+use super::{Result, checked, gravity_arg, read_robot};
+use crate::identification::BaseParameters;
+use crate::identification::estimate::{
+    Fit, Method, Samples, check_physical, fit, own_link_of, stack,
+};
+use crate::identification::signals::{LowPass, derivative};
+use crate::io::bag::read_topic;
+use crate::io::csv::{Table, fmt_f64};
+use crate::model::{Description, Model, NewInertial, with_values};
+use crate::node::messages::JointState;
+use crate::pipeline::Pipeline;
+
+pub(super) struct Options {
+    pub data: Vec<PathBuf>,
+    pub validate: Vec<PathBuf>,
+    pub output: PathBuf,
+    pub report: Option<PathBuf>,
+    pub csv: Option<PathBuf>,
+    pub method: Method,
+    pub cutoff: f64,
+    pub prior_weight: f64,
+    pub topic: String,
+    pub gravity: Option<Vec<f64>>,
+}
+
+/// What one file holds, before filtering: per sample the time, and per actuated joint its
+/// position, measured torque and, where recorded, velocity and acceleration.
+struct Raw {
+    source: String,
+    t: Vec<f64>,
+    q: Vec<Vec<f64>>,
+    dq: Option<Vec<Vec<f64>>>,
+    ddq: Option<Vec<Vec<f64>>>,
+    tau: Vec<Vec<f64>>,
+}
+
+pub(super) fn identify(urdf: &Path, o: &Options) -> Result<()> {
+    let text = read(urdf)?;
+    let d = read_robot(urdf)?;
+    if !(o.cutoff > 0.0 && o.cutoff.is_finite()) {
+        return Err(Error::Argument(format!(
+            "--cutoff {}: must be a positive frequency (Hz)",
+            o.cutoff
+        )));
+    }
+    if !(o.prior_weight >= 0.0 && o.prior_weight.is_finite()) {
+        return Err(Error::Argument(format!(
+            "--prior-weight {}: must be a finite number ≥ 0",
+            o.prior_weight
+        )));
+    }
+    let model = Model::with_gravity(&d, gravity_arg(o.gravity.clone())?)?;
+    let nominal = checked(Pipeline::new(model.clone(), &[])?)?;
+    let base = BaseParameters::of(&model).map_err(|error| Error::Base {
+        source: d.source().to_string(),
+        error,
+    })?;
+    let names = model.actuated_names();
+    let load = |files: &[PathBuf]| -> Result<Vec<(String, Samples)>> {
+        files
+            .iter()
+            .map(|f| {
+                let raw = read_data(f, &names, &o.topic)?;
+                Ok((raw.source.clone(), condition(raw, o.cutoff)?))
+            })
+            .collect()
+    };
+    let data = load(&o.data)?;
+    let validate = load(&o.validate)?;
+    let mut all = Samples::default();
+    for (_, s) in &data {
+        append(&mut all, s);
+    }
+    let st = stack(&model, &base, &all, 1.0 / o.cutoff);
+    let estimate =
+        fit(&model, &base, &st, o.method, o.prior_weight).map_err(|error| Error::Estimate {
+            source: o
+                .data
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            error,
+        })?;
+    if let Some(path) = &o.report {
+        // Written first: an ordinary or weighted estimate that no rigid body has still has
+        // its base parameters reported.
+        let report = report(&base, &estimate, &st, &names, o);
+        write(
+            path,
+            &(serde_json::to_string_pretty(&report).expect("plain JSON") + "\n"),
+        )?;
+    }
+    check_physical(&model, &base, &estimate.theta).map_err(|error| Error::Estimate {
+        source: o
+            .data
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        error,
+    })?;
+    // The identified robot, through the same reader as any other file.
+    let new_text = write_urdf(&text, &d, &model, &base, &estimate)?;
+    let identified_d = Description::from_str(&new_text, &o.output.display().to_string())?;
+    let identified = Pipeline::new(
+        Model::with_gravity(&identified_d, gravity_arg(o.gravity.clone())?)?,
+        &[],
+    )?;
+    write(&o.output, &new_text)?;
+    let (mut p_nominal, mut p_identified) = (nominal, identified);
+    let rms_of = |sets: &[(String, Samples)], pn: &mut Pipeline, pi: &mut Pipeline| {
+        sets.iter()
+            .map(|(name, s)| (name.clone(), residuals(s, pn, pi)))
+            .collect::<Vec<_>>()
+    };
+    let fit_rms = rms_of(&data, &mut p_nominal, &mut p_identified);
+    let validate_rms = rms_of(&validate, &mut p_nominal, &mut p_identified);
+    eprintln!(
+        "identified {} base parameters from {} samples ({} left out: {} not closing the loops, {} near a velocity reversal); condition number {:.3e}; wrote {}",
+        base.base.len(),
+        st.used.len(),
+        st.unclosed + st.slow,
+        st.unclosed,
+        st.slow,
+        estimate.condition,
+        o.output.display()
+    );
+    for (set, rms) in fit_rms.iter().chain(&validate_rms) {
+        for (a, name) in names.iter().enumerate() {
+            eprintln!(
+                "  {set}: {name}: torque RMS residual nominal {:.4e}, identified {:.4e}",
+                rms.nominal[a], rms.identified[a]
+            );
+        }
+    }
+    if let Some(path) = &o.report {
+        let mut report = report(&base, &estimate, &st, &names, o);
+        report["data"] = residual_json(&fit_rms, &names);
+        report["validate"] = residual_json(&validate_rms, &names);
+        write(
+            path,
+            &(serde_json::to_string_pretty(&report).expect("plain JSON") + "\n"),
+        )?;
+    }
+    if let Some(path) = &o.csv {
+        let sets: Vec<&(String, Samples)> = data.iter().chain(&validate).collect();
+        write(
+            path,
+            &torques_csv(&sets, &names, &mut p_nominal, &mut p_identified),
+        )?;
+    }
+    Ok(())
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).map_err(|error| Error::Io {
+        path: path.display().to_string(),
+        error,
+    })
+}
+
+fn append(all: &mut Samples, s: &Samples) {
+    all.t.extend_from_slice(&s.t);
+    all.qa.extend_from_slice(&s.qa);
+    all.qda.extend_from_slice(&s.qda);
+    all.qdda.extend_from_slice(&s.qdda);
+    all.tau.extend_from_slice(&s.tau);
+}
+
+/// A CSV (`t`, `q:<joint>`, `tau:<joint>`, optional `dq:`, `ddq:`) or a rosbag2 bag of
+/// JointState with efforts.
+fn read_data(path: &Path, names: &[String], topic: &str) -> Result<Raw> {
+    let source = path.display().to_string();
+    if path.is_dir() || path.extension().is_some_and(|e| e == "mcap" || e == "db3") {
+        return read_bag(path, names, topic);
+    }
+    let table = Table::parse(&read(path)?, &source)?;
+    let argument = |why: String| Error::Argument(format!("{source}: {why}"));
+    let col = |prefix: &str, j: &str| table.column(&format!("{prefix}:{j}"));
+    let t = table
+        .column("t")
+        .ok_or_else(|| argument("no column 't'".into()))?;
+    let mut qc = Vec::new();
+    let mut tc = Vec::new();
+    for j in names {
+        qc.push(col("q", j).ok_or_else(|| argument(format!("no column 'q:{j}'")))?);
+        tc.push(col("tau", j).ok_or_else(|| {
+            argument(format!(
+                "no column 'tau:{j}' (the measured torque of every actuated joint is what is fitted)"
+            ))
+        })?);
+    }
+    let optional =
+        |prefix: &str| -> Option<Vec<usize>> { names.iter().map(|j| col(prefix, j)).collect() };
+    let pick = |cols: &[usize]| -> Vec<Vec<f64>> {
+        table
+            .rows
+            .iter()
+            .map(|r| cols.iter().map(|&c| r[c]).collect())
+            .collect()
+    };
+    Ok(Raw {
+        t: table.rows.iter().map(|r| r[t]).collect(),
+        q: pick(&qc),
+        dq: optional("dq").map(|c| pick(&c)),
+        ddq: optional("ddq").map(|c| pick(&c)),
+        tau: pick(&tc),
+        source,
+    })
+}
+
+fn read_bag(path: &Path, names: &[String], topic: &str) -> Result<Raw> {
+    let source = path.display().to_string();
+    let messages: Vec<(u64, JointState)> = read_topic(path, topic)?;
+    let argument = |why: String| Error::Argument(format!("{source}: {why}"));
+    if messages.is_empty() {
+        return Err(argument(format!("no messages on {topic}")));
+    }
+    let mut raw = Raw {
+        source: source.clone(),
+        t: Vec::new(),
+        q: Vec::new(),
+        dq: Some(Vec::new()),
+        ddq: None,
+        tau: Vec::new(),
+    };
+    for (k, (log_time, m)) in messages.iter().enumerate() {
+        let stamp = m.header.stamp.sec as f64 + 1e-9 * m.header.stamp.nanosec as f64;
+        let t = if stamp > 0.0 {
+            stamp
+        } else {
+            *log_time as f64 * 1e-9
+        };
+        let mut q = Vec::new();
+        let mut dq = Vec::new();
+        let mut tau = Vec::new();
+        for j in names {
+            let i =
+                m.name.iter().position(|n| n == j).ok_or_else(|| {
+                    argument(format!("message {k} on {topic} has no joint '{j}'"))
+                })?;
+            q.push(*m.position.get(i).ok_or_else(|| {
+                argument(format!("message {k} on {topic}: no position of '{j}'"))
+            })?);
+            tau.push(*m.effort.get(i).ok_or_else(|| {
+                argument(format!(
+                    "message {k} on {topic}: no effort of '{j}' (identification fits the measured torques: record JointState with effort)"
+                ))
+            })?);
+            dq.push(m.velocity.get(i).copied());
+        }
+        raw.t.push(t);
+        raw.q.push(q);
+        raw.tau.push(tau);
+        match (dq.iter().all(Option::is_some), raw.dq.as_mut()) {
+            (true, Some(v)) => v.push(dq.into_iter().flatten().collect()),
+            _ => raw.dq = None,
+        }
+    }
+    Ok(raw)
+}
+
+/// Filtered, differentiated, decimated samples (docs/identification.md "Signals").
+fn condition(raw: Raw, cutoff: f64) -> Result<Samples> {
+    let n = raw.t.len();
+    let argument = |why: String| Error::Argument(format!("{}: {why}", raw.source));
+    if n < 10 {
+        return Err(argument(format!(
+            "{n} samples: too few to filter and differentiate"
+        )));
+    }
+    if let Some(k) = (1..n).find(|&k| !(raw.t[k] > raw.t[k - 1])) {
+        return Err(argument(format!(
+            "sample {k}: the time {} does not increase (the previous is {})",
+            raw.t[k],
+            raw.t[k - 1]
+        )));
+    }
+    let check = |rows: &[Vec<f64>], what: &str| -> Result<()> {
+        match rows.iter().position(|r| r.iter().any(|v| !v.is_finite())) {
+            Some(k) => Err(argument(format!("sample {k}: a {what} is not finite"))),
+            None => Ok(()),
+        }
+    };
+    check(&raw.q, "position")?;
+    check(&raw.tau, "torque")?;
+    let mut steps: Vec<f64> = raw.t.windows(2).map(|w| w[1] - w[0]).collect();
+    steps.sort_by(f64::total_cmp);
+    let rate = 1.0 / steps[steps.len() / 2];
+    if cutoff >= 0.45 * rate {
+        return Err(argument(format!(
+            "--cutoff {cutoff} Hz is not below the sampling rate's half ({:.1} Hz)",
+            rate / 2.0
+        )));
+    }
+    let lp = LowPass::new(cutoff, rate);
+    let na = raw.q[0].len();
+    let column = |rows: &[Vec<f64>], a: usize| rows.iter().map(|r| r[a]).collect::<Vec<f64>>();
+    let mut scratch = Vec::new();
+    let mut filtered = |rows: &[Vec<f64>], a: usize| {
+        let mut x = column(rows, a);
+        lp.filtfilt(&mut x, &mut scratch);
+        x
+    };
+    let (mut q, mut dq, mut ddq, mut tau) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for a in 0..na {
+        let qa = filtered(&raw.q, a);
+        let v = match &raw.dq {
+            Some(rows) => filtered(rows, a),
+            None => {
+                let mut v = vec![0.0; n];
+                derivative(&raw.t, &qa, &mut v);
+                v
+            }
+        };
+        let acc = match &raw.ddq {
+            Some(rows) => filtered(rows, a),
+            None => {
+                let mut acc = vec![0.0; n];
+                derivative(&raw.t, &v, &mut acc);
+                acc
+            }
+        };
+        q.push(qa);
+        dq.push(v);
+        ddq.push(acc);
+        tau.push(filtered(&raw.tau, a));
+    }
+    // 2.5 samples per period of the cutoff: the filtered noise of neighbours is then nearly
+    // independent, as the covariance of the estimate assumes. The ends, where the filter saw
+    // the reflection, go.
+    let keep = ((rate / (2.5 * cutoff)).floor() as usize).max(1);
+    let edge = (rate / cutoff).ceil() as usize;
+    let mut out = Samples::default();
+    let mut k = edge;
+    while k + edge < n {
+        out.t.push(raw.t[k]);
+        out.qa.push((0..na).map(|a| q[a][k]).collect());
+        out.qda.push((0..na).map(|a| dq[a][k]).collect());
+        out.qdda.push((0..na).map(|a| ddq[a][k]).collect());
+        out.tau.push((0..na).map(|a| tau[a][k]).collect());
+        k += keep;
+    }
+    if out.t.is_empty() {
+        return Err(argument(format!(
+            "{n} samples span {:.3} s: shorter than two periods of the {cutoff} Hz cutoff the filter needs at each end",
+            raw.t[n - 1] - raw.t[0]
+        )));
+    }
+    Ok(out)
+}
+
+/// The identified description's text: every moving link's inertial and every moving joint's
+/// drive terms from θ.
+fn write_urdf(
+    text: &str,
+    d: &Description,
+    model: &Model,
+    base: &BaseParameters,
+    estimate: &Fit,
+) -> Result<String> {
+    let mut links = Vec::new();
+    for i in 1..=model.n() {
+        let [xx, xy, xz, yy, yz, zz, mx, my, mz, m] = own_link_of(model, base, &estimate.theta, i);
+        if !(m > 0.0) {
+            // A body of no mass (its data moved nothing): keep the file's values.
+            continue;
+        }
+        let c = [mx / m, my / m, mz / m];
+        // I about the centre of mass: I_o − m (|c|² 𝟙 − c cᵀ).
+        let cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2];
+        links.push(NewInertial {
+            link: model.moving_link_index(i),
+            mass: m,
+            com: c,
+            inertia: [
+                xx - m * (cc - c[0] * c[0]),
+                xy + m * c[0] * c[1],
+                xz + m * c[0] * c[2],
+                yy - m * (cc - c[1] * c[1]),
+                yz + m * c[1] * c[2],
+                zz - m * (cc - c[2] * c[2]),
+            ],
+        });
+    }
+    let mut drives = Vec::new();
+    let theta = &base.theta;
+    for i in 1..=model.n() {
+        let value = |kind: &str| {
+            let name = format!("{}/{kind}", model.joint_names()[i - 1]);
+            theta
+                .names
+                .iter()
+                .position(|n| *n == name)
+                .map_or(0.0, |j| estimate.theta[j])
+        };
+        let actuated = model.actuated().contains(&i);
+        drives.push((
+            model.description_joint(i),
+            [
+                value("viscous"),
+                value("coulomb"),
+                value("armature"),
+                value("offset"),
+            ],
+            actuated,
+        ));
+    }
+    Ok(with_values(text, d, &links, &drives)?)
+}
+
+struct Rms {
+    nominal: Vec<f64>,
+    identified: Vec<f64>,
+}
+
+/// Each actuator's RMS of measured − model torque over `s`, for both models.
+fn residuals(s: &Samples, pn: &mut Pipeline, pi: &mut Pipeline) -> Rms {
+    let na = pn.model().n_actuated();
+    let (mut sn, mut si, mut count) = (vec![0.0; na], vec![0.0; na], 0usize);
+    pn.restart();
+    pi.restart();
+    for k in 0..s.t.len() {
+        let x = (&s.qa[k][..], &s.qda[k][..], &s.qdda[k][..]);
+        if pn.step(x.0, x.1, x.2).is_err() || pi.step(x.0, x.1, x.2).is_err() {
+            pn.restart();
+            pi.restart();
+            continue;
+        }
+        for a in 0..na {
+            sn[a] += (s.tau[k][a] - pn.tau_c()[a]).powi(2);
+            si[a] += (s.tau[k][a] - pi.tau_c()[a]).powi(2);
+        }
+        count += 1;
+    }
+    let rms = |v: Vec<f64>| {
+        v.into_iter()
+            .map(|x| (x / count.max(1) as f64).sqrt())
+            .collect()
+    };
+    Rms {
+        nominal: rms(sn),
+        identified: rms(si),
+    }
+}
+
+fn report(
+    base: &BaseParameters,
+    fit: &Fit,
+    st: &crate::identification::estimate::Stack,
+    names: &[String],
+    o: &Options,
+) -> serde_json::Value {
+    let nominal = base.values(&base.theta.values);
+    let parameters: Vec<_> = (0..base.base.len())
+        .map(|k| {
+            json!({
+                "expression": base.expression(k),
+                "nominal": nominal[k],
+                "estimate": fit.beta[k],
+                "std": fit.beta_std[k],
+                "relative_std_percent": 100.0 * fit.beta_std[k] / fit.beta[k].abs().max(f64::MIN_POSITIVE),
+            })
+        })
+        .collect();
+    let per_joint = |v: &[f64]| -> serde_json::Map<String, serde_json::Value> {
+        names
+            .iter()
+            .cloned()
+            .zip(v.iter().map(|x| json!(x)))
+            .collect()
+    };
+    json!({
+        "method": match o.method { Method::Ols => "ols", Method::Wls => "wls", Method::Physical => "physical" },
+        "cutoff_hz": o.cutoff,
+        "prior_weight": o.prior_weight,
+        "samples": {"used": st.used.len(), "unclosed": st.unclosed, "near_reversal": st.slow},
+        "condition_number": fit.condition,
+        "residual_std": per_joint(&fit.sigma),
+        "base_parameters": parameters,
+        "standard_parameters": base.theta.names.iter().zip(&base.theta.values).zip(&fit.theta).map(|((n, v0), v)| json!({"name": n, "nominal": v0, "estimate": v})).collect::<Vec<_>>(),
+    })
+}
+
+/// Each file's torque RMS residuals, nominal and identified, per joint.
+fn residual_json(sets: &[(String, Rms)], names: &[String]) -> serde_json::Value {
+    let per_joint = |v: &[f64]| -> serde_json::Map<String, serde_json::Value> {
+        names
+            .iter()
+            .cloned()
+            .zip(v.iter().map(|x| json!(x)))
+            .collect()
+    };
+    sets.iter()
+        .map(|(file, r)| {
+            json!({
+                "file": file,
+                "rms_nominal": per_joint(&r.nominal),
+                "rms_identified": per_joint(&r.identified),
+            })
+        })
+        .collect()
+}
+
+/// `t, tau_measured:<j>, tau_nominal:<j>, tau_identified:<j>` over every data and validation
+/// sample, for `loopdyn plot`.
+fn torques_csv(
+    sets: &[&(String, Samples)],
+    names: &[String],
+    pn: &mut Pipeline,
+    pi: &mut Pipeline,
+) -> String {
+    let mut header = vec!["t".to_string()];
+    for kind in ["tau_measured", "tau_nominal", "tau_identified"] {
+        header.extend(names.iter().map(|j| format!("{kind}:{j}")));
+    }
+    let mut out = header.join(",") + "\n";
+    for (_, s) in sets {
+        pn.restart();
+        pi.restart();
+        for k in 0..s.t.len() {
+            let x = (&s.qa[k][..], &s.qda[k][..], &s.qdda[k][..]);
+            if pn.step(x.0, x.1, x.2).is_err() || pi.step(x.0, x.1, x.2).is_err() {
+                pn.restart();
+                pi.restart();
+                continue;
+            }
+            let mut row = vec![fmt_f64(s.t[k])];
+            row.extend(s.tau[k].iter().map(|v| fmt_f64(*v)));
+            row.extend(pn.tau_c().iter().map(|v| fmt_f64(*v)));
+            row.extend(pi.tau_c().iter().map(|v| fmt_f64(*v)));
+            out += &(row.join(",") + "\n");
+        }
+    }
+    out
+}
