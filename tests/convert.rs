@@ -2,6 +2,8 @@
 //! (FATHER array, joint roles, τ_c to 1e-12 on the same samples), and what URDF+ cannot say is
 //! an error naming the element.
 
+mod common;
+
 use loopdyn::model::{Description, Format, Model, convert};
 use loopdyn::pipeline::Pipeline;
 
@@ -122,4 +124,20 @@ fn escaped_names_and_unsayable_couplings() {
         e.contains("its term 'joint3' is not an actuated joint"),
         "{e}"
     );
+}
+
+/// Drive terms (`<dynamics>`, `<loop:drive>`) go across both ways: τ_c, which carries them,
+/// stays the same.
+#[test]
+fn drive_terms_survive_the_round_trip() {
+    for file in ["five_link.urdf", "palletizer.urdf", "four_bar.urdf"] {
+        let text = common::with_drives_text(file);
+        let d = Description::from_str(&text, file).unwrap();
+        let plus = convert(&text, &d, Format::UrdfPlus).unwrap();
+        assert!(plus.contains(":drive joint="), "{file}: <loop:drive> dropped");
+        let dplus = Description::from_str(&plus, "converted").unwrap();
+        same_robot(&d, &dplus, &format!("{file} with drives → URDF+"));
+        let back = convert(&plus, &dplus, Format::Urdf).unwrap();
+        same_robot(&d, &Description::from_str(&back, "back").unwrap(), &format!("{file} with drives → URDF+ → back"));
+    }
 }

@@ -80,6 +80,7 @@ fn forward_and_inverse_dynamics_round_trip() {
     for (file, traj) in [
         ("five_link.urdf", five_link_traj as Traj),
         ("five_link.urdf with drives", five_link_traj as Traj),
+        ("palletizer.urdf with drives", palletizer_traj as Traj),
         ("palletizer.urdf", palletizer_traj),
         (
             "four_bar.urdf",

@@ -39,6 +39,18 @@ struct Raw {
     dq: Option<Vec<Vec<f64>>>,
     ddq: Option<Vec<Vec<f64>>>,
     tau: Vec<Vec<f64>>,
+    /// Each sample's line in a CSV (`None` for a bag: its message index is told).
+    lines: Option<Vec<usize>>,
+}
+
+impl Raw {
+    /// Where sample `k` is: `FILE:LINE` of a CSV, `FILE: message K` of a bag.
+    fn at(&self, k: usize) -> String {
+        match &self.lines {
+            Some(l) => format!("{}:{}", self.source, l[k]),
+            None => format!("{}: message {k}", self.source),
+        }
+    }
 }
 
 pub(super) fn identify(urdf: &Path, o: &Options) -> Result<()> {
@@ -213,6 +225,7 @@ fn read_data(path: &Path, names: &[String], topic: &str) -> Result<Raw> {
         dq: optional("dq").map(|c| pick(&c)),
         ddq: optional("ddq").map(|c| pick(&c)),
         tau: pick(&tc),
+        lines: Some(table.lines.clone()),
         source,
     })
 }
@@ -231,6 +244,7 @@ fn read_bag(path: &Path, names: &[String], topic: &str) -> Result<Raw> {
         dq: Some(Vec::new()),
         ddq: None,
         tau: Vec::new(),
+        lines: None,
     };
     for (k, (log_time, m)) in messages.iter().enumerate() {
         let stamp = m.header.stamp.sec as f64 + 1e-9 * m.header.stamp.nanosec as f64;
@@ -278,15 +292,16 @@ fn condition(raw: Raw, cutoff: f64) -> Result<Samples> {
         )));
     }
     if let Some(k) = (1..n).find(|&k| !(raw.t[k] > raw.t[k - 1])) {
-        return Err(argument(format!(
-            "sample {k}: the time {} does not increase (the previous is {})",
+        return Err(Error::Argument(format!(
+            "{}: the time {} does not increase (the previous sample's is {})",
+            raw.at(k),
             raw.t[k],
             raw.t[k - 1]
         )));
     }
     let check = |rows: &[Vec<f64>], what: &str| -> Result<()> {
         match rows.iter().position(|r| r.iter().any(|v| !v.is_finite())) {
-            Some(k) => Err(argument(format!("sample {k}: a {what} is not finite"))),
+            Some(k) => Err(Error::Argument(format!("{}: a {what} is not finite", raw.at(k)))),
             None => Ok(()),
         }
     };

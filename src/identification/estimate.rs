@@ -220,7 +220,12 @@ fn weighted_base(
     if !(smin > 1e-8 * smax) {
         // The least-excited combinations: the right singular vectors of the small values.
         let v_t = svd.v_t.as_ref().expect("asked for V");
-        let mut names = Vec::new();
+        // Those the data never move first, then the least-excited combinations.
+        let top = norms.iter().fold(0.0f64, |a, &b| a.max(b));
+        let mut names: Vec<String> = (0..r)
+            .filter(|&c| norms[c] <= 1e-9 * top)
+            .map(|c| base.expression(c))
+            .collect();
         for (i, &s) in svd.singular_values.iter().enumerate() {
             if s <= 1e-8 * smax {
                 let row = v_t.row(i);
