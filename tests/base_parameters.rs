@@ -7,7 +7,7 @@ mod common;
 
 use common::*;
 use loopdyn::identification::{BaseParameters, ClosedRegressor, StandardParameters};
-use loopdyn::model::{Description, Model, ParamId};
+use loopdyn::model::{Description, Model};
 use loopdyn::pipeline::Pipeline;
 
 fn base(d: &Description) -> BaseParameters {

@@ -134,10 +134,17 @@ fn drive_terms_survive_the_round_trip() {
         let text = common::with_drives_text(file);
         let d = Description::from_str(&text, file).unwrap();
         let plus = convert(&text, &d, Format::UrdfPlus).unwrap();
-        assert!(plus.contains(":drive joint="), "{file}: <loop:drive> dropped");
+        assert!(
+            plus.contains(":drive joint="),
+            "{file}: <loop:drive> dropped"
+        );
         let dplus = Description::from_str(&plus, "converted").unwrap();
         same_robot(&d, &dplus, &format!("{file} with drives → URDF+"));
         let back = convert(&plus, &dplus, Format::Urdf).unwrap();
-        same_robot(&d, &Description::from_str(&back, "back").unwrap(), &format!("{file} with drives → URDF+ → back"));
+        same_robot(
+            &d,
+            &Description::from_str(&back, "back").unwrap(),
+            &format!("{file} with drives → URDF+ → back"),
+        );
     }
 }

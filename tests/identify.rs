@@ -31,7 +31,7 @@ fn motion(reference: &[f64], amplitude: f64, seed: u64) -> impl Fn(f64) -> [Vec<
                     (
                         amplitude / k as f64 * rng.uniform(0.5, 1.0),
                         w,
-                        rng.uniform(0.0, 6.283),
+                        rng.uniform(0.0, std::f64::consts::TAU),
                     )
                 })
                 .collect()
@@ -260,7 +260,8 @@ fn two_link_ols() {
 /// Data that cannot identify the robot get a reason naming the file and what is missing.
 #[test]
 fn identify_mistakes() {
-    let dir = std::env::temp_dir().join(format!("loopdyn-identify-mistakes-{}", std::process::id()));
+    let dir =
+        std::env::temp_dir().join(format!("loopdyn-identify-mistakes-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let urdf = dir.join("five_link.urdf");
     std::fs::write(&urdf, with_drives_text("five_link.urdf")).unwrap();
@@ -276,30 +277,76 @@ fn identify_mistakes() {
     };
     let ramps = rows(2500, &|t| [0.1 + 0.2 * t, 1.6 + 0.3 * t, 0.1 + 0.15 * t]);
     let cases: Vec<(&str, String, &[&str], Vec<&str>)> = vec![
-        ("no_tau.csv", "t,q:joint1,q:joint2,q:joint4\n0,0,1.6,0\n".into(), &[], vec!["no column 'tau:joint1'"]),
-        ("short.csv", rows(5, &|_| [0.0, 1.6, 0.0]), &[], vec!["5 samples: too few"]),
-        ("cutoff.csv", rows(100, &|t| [t, 1.6, 0.0]), &["--cutoff", "300"], vec!["--cutoff 300 Hz is not below"]),
+        (
+            "no_tau.csv",
+            "t,q:joint1,q:joint2,q:joint4\n0,0,1.6,0\n".into(),
+            &[],
+            vec!["no column 'tau:joint1'"],
+        ),
+        (
+            "short.csv",
+            rows(5, &|_| [0.0, 1.6, 0.0]),
+            &[],
+            vec!["5 samples: too few"],
+        ),
+        (
+            "cutoff.csv",
+            rows(100, &|t| [t, 1.6, 0.0]),
+            &["--cutoff", "300"],
+            vec!["--cutoff 300 Hz is not below"],
+        ),
         (
             "backwards.csv",
-            header.to_string() + "\n" + &(0..20).map(|k| format!("{},0,1.6,0,1,2,3\n", if k == 7 { 0.0 } else { k as f64 * 0.01 })).collect::<String>(),
+            header.to_string()
+                + "\n"
+                + &(0..20)
+                    .map(|k| {
+                        format!(
+                            "{},0,1.6,0,1,2,3\n",
+                            if k == 7 { 0.0 } else { k as f64 * 0.01 }
+                        )
+                    })
+                    .collect::<String>(),
             &[],
             vec!["backwards.csv:9: the time 0 does not increase"],
         ),
-        ("still.csv", rows(2500, &|_| [0.1, 1.6, 0.1]), &[], vec!["usable samples", "near a velocity reversal"]),
-        ("ramps.csv", ramps, &[], vec!["do not excite", "joint3/armature + 1·joint5/armature", "joint1/offset"]),
+        (
+            "still.csv",
+            rows(2500, &|_| [0.1, 1.6, 0.1]),
+            &[],
+            vec!["usable samples", "near a velocity reversal"],
+        ),
+        (
+            "ramps.csv",
+            ramps,
+            &[],
+            vec![
+                "do not excite",
+                "joint3/armature + 1·joint5/armature",
+                "joint1/offset",
+            ],
+        ),
     ];
     for (name, text, extra, parts) in cases {
         let data = dir.join(name);
         std::fs::write(&data, text).unwrap();
         let out = Command::new(env!("CARGO_BIN_EXE_loopdyn"))
-            .args(["identify", urdf.to_str().unwrap(), "--data", data.to_str().unwrap()])
+            .args([
+                "identify",
+                urdf.to_str().unwrap(),
+                "--data",
+                data.to_str().unwrap(),
+            ])
             .args(["-o", dir.join("out.urdf").to_str().unwrap()])
             .args(extra)
             .output()
             .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{name}: {err}");
-        assert!(err.contains(name), "{name}: the message does not name the file: {err}");
+        assert!(
+            err.contains(name),
+            "{name}: the message does not name the file: {err}"
+        );
         for p in parts {
             assert!(err.contains(p), "{name}: {err:?} lacks {p:?}");
         }

@@ -291,7 +291,13 @@ fn condition(raw: Raw, cutoff: f64) -> Result<Samples> {
             "{n} samples: too few to filter and differentiate"
         )));
     }
-    if let Some(k) = (1..n).find(|&k| !(raw.t[k] > raw.t[k - 1])) {
+    if let Some(k) = raw.t.iter().position(|t| !t.is_finite()) {
+        return Err(Error::Argument(format!(
+            "{}: the time is not finite",
+            raw.at(k)
+        )));
+    }
+    if let Some(k) = (1..n).find(|&k| raw.t[k] <= raw.t[k - 1]) {
         return Err(Error::Argument(format!(
             "{}: the time {} does not increase (the previous sample's is {})",
             raw.at(k),
@@ -301,7 +307,10 @@ fn condition(raw: Raw, cutoff: f64) -> Result<Samples> {
     }
     let check = |rows: &[Vec<f64>], what: &str| -> Result<()> {
         match rows.iter().position(|r| r.iter().any(|v| !v.is_finite())) {
-            Some(k) => Err(Error::Argument(format!("{}: a {what} is not finite", raw.at(k)))),
+            Some(k) => Err(Error::Argument(format!(
+                "{}: a {what} is not finite",
+                raw.at(k)
+            ))),
             None => Ok(()),
         }
     };
@@ -385,7 +394,7 @@ fn write_urdf(
     let mut links = Vec::new();
     for i in 1..=model.n() {
         let [xx, xy, xz, yy, yz, zz, mx, my, mz, m] = own_link_of(model, base, &estimate.theta, i);
-        if !(m > 0.0) {
+        if m.is_nan() || m <= 0.0 {
             // A body of no mass (its data moved nothing): keep the file's values.
             continue;
         }

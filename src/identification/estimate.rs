@@ -217,7 +217,7 @@ fn weighted_base(
         .fold((0.0f64, f64::INFINITY), |(hi, lo), &s| {
             (hi.max(s), lo.min(s))
         });
-    if !(smin > 1e-8 * smax) {
+    if smin.is_nan() || smin <= 1e-8 * smax {
         // The least-excited combinations: the right singular vectors of the small values.
         let v_t = svd.v_t.as_ref().expect("asked for V");
         // Those the data never move first, then the least-excited combinations.
@@ -616,9 +616,9 @@ fn physical(
             let d = scale[f];
             let y: Vec<f64> = (f..f + 10).map(|j| v[j] * d).collect();
             let e = j_of_svec(&y).symmetric_eigen();
-            let clipped = &e.eigenvectors
-                * Matrix4::from_diagonal(&e.eigenvalues.map(|x| x.max(0.0)))
-                * e.eigenvectors.transpose();
+            let vt = e.eigenvectors.transpose();
+            let clipped =
+                e.eigenvectors * Matrix4::from_diagonal(&e.eigenvalues.map(|x| x.max(0.0))) * vt;
             let mut out = [0.0; 10];
             svec_of_j(&clipped, &mut out);
             for k in 0..10 {

@@ -29,6 +29,7 @@ pub(crate) use topology::Topology;
 pub(crate) use urdf::{DRIVE_KINDS, JointDesc};
 pub use urdf::{Description, Format, JointType};
 pub use write::convert;
+#[cfg(feature = "cli")]
 pub(crate) use write::{NewInertial, with_values};
 
 pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
@@ -461,6 +462,7 @@ impl<S: Scalar> Model<S> {
     }
 
     /// The index (into the description's joints) of tree joint `i`.
+    #[cfg(feature = "cli")]
     pub(crate) fn description_joint(&self, i: usize) -> usize {
         self.topology.joint[i]
     }

@@ -96,12 +96,17 @@ pub fn convert(text: &str, d: &Description, to: Format) -> Result<String, ModelE
     let end = root.range().end;
     let close = text[..end].rfind("</").unwrap_or(end);
     edits.push((close..close, block));
-    edits.sort_by_key(|(r, _)| std::cmp::Reverse(r.start));
+    Ok(apply(text, edits))
+}
+
+/// `text` with `edits` (byte ranges and their new text, none overlapping) made, the last first.
+fn apply(text: &str, mut edits: Vec<(Range<usize>, String)>) -> String {
+    edits.sort_by_key(|(r, _)| std::cmp::Reverse((r.start, r.end)));
     let mut out = text.to_string();
     for (r, s) in edits {
         out.replace_range(r, &s);
     }
-    Ok(out)
+    out
 }
 
 fn is(n: &roxmltree::Node, tag: &str) -> bool {
@@ -297,6 +302,7 @@ fn urdf_plus_block(d: &Description, actuated: &[&str]) -> Result<String, ModelEr
     Ok(s)
 }
 
+#[cfg(feature = "cli")]
 /// A link's new inertial: mass, centre of mass (link frame), inertia about it in link axes
 /// `[ixx, ixy, ixz, iyy, iyz, izz]`.
 pub(crate) struct NewInertial {
@@ -310,6 +316,7 @@ pub(crate) struct NewInertial {
 /// where it has none), each moving joint's `<dynamics>` set to `drives[joint]` (viscous,
 /// Coulomb) and its `<loop:drive>` to the armature and, for an actuated joint, the offset.
 /// Everything else stays byte for byte.
+#[cfg(feature = "cli")]
 pub(crate) fn with_values(
     text: &str,
     d: &Description,
@@ -399,14 +406,10 @@ pub(crate) fn with_values(
         end
     };
     edits.push((at..at, block));
-    edits.sort_by_key(|(r, _)| std::cmp::Reverse((r.start, r.end)));
-    let mut out = text.to_string();
-    for (r, s) in edits {
-        out.replace_range(r, &s);
-    }
-    Ok(out)
+    Ok(apply(text, edits))
 }
 
+#[cfg(feature = "cli")]
 /// `child` inserted as the last child of `node` (a self-closing `<x/>` opened first).
 fn insert_child(
     text: &str,
