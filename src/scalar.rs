@@ -50,7 +50,6 @@ pub trait Scalar:
     }
     fn sqrt(self) -> Self;
     fn tanh(self) -> Self;
-    fn exp(self) -> Self;
     fn abs(self) -> Self {
         if self.re() < 0.0 { -self } else { self }
     }
@@ -90,9 +89,6 @@ impl Scalar for f64 {
         } else {
             sin_cos_one_by_one(x, out);
         }
-    }
-    fn exp(self) -> Self {
-        f64::exp(self)
     }
     fn tanh(self) -> Self {
         f64::tanh(self)
@@ -189,10 +185,6 @@ impl Scalar for Dual {
     fn sin_cos(self) -> (Self, Self) {
         let (s, c) = self.re.sin_cos();
         (Dual::new(s, self.eps * c), Dual::new(c, -self.eps * s))
-    }
-    fn exp(self) -> Self {
-        let e = self.re.exp();
-        Dual::new(e, self.eps * e)
     }
     fn tanh(self) -> Self {
         let t = self.re.tanh();

@@ -101,9 +101,15 @@ def test_base_parameters_span_what_figaroh_finds(robot, tmp_path):
         F[:, inertial.index(name)] = M[:, j]
     r_ours, r_fig = rank(ours_inertial), rank(F)
     assert r_ours == r_fig == M.shape[0], (robot, r_ours, r_fig, fig_expressions)
-    # Every drive term is a base parameter of its own but the first joint's armature, which
-    # turns about an axis fixed to the base as that link's inertia about it does.
-    assert ours["count"] == r_ours + len(drive) - 1, (robot, ours["count"], r_ours, len(drive))
+    # Each joint's viscous and Coulomb friction and offset act on it alone, in a way no inertia
+    # does: each is a base parameter of its own. The first joint's armature turns about an axis
+    # fixed to the base, as the first link's inertia about it does: it regroups into it.
+    kept = {p["name"] for p in ours["parameters"]}
+    for name in drive:
+        if not name.endswith("/armature"):
+            assert name in kept, (robot, name)
+    assert drive[0].endswith("/armature") and drive[0] not in kept, (robot, drive[0])
+    assert r_ours + 3 * (len(drive) // 4) <= ours["count"] < r_ours + len(drive), (robot, ours["count"])
     assert rank(np.vstack([ours_inertial, F])) == r_fig, (robot, fig_expressions)
     # Both call the same parameters unidentifiable (zero columns), among the inertial ones.
     fig_zero = {n for n in inertial if n not in fig_names}

@@ -75,6 +75,12 @@ pub(super) fn identify(urdf: &Path, o: &Options) -> Result<()> {
         error,
     })?;
     let names = model.actuated_names();
+    if names.is_empty() {
+        return Err(Error::Argument(format!(
+            "{}: the robot has no actuated joint, so no torque to identify it from",
+            d.source()
+        )));
+    }
     let load = |files: &[PathBuf]| -> Result<Vec<(String, Samples)>> {
         files
             .iter()
@@ -88,7 +94,7 @@ pub(super) fn identify(urdf: &Path, o: &Options) -> Result<()> {
     let validate = load(&o.validate)?;
     let mut all = Samples::default();
     for (_, s) in &data {
-        append(&mut all, s);
+        all.append(s);
     }
     let st = stack(&model, &base, &all, 1.0 / o.cutoff);
     let estimate =
@@ -121,7 +127,9 @@ pub(super) fn identify(urdf: &Path, o: &Options) -> Result<()> {
     })?;
     // The identified robot, through the same reader as any other file.
     let new_text = write_urdf(&text, &d, &model, &base, &estimate)?;
-    let identified_d = Description::from_str(&new_text, &o.output.display().to_string())?;
+    // Read back before it is written: an estimate the reader refuses is named as such.
+    let identified_d =
+        Description::from_str(&new_text, "the identified description (not written)")?;
     let identified = Pipeline::new(
         Model::with_gravity(&identified_d, gravity_arg(o.gravity.clone())?)?,
         &[],
@@ -177,14 +185,6 @@ fn write(path: &Path, text: &str) -> Result<()> {
         path: path.display().to_string(),
         error,
     })
-}
-
-fn append(all: &mut Samples, s: &Samples) {
-    all.t.extend_from_slice(&s.t);
-    all.qa.extend_from_slice(&s.qa);
-    all.qda.extend_from_slice(&s.qda);
-    all.qdda.extend_from_slice(&s.qdda);
-    all.tau.extend_from_slice(&s.tau);
 }
 
 /// A CSV (`t`, `q:<joint>`, `tau:<joint>`, optional `dq:`, `ddq:`) or a rosbag2 bag of
@@ -316,6 +316,12 @@ fn condition(raw: Raw, cutoff: f64) -> Result<Samples> {
     };
     check(&raw.q, "position")?;
     check(&raw.tau, "torque")?;
+    if let Some(rows) = &raw.dq {
+        check(rows, "velocity")?;
+    }
+    if let Some(rows) = &raw.ddq {
+        check(rows, "acceleration")?;
+    }
     let mut steps: Vec<f64> = raw.t.windows(2).map(|w| w[1] - w[0]).collect();
     steps.sort_by(f64::total_cmp);
     let rate = 1.0 / steps[steps.len() / 2];
@@ -375,7 +381,7 @@ fn condition(raw: Raw, cutoff: f64) -> Result<Samples> {
     }
     if out.t.is_empty() {
         return Err(argument(format!(
-            "{n} samples span {:.3} s: shorter than two periods of the {cutoff} Hz cutoff the filter needs at each end",
+            "{n} samples span {:.3} s: no sample is left once one period of the {cutoff} Hz cutoff is trimmed at each end (the filter saw the reflection there)",
             raw.t[n - 1] - raw.t[0]
         )));
     }
@@ -394,24 +400,42 @@ fn write_urdf(
     let mut links = Vec::new();
     for i in 1..=model.n() {
         let [xx, xy, xz, yy, yz, zz, mx, my, mz, m] = own_link_of(model, base, &estimate.theta, i);
-        if m.is_nan() || m <= 0.0 {
-            // A body of no mass (its data moved nothing): keep the file's values.
-            continue;
-        }
-        let c = [mx / m, my / m, mz / m];
-        // I about the centre of mass: I_o − m (|c|² 𝟙 − c cᵀ).
+        // A massless link (its mass moves nothing the data saw) keeps no first moment.
+        let massless = m <= 1e-12 * (xx.abs() + yy.abs() + zz.abs()).max(1.0);
+        let (m, c) = if massless {
+            (0.0, [0.0; 3])
+        } else {
+            (m, [mx / m, my / m, mz / m])
+        };
+        // I about the centre of mass: I_o − m (|c|² 𝟙 − c cᵀ), its rounding below zero clipped.
         let cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2];
+        let i_c = nalgebra::Matrix3::new(
+            xx - m * (cc - c[0] * c[0]),
+            xy + m * c[0] * c[1],
+            xz + m * c[0] * c[2],
+            xy + m * c[0] * c[1],
+            yy - m * (cc - c[1] * c[1]),
+            yz + m * c[1] * c[2],
+            xz + m * c[0] * c[2],
+            yz + m * c[1] * c[2],
+            zz - m * (cc - c[2] * c[2]),
+        );
+        let e = i_c.symmetric_eigen();
+        let vt = e.eigenvectors.transpose();
+        let i_c = e.eigenvectors
+            * nalgebra::Matrix3::from_diagonal(&e.eigenvalues.map(|v| v.max(0.0)))
+            * vt;
         links.push(NewInertial {
             link: model.moving_link_index(i),
             mass: m,
             com: c,
             inertia: [
-                xx - m * (cc - c[0] * c[0]),
-                xy + m * c[0] * c[1],
-                xz + m * c[0] * c[2],
-                yy - m * (cc - c[1] * c[1]),
-                yz + m * c[1] * c[2],
-                zz - m * (cc - c[2] * c[2]),
+                i_c[(0, 0)],
+                i_c[(0, 1)],
+                i_c[(0, 2)],
+                i_c[(1, 1)],
+                i_c[(1, 2)],
+                i_c[(2, 2)],
             ],
         });
     }

@@ -4,14 +4,12 @@
 //! * `ols`: least squares on the base parameters, Y_b β = τ.
 //! * `wls`: the same with each actuator's rows weighted by the inverse of its residual
 //!   standard deviation (from an `ols` pass), as Gautier does.
-//! * `physical`: the weighted fit over all of θ, every body's own pseudo-inertia
-//!   J = [[½ tr(I)·𝟙 − I, h], [hᵀ, m]] kept positive definite by its log-Cholesky factor
-//!   (J = L Lᵀ, L's diagonal exp of a variable: Rucker & Wensing 2022) and friction and
-//!   armature positive by their logarithms, plus a pull `prior_weight · ‖(θ − θ_urdf)/s‖²`
-//!   toward the description's values (s: each parameter's scale), which holds the directions
-//!   the data do not determine. A convex solver of the semidefinite form needs a system
-//!   LAPACK (clarabel's `sdp` feature); the smooth parametrization makes every iterate
-//!   physically consistent, and argmin's L-BFGS minimizes it.
+//! * `physical`: the weighted fit over all of θ with every body's own pseudo-inertia
+//!   J = [[½ tr(I)·𝟙 − I, h], [hᵀ, m]] positive semi-definite (Wensing, Kim & Slotine 2017)
+//!   and friction and armature ≥ 0, plus a pull toward the description's values (each
+//!   parameter's by `prior_weight` of its own column energy), which holds the combinations the
+//!   data leave free. A convex problem, solved by ADMM ([`physical`]); a conic solver crate
+//!   (clarabel) takes semidefinite cones only with a system LAPACK.
 //!
 //! A body's estimate is of the link its joint moves; links fixed to it keep their
 //! description's values.
@@ -26,7 +24,6 @@ use crate::closed_chain::ClosedChain;
 use crate::closure::Guess;
 use crate::dynamics::COULOMB_VELOCITY;
 use crate::model::Model;
-use crate::scalar::Scalar;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
@@ -44,6 +41,20 @@ pub struct Samples {
     pub qda: Vec<Vec<f64>>,
     pub qdda: Vec<Vec<f64>>,
     pub tau: Vec<Vec<f64>>,
+    /// Where each file's samples start: the closure restarts from the reference there.
+    pub starts: Vec<usize>,
+}
+
+impl Samples {
+    /// `other`'s samples after these, as a new file.
+    pub fn append(&mut self, other: &Samples) {
+        self.starts.push(self.t.len());
+        self.t.extend_from_slice(&other.t);
+        self.qa.extend_from_slice(&other.qa);
+        self.qda.extend_from_slice(&other.qda);
+        self.qdda.extend_from_slice(&other.qdda);
+        self.tau.extend_from_slice(&other.tau);
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -74,7 +85,12 @@ impl fmt::Display for EstimateError {
             ),
             EstimateError::Unphysical { link, why } => write!(
                 f,
-                "link '{link}': the estimate is no rigid body ({why}); --method physical keeps every link physical"
+                "{}the estimate is no rigid body ({why}); --method physical keeps every link physical",
+                if link.is_empty() {
+                    String::new()
+                } else {
+                    format!("link '{link}': ")
+                }
             ),
             EstimateError::Solver(why) => write!(f, "the physical fit failed: {why}"),
         }
@@ -113,6 +129,9 @@ pub fn stack(model: &Model, base: &BaseParameters, samples: &Samples, window: f6
     let (mut rows, mut tau, mut used) = (Vec::new(), Vec::new(), Vec::new());
     let (mut unclosed, mut slow) = (0, 0);
     for k in 0..samples.t.len() {
+        if samples.starts.contains(&k) {
+            chain.cws.reset();
+        }
         let x = (
             &samples.qa[k][..],
             &samples.qda[k][..],
@@ -165,8 +184,8 @@ pub struct Fit {
     /// least-squares covariance).
     pub beta: Vec<f64>,
     pub beta_std: Vec<f64>,
-    /// The residual standard deviation of each actuator's torque under the weighted fit (its
-    /// weight is its inverse).
+    /// The residual standard deviation of each actuator's torque under the ordinary fit (the
+    /// inverse of its weight in the others).
     pub sigma: Vec<f64>,
     /// The base regressor's condition number, its columns scaled to unit norm.
     pub condition: f64,
@@ -209,6 +228,11 @@ fn weighted_base(
     let mut scaled = yb.clone();
     for (c, n) in norms.iter().enumerate() {
         scaled.column_mut(c).unscale_mut(*n);
+    }
+    if scaled.iter().chain(tau.iter()).any(|v| !v.is_finite()) {
+        return Err(EstimateError::Solver(
+            "the regressor or the torques are not finite at some sample".into(),
+        ));
     }
     let svd = scaled.clone().svd(true, true);
     let (smax, smin) = svd
@@ -321,10 +345,11 @@ pub fn fit(
     let na = model.n_actuated();
     let r = base.base.len();
     let samples = stack.used.len();
-    if samples * na < r + 1 || samples < 2 {
+    let needed = (r + 1).div_ceil(na.max(1)).max(2);
+    if na == 0 || samples < needed {
         return Err(EstimateError::TooFewSamples {
             used: samples,
-            needed: r.div_ceil(na) + 1,
+            needed,
         });
     }
     let ones = vec![1.0; na];
@@ -393,7 +418,8 @@ pub fn check_physical(
         let ev = j.symmetric_eigenvalues();
         let lo = ev.iter().fold(f64::INFINITY, |a, &b| a.min(b));
         let hi = ev.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
-        if own[9] <= 0.0 || lo < -1e-9 * hi {
+        // Mass 0 is a massless link (a PSD J then has h = 0): physical.
+        if lo < -1e-9 * hi.max(f64::MIN_POSITIVE) || own[9] < -1e-12 * hi {
             return Err(EstimateError::Unphysical {
                 link,
                 why: format!(
@@ -403,7 +429,7 @@ pub fn check_physical(
             });
         }
     }
-    for (p, v) in base.theta.parameters.iter().zip(theta) {
+    for (j, (p, v)) in base.theta.parameters.iter().zip(theta).enumerate() {
         if matches!(
             p,
             StandardParameter::Armature { .. }
@@ -413,7 +439,7 @@ pub fn check_physical(
         {
             return Err(EstimateError::Unphysical {
                 link: String::new(),
-                why: format!("a negative drive term {v:.4e}"),
+                why: format!("{} = {v:.4e} is negative", base.theta.names[j]),
             });
         }
     }
@@ -438,7 +464,7 @@ pub(crate) fn own_link_of(
 }
 
 /// J = [[½ tr(I) 𝟙 − I, h], [hᵀ, m]] of ten parameters in θ's order (I about the origin).
-fn pseudo_inertia<S: Scalar>(p: &[S; 10]) -> Matrix4<S> {
+fn pseudo_inertia(p: &[f64; 10]) -> Matrix4<f64> {
     let [xx, xy, xz, yy, yz, zz, mx, my, mz, m] = *p;
     let half = (xx + yy + zz) * 0.5;
     Matrix4::new(
@@ -645,6 +671,8 @@ fn physical(
     let mut chol = factor(rho)
         .ok_or_else(|| EstimateError::Solver("H + ρ𝟙 is not positive definite".into()))?;
     let (eps_abs, eps_rel) = (1e-10, 1e-9);
+    let q_norm = qv.norm();
+    let mut converged = false;
     for k in 0..ADMM_ITERATIONS {
         let v = chol.solve(&(&qv + (&z - &u) * rho));
         let z_old = z.clone();
@@ -654,15 +682,17 @@ fn physical(
         let primal = (&v - &z).norm();
         let dual = rho * (&z - &z_old).norm();
         let tol_p = eps_abs * (p as f64).sqrt() + eps_rel * v.norm().max(z.norm());
-        let tol_d = eps_abs * (p as f64).sqrt() + eps_rel * rho * u.norm();
+        // The dual residual against the objective's own gradient scale, as OSQP measures it.
+        let tol_d = eps_abs * (p as f64).sqrt() + eps_rel * (rho * u.norm()).max(q_norm);
         if primal < tol_p && dual < tol_d {
+            converged = true;
             break;
         }
         if k % 50 == 49 {
             let new_rho = if primal > 10.0 * dual {
-                rho * 2.0
+                (rho * 2.0).min(1e6)
             } else if dual > 10.0 * primal {
-                rho / 2.0
+                (rho / 2.0).max(1e-6)
             } else {
                 rho
             };
@@ -675,9 +705,14 @@ fn physical(
             }
         }
     }
+    if !converged {
+        return Err(EstimateError::Solver(format!(
+            "ADMM did not converge in {ADMM_ITERATIONS} iterations (the data may barely excite some combination: see the condition number)"
+        )));
+    }
     let theta = &offset + &a * z.component_mul(&dm);
     Ok(theta.as_slice().to_vec())
 }
 
 /// The most ADMM iterations of the physical fit.
-const ADMM_ITERATIONS: usize = 200_000;
+const ADMM_ITERATIONS: usize = 100_000;
