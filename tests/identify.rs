@@ -290,6 +290,20 @@ fn identify_mistakes() {
             vec!["5 samples: too few"],
         ),
         (
+            "unknown.csv",
+            rows(20, &|_| [0.0, 1.6, 0.0]).replacen("tau:joint4", "tau:joint5", 1),
+            &[],
+            vec!["unknown column 'tau:joint5'"],
+        ),
+        (
+            "partial.csv",
+            rows(20, &|_| [0.0, 1.6, 0.0])
+                .replacen('\n', ",dq:joint1\n", 1)
+                .replace(",1,2,3\n", ",1,2,3,0\n"),
+            &[],
+            vec!["dq: columns for 1 of the 3 actuated joints"],
+        ),
+        (
             "cutoff.csv",
             rows(100, &|t| [t, 1.6, 0.0]),
             &["--cutoff", "300"],

@@ -197,6 +197,30 @@ fn read_data(path: &Path, names: &[String], topic: &str) -> Result<Raw> {
     let table = Table::parse(&read(path)?, &source)?;
     let argument = |why: String| Error::Argument(format!("{source}: {why}"));
     let col = |prefix: &str, j: &str| table.column(&format!("{prefix}:{j}"));
+    // Every column is one of these, and velocities or accelerations come for every joint or none.
+    for h in &table.header {
+        let known = h == "t"
+            || ["q", "dq", "ddq", "tau"].iter().any(|p| {
+                h.strip_prefix(p)
+                    .and_then(|r| r.strip_prefix(':'))
+                    .is_some_and(|j| names.iter().any(|n| n == j))
+            });
+        if !known {
+            return Err(argument(format!(
+                "unknown column '{h}' (expected t and q:, tau:, optional dq:, ddq: of the actuated joints {})",
+                names.join(", ")
+            )));
+        }
+    }
+    for prefix in ["dq", "ddq"] {
+        let given = names.iter().filter(|j| col(prefix, j).is_some()).count();
+        if given != 0 && given != names.len() {
+            return Err(argument(format!(
+                "{prefix}: columns for {given} of the {} actuated joints: give them for every joint or none",
+                names.len()
+            )));
+        }
+    }
     let t = table
         .column("t")
         .ok_or_else(|| argument("no column 't'".into()))?;
