@@ -68,7 +68,8 @@ pub(super) fn identify(urdf: &Path, o: &Options) -> Result<()> {
             o.prior_weight
         )));
     }
-    let model = Model::with_gravity(&d, gravity_arg(o.gravity.clone())?)?;
+    let gravity = gravity_arg(o.gravity.clone())?;
+    let model = Model::with_gravity(&d, gravity)?;
     let nominal = checked(Pipeline::new(model.clone(), &[])?)?;
     let base = BaseParameters::of(&model).map_err(|error| Error::Base {
         source: d.source().to_string(),
@@ -97,32 +98,25 @@ pub(super) fn identify(urdf: &Path, o: &Options) -> Result<()> {
         all.append(s);
     }
     let st = stack(&model, &base, &all, 1.0 / o.cutoff);
+    let data_source = o
+        .data
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
     let estimate =
         fit(&model, &base, &st, o.method, o.prior_weight).map_err(|error| Error::Estimate {
-            source: o
-                .data
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", "),
+            source: data_source.clone(),
             error,
         })?;
     if let Some(path) = &o.report {
         // Written first: an ordinary or weighted estimate that no rigid body has still has
         // its base parameters reported.
         let report = report(&base, &estimate, &st, &names, o);
-        write(
-            path,
-            &(serde_json::to_string_pretty(&report).expect("plain JSON") + "\n"),
-        )?;
+        write_json(path, &report)?;
     }
     check_physical(&model, &base, &estimate.theta).map_err(|error| Error::Estimate {
-        source: o
-            .data
-            .iter()
-            .map(|p| p.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", "),
+        source: data_source,
         error,
     })?;
     // The identified robot, through the same reader as any other file.
@@ -130,10 +124,7 @@ pub(super) fn identify(urdf: &Path, o: &Options) -> Result<()> {
     // Read back before it is written: an estimate the reader refuses is named as such.
     let identified_d =
         Description::from_str(&new_text, "the identified description (not written)")?;
-    let identified = Pipeline::new(
-        Model::with_gravity(&identified_d, gravity_arg(o.gravity.clone())?)?,
-        &[],
-    )?;
+    let identified = Pipeline::new(Model::with_gravity(&identified_d, gravity)?, &[])?;
     write(&o.output, &new_text)?;
     let (mut p_nominal, mut p_identified) = (nominal, identified);
     let rms_of = |sets: &[(String, Samples)], pn: &mut Pipeline, pi: &mut Pipeline| {
@@ -165,10 +156,7 @@ pub(super) fn identify(urdf: &Path, o: &Options) -> Result<()> {
         let mut report = report(&base, &estimate, &st, &names, o);
         report["data"] = residual_json(&fit_rms, &names);
         report["validate"] = residual_json(&validate_rms, &names);
-        write(
-            path,
-            &(serde_json::to_string_pretty(&report).expect("plain JSON") + "\n"),
-        )?;
+        write_json(path, &report)?;
     }
     if let Some(path) = &o.csv {
         let sets: Vec<&(String, Samples)> = data.iter().chain(&validate).collect();
@@ -178,6 +166,13 @@ pub(super) fn identify(urdf: &Path, o: &Options) -> Result<()> {
         )?;
     }
     Ok(())
+}
+
+fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
+    write(
+        path,
+        &(serde_json::to_string_pretty(value).expect("plain JSON") + "\n"),
+    )
 }
 
 fn write(path: &Path, text: &str) -> Result<()> {
