@@ -6,8 +6,6 @@ joints' drive terms; the comparison is on the inertial ones (FIGAROH runs withou
 
 import json
 import re
-import os
-import pathlib
 import subprocess
 
 import numpy as np
@@ -17,11 +15,7 @@ import pytest
 from figaroh.identification.parameter import get_standard_parameters
 from figaroh.tools.qrdecomposition import QRDecomposer
 from figaroh.tools.regressor import build_regressor_reduced, get_index_eliminate
-from test_pinocchio import pin_configuration
-
-REPO = pathlib.Path(__file__).resolve().parent.parent
-LOOPDYN = os.environ.get("LOOPDYN_BIN", str(REPO / "target" / "release" / "loopdyn"))
-ERD = pathlib.Path(pin.__file__).resolve().parents[4] / "share" / "example-robot-data" / "robots"
+from test_pinocchio import ERD, LOOPDYN, REPO, pin_configuration
 
 ROBOTS = {
     "ur5": ERD / "ur_description" / "urdf" / "ur5_robot.urdf",
