@@ -62,6 +62,11 @@ pub(crate) enum Error {
         source: String,
         error: crate::identification::estimate::EstimateError,
     },
+    /// No excitation trajectory for the robot in `source`.
+    Excite {
+        source: String,
+        error: crate::identification::excitation::ExciteError,
+    },
     /// The base parameters of the robot in `source` could not be found.
     Base {
         source: String,
@@ -111,6 +116,7 @@ impl fmt::Display for Error {
             Error::Argument(why) => write!(f, "{why}"),
             Error::Base { source, error } => write!(f, "{source}: {error}"),
             Error::Estimate { source, error } => write!(f, "{source}: {error}"),
+            Error::Excite { source, error } => write!(f, "{source}: {error}"),
         }
     }
 }

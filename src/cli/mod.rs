@@ -5,6 +5,7 @@
 mod bag;
 mod convert;
 mod error;
+mod excite;
 mod identify;
 mod inspect;
 mod plot;
@@ -88,6 +89,53 @@ enum Command {
         /// The JointState topic of bags.
         #[arg(long, default_value = "/joint_states")]
         topic: String,
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        gravity: Option<Vec<f64>>,
+    },
+    /// An excitation trajectory for `identify`: per actuated joint a Fourier series that starts
+    /// and ends at rest at the reference configuration, chosen to minimize the base regressor's
+    /// condition number within the joints' limits (docs/identification.md).
+    Excite {
+        urdf: PathBuf,
+        /// Seconds: a whole number of periods of the base frequency.
+        #[arg(long)]
+        duration: f64,
+        /// Harmonics per joint (at least 2).
+        #[arg(long, default_value_t = 5)]
+        harmonics: usize,
+        /// Hz (default: one period in --duration).
+        #[arg(long)]
+        base_frequency: Option<f64>,
+        /// The trajectory: t, q:, dq:, ddq: of the actuated joints (what `solve` reads).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Also a rosbag2 bag (MCAP) of JointState messages (positions, velocities) on --topic.
+        #[arg(long)]
+        bag: Option<PathBuf>,
+        #[arg(long, default_value = "/joint_states")]
+        topic: String,
+        /// Samples per second written.
+        #[arg(long, default_value_t = 1000.0)]
+        rate: f64,
+        /// rad/s (m/s), besides the URDF's <limit velocity>.
+        #[arg(long)]
+        max_velocity: Option<f64>,
+        /// rad/s² (m/s²).
+        #[arg(long)]
+        max_acceleration: Option<f64>,
+        /// How far from the reference a joint without a position <limit> goes (default 1 rad, 0.1 m).
+        #[arg(long)]
+        range: Option<f64>,
+        /// The smallest singular value of the loops' passive Jacobian J_p kept (default: a
+        /// quarter of its value at the reference configuration).
+        #[arg(long)]
+        loop_margin: Option<f64>,
+        /// Nelder–Mead iterations.
+        #[arg(long, default_value_t = 2000)]
+        iterations: u64,
+        /// The search's starting coefficients.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         gravity: Option<Vec<f64>>,
     },
@@ -240,6 +288,43 @@ pub fn main() -> ExitCode {
                 )
             })
         }
+        Command::Excite {
+            urdf,
+            duration,
+            harmonics,
+            base_frequency,
+            output,
+            bag,
+            topic,
+            rate,
+            max_velocity,
+            max_acceleration,
+            range,
+            loop_margin,
+            iterations,
+            seed,
+            gravity,
+        } => excite::excite(
+            &urdf,
+            &crate::identification::excitation::Options {
+                duration,
+                harmonics,
+                base_frequency,
+                max_velocity,
+                max_acceleration,
+                range,
+                loop_margin,
+                iterations,
+                seed,
+                rate,
+            },
+            &excite::Output {
+                csv: output,
+                bag,
+                topic,
+                gravity,
+            },
+        ),
         Command::Solve {
             urdf,
             states: Some(states),

@@ -132,6 +132,20 @@ impl<S: Scalar> ClosureWorkspace<S> {
         }
     }
 
+    /// The smallest singular value of J_p (the passive joints' constraint Jacobian, couplings
+    /// substituted) where Newton's method left it: 0 at a singular configuration of the loops,
+    /// where two assembly branches meet (∞ without passive joints). Not kept current by an
+    /// affine closure's shortcut: solve with [`super::Assembly::without_affine`] to read it.
+    pub(crate) fn loop_margin(&self) -> f64 {
+        if self.jp.ncols() == 0 {
+            return f64::INFINITY;
+        }
+        if self.jp.nrows() < self.jp.ncols() {
+            return 0.0;
+        }
+        self.jp.map(|v| v.re()).singular_values().min()
+    }
+
     /// Forgets the stream: the next [`super::Guess::Stream`] starts again from the reference.
     pub(crate) fn reset(&mut self) {
         self.has_prev = false;

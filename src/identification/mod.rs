@@ -9,6 +9,7 @@
 
 pub mod base;
 pub mod estimate;
+pub mod excitation;
 pub mod signals;
 pub mod standard;
 

@@ -462,7 +462,6 @@ impl<S: Scalar> Model<S> {
     }
 
     /// The index (into the description's joints) of tree joint `i`.
-    #[cfg(feature = "cli")]
     pub(crate) fn description_joint(&self, i: usize) -> usize {
         self.topology.joint[i]
     }

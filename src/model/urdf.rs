@@ -62,7 +62,18 @@ pub(crate) struct JointDesc {
     pub(crate) axis: [f64; 3],
     pub(crate) mimic: Option<MimicDesc>,
     pub(crate) drive: DriveDesc,
+    pub(crate) limit: LimitDesc,
     pub(crate) line: u32,
+}
+
+/// What a joint's `<limit>` bounds. URDF's defaults (0) bound nothing here: a range needs
+/// lower < upper, a velocity limit a positive value; a continuous joint has no range.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub(crate) struct LimitDesc {
+    /// (lower, upper), rad or m.
+    pub(crate) position: Option<(f64, f64)>,
+    /// rad/s or m/s.
+    pub(crate) velocity: Option<f64>,
 }
 
 /// A joint's drive terms, [`DRIVE_KINDS`] order (docs/loop-annotation.md "Drive terms"): what
@@ -441,6 +452,21 @@ impl Description {
                     drive.stated[k] = true;
                 }
             }
+            let limit = match node.children().find(|n| is(n, "limit")) {
+                Some(l) if kind != JointType::Fixed => {
+                    // Checked as numbers above (NUMBERS).
+                    let value = |a: &str| l.attribute(a).and_then(|v| v.trim().parse::<f64>().ok());
+                    let continuous = j.joint_type == urdf_rs::JointType::Continuous;
+                    LimitDesc {
+                        position: match (value("lower"), value("upper")) {
+                            (Some(lo), Some(hi)) if lo < hi && !continuous => Some((lo, hi)),
+                            _ => None,
+                        },
+                        velocity: value("velocity").filter(|v| *v > 0.0),
+                    }
+                }
+                _ => LimitDesc::default(),
+            };
             let mimic = j.mimic.as_ref().map(|m| MimicDesc {
                 joint: m.joint.clone(),
                 multiplier: m.multiplier.unwrap_or(1.0),
@@ -456,6 +482,7 @@ impl Description {
                 axis,
                 mimic,
                 drive,
+                limit,
                 line,
             });
         }
