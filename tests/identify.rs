@@ -366,3 +366,97 @@ fn identify_mistakes() {
         }
     }
 }
+
+/// `loopdyn excite` end to end: a CSV `solve` reads and a bag beside it; bad options and
+/// robots refused with the reason (and the file, for the robot's).
+#[test]
+fn excite_command() {
+    let dir = std::env::temp_dir().join(format!("loopdyn-excite-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = common::urdf("five_link.urdf");
+    let csv = dir.join("traj.csv");
+    let bag = dir.join("traj_bag");
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_loopdyn"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let path = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    let (u, c, b) = (path(&urdf), path(&csv), path(&bag));
+    let out = run(&[
+        "excite",
+        &u,
+        "--duration",
+        "4",
+        "--harmonics",
+        "3",
+        "--rate",
+        "50",
+        "--iterations",
+        "30",
+        "-o",
+        &c,
+        "--bag",
+        &b,
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with(
+        "t,q:joint1,q:joint2,q:joint4,dq:joint1,dq:joint2,dq:joint4,ddq:joint1,ddq:joint2,ddq:joint4\n"
+    ));
+    assert_eq!(text.lines().count(), 1 + 4 * 50 + 1);
+    assert!(bag.join("metadata.yaml").exists());
+    let solved = run(&["solve", &u, "--states", &c]);
+    assert!(
+        solved.status.success(),
+        "{}",
+        String::from_utf8_lossy(&solved.stderr)
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&solved.stdout).lines().count(),
+        1 + 4 * 50 + 1
+    );
+
+    let refused = |args: &[&str], want: &str| {
+        let out = run(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err:?} lacks {want:?}");
+    };
+    let other = path(&dir.join("other.csv"));
+    refused(
+        &[
+            "excite",
+            &u,
+            "--duration",
+            "4",
+            "--harmonics",
+            "1",
+            "-o",
+            &other,
+        ],
+        "error: --harmonics 1: must be at least 2",
+    );
+    refused(
+        &["excite", &u, "--duration", "4", "-o", &other, "--bag", &b],
+        "already exists",
+    );
+    let edge = dir.join("edge.urdf");
+    std::fs::write(
+        &edge,
+        std::fs::read_to_string(common::urdf("palletizer.urdf"))
+            .unwrap()
+            .replacen("lower=\"-3.14\"", "lower=\"0\"", 1),
+    )
+    .unwrap();
+    refused(
+        &["excite", &path(&edge), "--duration", "4", "-o", &other],
+        "edge.urdf: joint 'j1_base' is at 0 in the reference configuration",
+    );
+}

@@ -107,3 +107,62 @@ def test_a_bag_gives_what_its_csv_gives(tmp_path):
                            "-o", str(tmp_path / "x.urdf")], capture_output=True, text=True)
     assert done.returncode == 1
     assert "no_effort_bag: message 0 on /joint_states: no effort of 'joint1'" in done.stderr, done.stderr
+
+
+def test_excite_bag_replayed_with_efforts_identifies_as_its_csv(tmp_path):
+    """`excite --bag` → a replay of its JointStates that records the efforts of a heavier
+    robot (from `loopdyn solve` on that robot) → `identify` on the bag and on the same samples
+    as CSV: the same numbers, and the heavier robot found."""
+    from rosbags.rosbag2 import Reader
+
+    urdf = REPO / "urdf" / "five_link.urdf"
+    truth = tmp_path / "truth.urdf"
+    truth.write_text(heavier(urdf.read_text()))
+    traj, traj_bag = tmp_path / "traj.csv", tmp_path / "traj_bag"
+    done = subprocess.run([LOOPDYN, "excite", str(urdf), "--duration", "20", "--harmonics", "4",
+                           "--rate", str(RATE), "--iterations", "300", "-o", str(traj), "--bag", str(traj_bag)],
+                          check=True, capture_output=True, text=True)
+    assert "condition number" in done.stderr
+    rows = list(csv.DictReader(open(traj)))
+    assert len(rows) == 20 * RATE + 1
+    out = subprocess.run([LOOPDYN, "solve", str(truth), "--states", str(traj)],
+                         check=True, capture_output=True, text=True).stdout
+    tau = {float(r["t"]): [float(r[f"tau:{j}"]) for j in ACT] for r in csv.DictReader(io.StringIO(out))}
+    rng = np.random.default_rng(5)
+    data, bag = tmp_path / "data.csv", tmp_path / "data_bag"
+    seen = 0
+    with Reader(traj_bag) as r, open(data, "w") as f, \
+            Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conn = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=TS)
+        f.write(",".join(["t"] + [f"{k}:{j}" for k in ("q", "dq", "tau") for j in ACT]) + "\n")
+        for c, ns, raw in r.messages():
+            assert c.topic == "/joint_states"
+            msg = TS.deserialize_cdr(raw, c.msgtype)
+            assert list(msg.name) == ACT and len(msg.effort) == 0
+            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            row = rows[seen]
+            # The bag holds the CSV's samples: stamps to the nanosecond, the same numbers.
+            assert abs(t - float(row["t"])) < 1e-9
+            assert all(msg.position[k] == float(row[f"q:{j}"]) for k, j in enumerate(ACT))
+            assert all(msg.velocity[k] == float(row[f"dq:{j}"]) for k, j in enumerate(ACT))
+            effort = [x + 0.05 * rng.standard_normal() for x in tau[float(row["t"])]]
+            msg.effort = np.array(effort)
+            w.write(conn, ns, TS.serialize_cdr(msg, c.msgtype))
+            values = [t] + list(msg.position) + list(msg.velocity) + effort
+            f.write(",".join(repr(float(x)) for x in values) + "\n")
+            seen += 1
+    assert seen == len(rows)
+    reports = []
+    for source in (data, bag):
+        report = tmp_path / f"{source.stem}.json"
+        subprocess.run([LOOPDYN, "identify", str(urdf), "--data", str(source),
+                        "-o", str(tmp_path / f"{source.stem}.urdf"), "--report", str(report)],
+                       check=True, capture_output=True, text=True)
+        reports.append(json.loads(report.read_text()))
+    a, b = reports
+    assert a["samples"] == b["samples"]
+    for x, y in zip(a["base_parameters"], b["base_parameters"]):
+        assert abs(x["estimate"] - y["estimate"]) <= 1e-9 * max(1.0, abs(x["estimate"])), (x, y)
+    for j in ACT:
+        identified, nominal = a["data"][0]["rms_identified"][j], a["data"][0]["rms_nominal"][j]
+        assert identified < 0.05 < nominal, (j, identified, nominal)

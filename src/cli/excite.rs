@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use super::error::Error;
 use super::{Result, gravity_arg, read_robot};
-use crate::identification::excitation::{Options, excite as optimize};
+use crate::identification::excitation::{ExciteError, Options, excite as optimize};
 use crate::io::bag::BagWriter;
 use crate::io::csv::fmt_f64;
 use crate::model::Model;
@@ -28,9 +28,12 @@ pub(super) fn excite(urdf: &Path, o: &Options, out: &Output) -> Result<()> {
             bag.display()
         )));
     }
-    let e = optimize(&model, o).map_err(|error| Error::Excite {
-        source: d.source().to_string(),
-        error,
+    let e = optimize(&model, o).map_err(|error| match error {
+        ExciteError::Option(why) => Error::Argument(why),
+        error => Error::Excite {
+            source: d.source().to_string(),
+            error,
+        },
     })?;
     let names = model.actuated_names();
     let na = names.len();
