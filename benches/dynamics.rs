@@ -5,10 +5,12 @@
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::DMatrix;
 
 use loopdyn::dynamics::{RneaDerivatives, Workspace, crba, regressor, rnea, rnea_derivatives};
+use loopdyn::identification::estimate::{Samples, stack};
+use loopdyn::identification::{BaseParameters, ClosedRegressor, StandardParameters};
 use loopdyn::model::{Description, Model, ParamId};
 use loopdyn::node::messages::{Header, JointState, Time};
 use loopdyn::node::{AccelerationSource, Processor};
@@ -116,6 +118,43 @@ fn closed(c: &mut Criterion) {
                 p.step(q, v, a).unwrap();
             })
         });
+        // One sample of the closed-chain regressor Y_c (closure included): what `identify`
+        // stacks per sample.
+        let theta = StandardParameters::of(&m);
+        let mut reg = ClosedRegressor::new(&m, &theta);
+        c.bench_function(&format!("{name}/closed_regressor ({})", theta.len()), |b| {
+            b.iter(|| {
+                let (q, v, a) = &states[k % states.len()];
+                k += 1;
+                p.step(q, v, a).unwrap();
+                reg.compute(p.model(), p.q(), p.qd(), p.qdd(), p.w());
+            })
+        });
+        // `identify`'s stack of Y_c over 1000 samples (closure, regressor, rows), with the base
+        // parameters' map: its throughput is the regressor's samples per second.
+        let base = BaseParameters::of(&m).unwrap();
+        let samples = Samples {
+            t: (0..1000).map(|k| k as f64 * 1e-3).collect(),
+            qa: states.iter().map(|s| s.0.clone()).collect(),
+            // The actuated joints moving (a passive one may still reverse: that sample is left
+            // out, after its closure and regressor).
+            qda: states
+                .iter()
+                .map(|s| s.1.iter().map(|v| v + 1.0).collect())
+                .collect(),
+            qdda: states.iter().map(|s| s.2.clone()).collect(),
+            tau: states.iter().map(|_| vec![0.0; na]).collect(),
+            starts: vec![0],
+        };
+        let mut group = c.benchmark_group(format!("{name}/identify_stack"));
+        group.throughput(Throughput::Elements(1000));
+        group.bench_function("1000 samples", |b| {
+            b.iter(|| {
+                let s = stack(&m, &base, black_box(&samples), 0.0);
+                assert!(s.used.len() > 900);
+            })
+        });
+        group.finish();
         // Every inertial parameter of every link.
         let inertial: Vec<ParamId> = ParamId::all(&d)
             .into_iter()

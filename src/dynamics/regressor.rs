@@ -72,10 +72,6 @@ fn inertia_column<S: Scalar, const R: usize, const C: usize>(
 
 /// Fills `y` (n × 10n; columns `10(i−1)..10i` belong to link `i`). Entries of links that are
 /// not ancestor-related are zero and never written: pass a matrix created zero for this model.
-#[cfg_attr(
-    not(feature = "portable"),
-    multiversion::multiversion(targets("x86_64+avx2+fma"))
-)]
 pub fn regressor<S: Scalar>(
     model: &Model<S>,
     ws: &mut Workspace<S>,
@@ -86,6 +82,20 @@ pub fn regressor<S: Scalar>(
     y: &mut DMatrix<S>,
 ) {
     forward_motion(model, ws, q, qd, qdd, g);
+    regressor_from_motion(model, ws, y);
+}
+
+/// [`regressor`] with the poses and every link's motion already in `ws`, as an RNEA at the same
+/// state leaves them (the closed chain's inverse dynamics).
+#[cfg_attr(
+    not(feature = "portable"),
+    multiversion::multiversion(targets("x86_64+avx2+fma"))
+)]
+pub(crate) fn regressor_from_motion<S: Scalar>(
+    model: &Model<S>,
+    ws: &mut Workspace<S>,
+    y: &mut DMatrix<S>,
+) {
     let n = model.n();
     for j in 1..=n {
         ws.s_world[j] = model.world_axis(j, &ws.poses.x_world[j]);

@@ -126,7 +126,10 @@ pub fn stack(model: &Model, base: &BaseParameters, samples: &Samples, window: f6
     let na = model.n_actuated();
     let mut chain = ClosedChain::check(model.clone()).expect("the model's loops were checked");
     let mut reg = ClosedRegressor::new(model, &base.theta);
-    let (mut rows, mut tau, mut used) = (Vec::new(), Vec::new(), Vec::new());
+    let p = base.theta.len();
+    // Rows for every sample, cut to those used at the end.
+    let mut y = DMatrix::zeros(samples.t.len() * na, p);
+    let (mut tau, mut used) = (Vec::new(), Vec::new());
     let (mut unclosed, mut slow) = (0, 0);
     for k in 0..samples.t.len() {
         if samples.starts.contains(&k) {
@@ -152,19 +155,12 @@ pub fn stack(model: &Model, base: &BaseParameters, samples: &Samples, window: f6
             slow += 1;
             continue;
         }
-        reg.compute_at(&chain);
-        for a in 0..na {
-            rows.push(reg.y.row(a).into_owned());
-            tau.push(samples.tau[k][a]);
-        }
+        reg.compute_at(&mut chain);
+        y.view_mut((used.len() * na, 0), (na, p)).copy_from(&reg.y);
+        tau.extend_from_slice(&samples.tau[k][..na]);
         used.push(k);
     }
-    let p = base.theta.len();
-    let y = if rows.is_empty() {
-        DMatrix::zeros(0, p)
-    } else {
-        DMatrix::from_rows(&rows)
-    };
+    let y = y.resize_vertically(used.len() * na, 0.0);
     Stack {
         y,
         tau: DVector::from_vec(tau),

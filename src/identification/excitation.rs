@@ -303,7 +303,7 @@ impl<'a> Walker<'a> {
                 return false;
             }
             if rows {
-                self.reg.compute_at(&self.chain);
+                self.reg.compute_at(&mut self.chain);
                 for (c, b) in self.base.base.iter().enumerate() {
                     for a in 0..na {
                         self.stack[(k * na + a, c)] = self.reg.y[(a, b.kept)];
@@ -385,7 +385,7 @@ pub fn condition(
     let mut y = DMatrix::zeros(states.len() * na, base.base.len());
     for (k, (q, qd, qdd)) in states.iter().enumerate() {
         chain.inverse_dynamics((q, qd, qdd), Guess::Stream).ok()?;
-        reg.compute_at(&chain);
+        reg.compute_at(&mut chain);
         for (c, b) in base.base.iter().enumerate() {
             for a in 0..na {
                 y[(k * na + a, c)] = reg.y[(a, b.kept)];

@@ -12,7 +12,7 @@
 use nalgebra::DMatrix;
 
 use crate::closed_chain::ClosedChain;
-use crate::dynamics::{Workspace, coulomb_sign, regressor};
+use crate::dynamics::{Workspace, coulomb_sign, regressor, regressor_from_motion};
 use crate::model::Model;
 
 /// The kinds of a body's inertial standard parameters, in θ's order.
@@ -114,12 +114,27 @@ impl StandardParameters {
     }
 }
 
+/// What one column of Y_c is made of.
+#[derive(Clone, Copy, Debug)]
+enum Column {
+    /// Column `col` of Wᵀ Y (a body's inertial parameter).
+    Tree(usize),
+    /// Row `row` of Wᵀ (joint `row + 1`'s drive term) times q̈, q̇ or the Coulomb sign there.
+    Acceleration(usize),
+    Velocity(usize),
+    CoulombSign(usize),
+    /// The unit column of actuator `a`.
+    Offset(usize),
+}
+
 /// Y_c at a closed-chain state, sized once for a model.
 pub struct ClosedRegressor {
-    parameters: Vec<StandardParameter>,
+    /// Per θ column, what it is.
+    columns: Vec<Column>,
     ws: Workspace<f64>,
-    /// The tree's Y (n × 10n).
+    /// The tree's Y (n × 10n), and Wᵀ Y (n_a × 10n).
     tree: DMatrix<f64>,
+    projected: DMatrix<f64>,
     /// Y_c (n_a × θ).
     pub y: DMatrix<f64>,
 }
@@ -127,18 +142,35 @@ pub struct ClosedRegressor {
 impl ClosedRegressor {
     pub fn new(model: &Model, theta: &StandardParameters) -> ClosedRegressor {
         let n = model.n();
+        let columns = theta
+            .parameters
+            .iter()
+            .map(|p| match *p {
+                StandardParameter::Inertial { body, kind } => {
+                    Column::Tree(10 * (body - 1) + FROM_TREE[kind])
+                }
+                StandardParameter::Armature { joint } => Column::Acceleration(joint - 1),
+                StandardParameter::Viscous { joint } => Column::Velocity(joint - 1),
+                StandardParameter::Coulomb { joint } => Column::CoulombSign(joint - 1),
+                StandardParameter::Offset { actuator } => Column::Offset(actuator),
+            })
+            .collect();
+        let na = model.n_actuated();
         ClosedRegressor {
-            parameters: theta.parameters.clone(),
+            columns,
             ws: Workspace::new(model),
             tree: DMatrix::zeros(n, 10 * n),
-            y: DMatrix::zeros(model.n_actuated(), theta.len()),
+            projected: DMatrix::zeros(na, 10 * n),
+            y: DMatrix::zeros(na, theta.len()),
         }
     }
 
-    /// Y_c at the state `chain` solved last (its q, q̇, q̈ and W).
-    pub(crate) fn compute_at(&mut self, chain: &ClosedChain) {
+    /// Y_c at the state `chain` solved last (its q, q̇, q̈ and W), from the poses and link
+    /// motions its RNEA left.
+    pub(crate) fn compute_at(&mut self, chain: &mut ClosedChain) {
+        regressor_from_motion(&chain.model, &mut chain.ws, &mut self.tree);
         let cws = &chain.cws;
-        self.compute(&chain.model, &cws.q, &cws.qd, &cws.qdd, &cws.w);
+        self.project(&cws.qd, &cws.qdd, &cws.w);
     }
 
     /// Y_c at the closed-chain state (q, q̇, q̈) of every tree joint with its W (n × n_a), as
@@ -153,35 +185,30 @@ impl ClosedRegressor {
             &model.gravity,
             &mut self.tree,
         );
-        self.y.fill(0.0);
-        let na = self.y.nrows();
-        for (c, p) in self.parameters.iter().enumerate() {
-            // Y_c's column: Wᵀ times the tree column.
-            let project = |y: &mut DMatrix<f64>, row: usize, t: f64| {
-                for a in 0..na {
-                    y[(a, c)] += w[(row, a)] * t;
+        self.project(qd, qdd, w);
+    }
+
+    /// Y_c = Wᵀ [Y | Y_drive] (+ the offsets' columns) from the tree's Y in `self.tree`: one
+    /// dense product (Y is zero off its ancestor rows, so it equals the sum over them).
+    fn project(&mut self, qd: &[f64], qdd: &[f64], w: &DMatrix<f64>) {
+        w.tr_mul_to(&self.tree, &mut self.projected);
+        for (c, column) in self.columns.iter().enumerate() {
+            let (row, t) = match *column {
+                Column::Tree(col) => {
+                    self.y.set_column(c, &self.projected.column(col));
+                    continue;
                 }
+                Column::Offset(a) => {
+                    self.y.column_mut(c).fill(0.0);
+                    self.y[(a, c)] = 1.0;
+                    continue;
+                }
+                Column::Acceleration(row) => (row, qdd[row]),
+                Column::Velocity(row) => (row, qd[row]),
+                Column::CoulombSign(row) => (row, coulomb_sign(qd[row])),
             };
-            match *p {
-                StandardParameter::Inertial { body, kind } => {
-                    let col = 10 * (body - 1) + FROM_TREE[kind];
-                    // Only the body's ancestors carry its torques.
-                    let mut j = body;
-                    while j > 0 {
-                        project(&mut self.y, j - 1, self.tree[(j - 1, col)]);
-                        j = model.father[j];
-                    }
-                }
-                StandardParameter::Armature { joint } => {
-                    project(&mut self.y, joint - 1, qdd[joint - 1])
-                }
-                StandardParameter::Viscous { joint } => {
-                    project(&mut self.y, joint - 1, qd[joint - 1])
-                }
-                StandardParameter::Coulomb { joint } => {
-                    project(&mut self.y, joint - 1, coulomb_sign(qd[joint - 1]))
-                }
-                StandardParameter::Offset { actuator } => self.y[(actuator, c)] = 1.0,
+            for a in 0..self.y.nrows() {
+                self.y[(a, c)] = w[(row, a)] * t;
             }
         }
     }
