@@ -546,7 +546,7 @@ fn report(
             .collect()
     };
     json!({
-        "method": match o.method { Method::Ols => "ols", Method::Wls => "wls", Method::Physical => "physical" },
+        "method": o.method.name(),
         "cutoff_hz": o.cutoff,
         "prior_weight": o.prior_weight,
         "samples": {"used": st.used.len(), "unclosed": st.unclosed, "near_reversal": st.slow},

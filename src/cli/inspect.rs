@@ -6,7 +6,7 @@ use std::path::Path;
 use serde_json::json;
 
 use super::error::Error;
-use super::{Result, emit};
+use super::{Result, emit, gravity_arg};
 use crate::identification::BaseParameters;
 use crate::identification::base::short;
 use crate::model::{DRIVE_KINDS, Description, JointDesc, JointType, Model, ParamId, Role};
@@ -29,10 +29,16 @@ fn drive_terms(j: &JointDesc) -> Option<Vec<(&'static str, f64)>> {
     (!terms.is_empty()).then_some(terms)
 }
 
-pub(super) fn inspect(path: &Path, as_json: bool, base_parameters: bool) -> Result<()> {
+pub(super) fn inspect(
+    path: &Path,
+    as_json: bool,
+    base_parameters: bool,
+    gravity: Option<Vec<f64>>,
+) -> Result<()> {
     // Warnings and how the reference was found go into the report, not (again) on stderr.
     let d = Description::from_file(path)?;
-    let p = Pipeline::new(Model::new(&d)?, &[])?;
+    // Gravity decides which first moments torques determine: the base parameters depend on it.
+    let p = Pipeline::new(Model::with_gravity(&d, gravity_arg(gravity)?)?, &[])?;
     let (d, m) = (p.description(), p.model());
     let n = m.n();
     let father: Vec<i64> = (0..=n)

@@ -19,6 +19,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use crate::identification::estimate::Method;
 use crate::model::{DEFAULT_GRAVITY, Description, MAX_GRAVITY, Model, gravity_is_plausible};
 use crate::pipeline::Pipeline;
 pub(crate) use error::{Error, Result};
@@ -54,6 +55,14 @@ enum Command {
         /// ten inertial parameters, each joint's drive terms) that τ_c determines.
         #[arg(long)]
         base_parameters: bool,
+        /// The gravity the base parameters are found under (X,Y,Z in m/s², default 0,0,-9.81).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            allow_hyphen_values = true,
+            requires = "base_parameters"
+        )]
+        gravity: Option<Vec<f64>>,
     },
     /// The robot's inertial parameters and drive terms from measured torques: a description
     /// with the identified values, a report, the torques before and after
@@ -78,8 +87,8 @@ enum Command {
         #[arg(long)]
         csv: Option<PathBuf>,
         /// ols, wls or physical (every link physically consistent, drive terms ≥ 0).
-        #[arg(long, default_value = "physical")]
-        method: String,
+        #[arg(long, value_enum, default_value_t = Method::Physical)]
+        method: Method,
         /// Low-pass cutoff (Hz) of the zero-phase filter on positions and torques.
         #[arg(long, default_value_t = 10.0)]
         cutoff: f64,
@@ -247,7 +256,8 @@ pub fn main() -> ExitCode {
             urdf,
             json,
             base_parameters,
-        } => inspect::inspect(&urdf, json, base_parameters),
+            gravity,
+        } => inspect::inspect(&urdf, json, base_parameters, gravity),
         Command::Convert { input, output, to } => convert::run(&input, &output, to.as_deref()),
         Command::Identify {
             urdf,
@@ -261,33 +271,21 @@ pub fn main() -> ExitCode {
             prior_weight,
             topic,
             gravity,
-        } => {
-            let method = match method.as_str() {
-                "ols" => Ok(crate::identification::estimate::Method::Ols),
-                "wls" => Ok(crate::identification::estimate::Method::Wls),
-                "physical" => Ok(crate::identification::estimate::Method::Physical),
-                other => Err(error::Error::Argument(format!(
-                    "--method {other}: use ols, wls or physical"
-                ))),
-            };
-            method.and_then(|method| {
-                identify::identify(
-                    &urdf,
-                    &identify::Options {
-                        data,
-                        validate,
-                        output,
-                        report,
-                        csv,
-                        method,
-                        cutoff,
-                        prior_weight,
-                        topic,
-                        gravity,
-                    },
-                )
-            })
-        }
+        } => identify::identify(
+            &urdf,
+            &identify::Options {
+                data,
+                validate,
+                output,
+                report,
+                csv,
+                method,
+                cutoff,
+                prior_weight,
+                topic,
+                gravity,
+            },
+        ),
         Command::Excite {
             urdf,
             duration,

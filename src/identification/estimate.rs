@@ -25,11 +25,27 @@ use crate::closure::Guess;
 use crate::dynamics::COULOMB_VELOCITY;
 use crate::model::Model;
 
+/// How `identify` estimates (docs/identification.md "Estimation").
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Method {
+    /// Ordinary least squares on the base parameters.
     Ols,
+    /// Least squares weighted by each actuator's residual.
     Wls,
+    /// The weighted fit with every link physically consistent and drive terms ≥ 0.
     Physical,
+}
+
+impl Method {
+    /// The name `--method` takes and the report writes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Ols => "ols",
+            Method::Wls => "wls",
+            Method::Physical => "physical",
+        }
+    }
 }
 
 /// Samples of the actuated joints: positions, velocities, accelerations, measured torques
