@@ -17,4 +17,8 @@
     publish_tree_joint_states: true
     # Integrate σ = ∂q_a/∂p (eq. 13) along the stream: ~/trajectory_sensitivity/<owner>/<kind>.
     trajectory_sensitivity: false
+    # Rolling RMS of the torque residual (measured effort − τ_c) on /diagnostics, over this many samples;
+    # above residual_rms_warn (N·m, 0 = off) for a joint, /diagnostics is a WARN.
+    residual_window: 1000
+    residual_rms_warn: 0.0
     use_sim_time: false

@@ -1,6 +1,7 @@
 //! The hot path — one JointState in, every output message's values out and handed to its
-//! publisher, the live trajectory sensitivity included — allocates nothing after start-up
-//! (DDS's own serialization buffer aside): a counting global allocator, per thread, proves it.
+//! publisher, the torque residual and the live trajectory sensitivity included — allocates
+//! nothing after start-up (DDS's own serialization buffer aside): a counting global allocator,
+//! per thread, proves it.
 
 mod common;
 
@@ -55,7 +56,8 @@ fn stream(names: &[&str], n: usize, f: impl Fn(usize, f64) -> f64) -> Vec<JointS
                 velocity: (0..names.len())
                     .map(|j| (f(j, t + 1e-6) - f(j, t - 1e-6)) / 2e-6)
                     .collect(),
-                effort: vec![],
+                // Measured efforts: every sample has a residual too.
+                effort: (0..names.len()).map(|j| 10.0 * f(j, t)).collect(),
             }
         })
         .collect()
@@ -106,7 +108,8 @@ fn check_with(
             // What the node hands each publisher: a clone of the Arc, which DDS drops once it
             // has serialized the message; the next sample then writes in place.
             let traj = p.trajectory_sensitivity().into_iter().flatten();
-            for out in [p.torques(), p.tree_joint_states()]
+            let residual = p.residual().expect("efforts give a residual");
+            for out in [p.torques(), p.tree_joint_states(), residual]
                 .into_iter()
                 .chain(p.torque_sensitivity())
                 .chain(traj)

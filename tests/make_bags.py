@@ -6,6 +6,8 @@
   traj17_actuated  the same with only the actuated joints 1, 2, 4
   smooth           a smooth trajectory with nonzero accelerations, 1 kHz, 2 s, velocities given
   bad              the smooth trajectory at 200 Hz with bad messages interleaved (see BAD)
+  efforts          the smooth bag with measured efforts (see measured_effort): some messages
+                   without, some with a NaN or Inf among the actuated joints' efforts
 
 usage: make_bags.py OUTDIR
 """
@@ -48,14 +50,30 @@ def stamp(t):
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def joint_state(t, names, q, dq, velocity=True, frame="arm"):
+def joint_state(t, names, q, dq, velocity=True, frame="arm", effort=None):
     return JointState(
         header=Header(stamp=stamp(t), frame_id=frame),
         name=list(names),
         position=np.array([q[n] for n in names], dtype=np.float64),
         velocity=np.array([dq[n] for n in names] if velocity else [], dtype=np.float64),
-        effort=np.array([], dtype=np.float64),
+        effort=np.array([effort[n] for n in names] if effort else [], dtype=np.float64),
     )
+
+
+def measured_effort(k, t):
+    """The efforts of the `efforts` bag's message k at t, by joint name, or None (no efforts).
+    They change from sample to sample; joint1's is far off any torque of the five-link robot
+    (about 1000 N·m, for a residual RMS above a threshold), the others' near them."""
+    if k % 100 == 50:
+        return None
+    e = {"joint1": 1000.0 + 50 * math.sin(5 * t), "joint2": 3 * math.cos(2 * t) + t, "joint4": -2 + 0.5 * math.sin(7 * t), "gripper": 0.1}
+    if k % 97 == 13:
+        e["joint2"] = float("nan")
+    if k % 89 == 7:
+        e["joint4"] = float("inf")
+    if k % 53 == 20:
+        e["gripper"] = float("nan")  # not a tree joint: the residual stays
+    return e
 
 
 # The bad messages of the `bad` bag: (reason key on /diagnostics, builder) inserted after
@@ -109,7 +127,10 @@ def main(out):
     shuffled = ["joint5", "joint1", "joint3", "joint4", "joint2"]
     write(out / "traj17_all", [(t, joint_state(t, shuffled, *traj17(t)[:2])) for t in ts])
     write(out / "traj17_actuated", [(t, joint_state(t, ["joint1", "joint2", "joint4"], *traj17(t)[:2])) for t in ts])
-    write(out / "smooth", [(t, joint_state(t, ["joint4", "joint2", "joint1", "gripper"], {**smooth(t)[0], "gripper": 0.01}, {**smooth(t)[1], "gripper": 0.0})) for t in ts])
+    smooth_names = ["joint4", "joint2", "joint1", "gripper"]
+    smooth_at = lambda t: ({**smooth(t)[0], "gripper": 0.01}, {**smooth(t)[1], "gripper": 0.0})
+    write(out / "smooth", [(t, joint_state(t, smooth_names, *smooth_at(t))) for t in ts])
+    write(out / "efforts", [(t, joint_state(t, smooth_names, *smooth_at(t), effort=measured_effort(k, t))) for k, t in enumerate(ts)])
     bad = []
     names = ["joint1", "joint2", "joint4"]
     k_bad = 0

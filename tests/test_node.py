@@ -479,3 +479,102 @@ def test_colcon_builds_an_ament_package_whose_node_runs(bags, start_node, replay
     assert f"loaded from {install / 'share/loopdyn/urdf/five_link.urdf'}:" in node.output(), node.output()
     summary, rec = replay(bags / "traj17_actuated")
     check_stream(bags, "traj17_actuated", rec, summary, backward)
+
+
+def actuated_efforts(msg):
+    """The actuated joints' efforts of an input message (ACT order), or None without efforts."""
+    if len(msg.effort) == 0:
+        return None
+    idx = {n: k for k, n in enumerate(msg.name)}
+    return np.array([msg.effort[idx[n]] for n in ACT])
+
+
+@pytest.mark.parametrize("accel", ["backward", "central"])
+def test_residual_is_measured_effort_minus_torques(bags, start_node, replay, tmp_path, accel):
+    """`efforts`: every `~/residual` is the same stamp's measured effort − its `~/torques` (the
+    central difference's lag included) and near measured − Pinocchio's τ_c, exactly the
+    samples with finite efforts have one, and the rolling RMS on /diagnostics is that of the
+    last `residual_window` residuals received; `loopdyn bag` writes the same."""
+    import os
+    import subprocess
+
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    window, warn = 300, 500.0 if accel == "backward" else 0.0
+    params = tmp_path / "p.yaml"
+    params.write_text(f"/**:\n  ros__parameters:\n    acceleration_source: {accel}\n    residual_window: {window}\n    residual_rms_warn: {warn}\n")
+    start_node("--params-file", str(params), *ZERO_LOSS)
+    summary, rec = replay(bags / "efforts")
+    inputs = bag_inputs(bags, "efforts")
+    by_key = {(m.header.stamp.sec, m.header.stamp.nanosec): m for m in inputs}
+    torques = by_stamp(rec["/loopdyn/torques"])
+    residual = by_stamp(rec["/loopdyn/residual"])
+    # Zero loss: every input but those that prime has its torques.
+    assert len(torques) == len(inputs) - (1 if accel == "backward" else 2)
+    with_efforts = {k for k in torques if (e := actuated_efforts(by_key[k])) is not None and np.isfinite(e).all()}
+    assert set(residual) == with_efforts
+    # make_bags.measured_effort: 20 messages without efforts, 21 with a NaN, 23 with an Inf.
+    assert len(torques) - len(residual) == 64
+    ref = FiveLinkTree()
+    v = lambda m: np.array([m.velocity[list(m.name).index(n)] for n in ACT])
+    keys = sorted(by_key)
+    for key, r in residual.items():
+        t = torques[key]
+        assert r.header.frame_id == t.header.frame_id == "arm" and list(r.name) == ACT
+        np.testing.assert_array_equal(r.position, t.position)
+        np.testing.assert_array_equal(r.velocity, t.velocity)
+        np.testing.assert_allclose(r.effort, actuated_efforts(by_key[key]) - np.asarray(t.effort), rtol=0, atol=1e-12, err_msg=f"at {key}")
+    # Against Pinocchio's τ_c of the sample (q̈ by the node's difference), every 37th.
+    for key in sorted(residual)[::37]:
+        k = keys.index(key)
+        m1 = by_key[key]
+        m0 = by_key[keys[k - 1]]
+        h1 = stamp_s(m1) - stamp_s(m0)
+        if accel == "backward":
+            ddqa = (v(m1) - v(m0)) / h1
+        else:
+            m2 = by_key[keys[k + 1]]
+            h2 = stamp_s(m2) - stamp_s(m1)
+            ddqa = (h1 * h1 * v(m2) - h2 * h2 * v(m0) + (h2 * h2 - h1 * h1) * v(m1)) / (h1 * h2 * (h1 + h2))
+        qa = np.array([m1.position[list(m1.name).index(n)] for n in ACT])
+        tau = W.T @ ref.tau(*closed(qa, v(m1), ddqa))
+        np.testing.assert_allclose(residual[key].effort, actuated_efforts(m1) - tau, rtol=0, atol=1e-9 * max(1.0, np.abs(tau).max()) * 50)
+
+    # The window: the last `window` residuals (the probes replay.py sends first come before).
+    d = last_diagnostics(rec)
+    assert int(d["residual_samples"]) == window
+    assert len(residual) <= int(d["residual_published"]) <= len(residual) + summary["probes"]
+    last = np.array([residual[k].effort for k in sorted(residual)[-window:]])
+    rms = np.sqrt((last**2).mean(axis=0))
+    got = np.array([float(d[f"residual_rms_{j}"]) for j in ACT])
+    np.testing.assert_allclose(got, rms, rtol=1e-6)
+    # One sample more or less in the window would show.
+    shifted = np.sqrt((np.array([residual[k].effort for k in sorted(residual)[-window - 1:-1]]) ** 2).mean(axis=0))
+    assert (np.abs(shifted - rms) > 1e-5 * rms).any()
+    status = rec["/diagnostics"][-1][1].status[0]
+    if warn:
+        # joint1's residual is about 1000 N·m, the others' far below 500.
+        assert rms[0] > warn and (rms[1:] < warn).all()
+        head = "residual RMS above residual_rms_warn (5e2): joint1 "
+        assert status.level == 1 and status.message.startswith(head), status.message
+        assert float(status.message[len(head):]) == pytest.approx(rms[0], rel=1e-3), status.message
+    else:
+        assert status.level == 0 and status.message == "ok", status.message
+
+    # Offline, the same residuals and RMS.
+    out = tmp_path / "offline"
+    subprocess.run([os.environ["LOOPDYN_BIN"], "bag", str(bags / "efforts"), str(out), "--params-file", str(params)], check=True, capture_output=True)
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    offline = {}
+    with Reader(out) as r:
+        for c, _, raw in r.messages():
+            offline.setdefault(c.topic, []).append(ts.deserialize_cdr(raw, c.msgtype))
+    of = {(m.header.stamp.sec, m.header.stamp.nanosec): m for m in offline["/loopdyn/residual"]}
+    assert set(of) == set(residual)
+    for key, m in residual.items():
+        np.testing.assert_array_equal(of[key].effort, m.effort)
+    final = {kv.key: kv.value for kv in offline["/diagnostics"][-1].status[0].values}
+    assert final["residual_published"] == str(len(residual)) and final["residual_samples"] == str(window)
+    for j in ACT:
+        assert final[f"residual_rms_{j}"] == d[f"residual_rms_{j}"], j

@@ -8,7 +8,7 @@ use crate::io::bag::{BagError, BagWriter, read_topic};
 use crate::node::Outcome;
 use crate::node::messages::{JointState, Time};
 use crate::node::names::Names;
-use crate::node::robot::{TORQUE, TRAJECTORY, description, processor, sensitivity_topic};
+use crate::node::robot::{RESIDUAL, TORQUE, TRAJECTORY, description, processor, sensitivity_topic};
 use crate::node::settings::{Settings, read_params_file};
 use crate::node::stats::Stats;
 
@@ -48,9 +48,10 @@ pub(super) fn bag(
         }));
     }
     let topic = |t: &str| names.resolve(t).map_err(Error::Argument);
-    let (torques, tree, diagnostics) = (
+    let (torques, tree, residual, diagnostics) = (
         topic("~/torques")?,
         topic("~/tree_joint_states")?,
+        topic(RESIDUAL)?,
         topic("/diagnostics")?,
     );
     let topics = |prefix: &str| -> Result<Vec<String>> {
@@ -75,6 +76,9 @@ pub(super) fn bag(
             if settings.publish_tree_joint_states {
                 out.write(&tree, JOINT_STATE, *log_time, &proc.tree)?;
             }
+            if let Some(r) = proc.residual() {
+                out.write(&residual, JOINT_STATE, *log_time, r)?;
+            }
             for (t, m) in sens.iter().zip(&proc.sensitivity) {
                 out.write(t, JOINT_STATE, *log_time, m)?;
             }
@@ -91,6 +95,7 @@ pub(super) fn bag(
                 &names.fully_qualified(),
                 d.name(),
                 Some(&proc),
+                settings.residual_rms_warn,
             );
             out.write(
                 &diagnostics,

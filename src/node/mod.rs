@@ -15,6 +15,7 @@ mod live_trajectory;
 pub mod messages;
 pub(crate) mod names;
 pub(crate) mod processor;
+mod residual;
 pub(crate) mod robot;
 pub(crate) mod settings;
 #[cfg(feature = "ros")]

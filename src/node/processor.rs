@@ -8,6 +8,7 @@ use super::estimator::{AccelerationSource, Estimator, Step};
 use super::feedforward::{EffortCommand, FeedforwardMode};
 use super::live_trajectory::LiveTrajectory;
 use super::messages::{Header, JointState};
+use super::residual::ResidualWindow;
 use crate::closure::ClosureError;
 use crate::model::ParamId;
 use crate::pipeline::Pipeline;
@@ -71,6 +72,9 @@ pub enum Outcome {
 /// A passive joint given in the input further than this from the loop solution is reported.
 pub(crate) const PASSIVE_TOLERANCE: f64 = 1e-3;
 
+/// Samples in the rolling residual RMS unless set otherwise (`residual_window`).
+pub(crate) const RESIDUAL_WINDOW: usize = 1000;
+
 pub struct Processor {
     pub(crate) pipeline: Pipeline,
     pub(crate) estimator: Estimator,
@@ -83,11 +87,20 @@ pub struct Processor {
     /// Passive positions given with the last two messages (tree order, NaN = not given).
     passive_given: [Vec<f64>; 2],
     headers: [Header; 2],
+    /// Measured efforts of the actuated joints given with the last two messages (NaN = not
+    /// given), kept like `headers` so that the residual is of the sample published.
+    efforts_given: [Vec<f64>; 2],
     /// The output messages, each behind an `Arc`: publishing hands DDS a clone of the pointer,
     /// not of the message (RustDDS serializes it and drops that handle before `publish`
     /// returns), so the next sample's `Arc::make_mut` writes in place without allocating.
     pub(crate) torques: Arc<JointState>,
     pub(crate) tree: Arc<JointState>,
+    /// `~/residual`: measured effort − τ_c of the last published sample, when its message
+    /// had a finite effort for every actuated joint (`residual_ready`).
+    pub(crate) residual: Arc<JointState>,
+    pub(crate) residual_ready: bool,
+    /// The residuals of the last published samples that had them.
+    pub(crate) residuals: ResidualWindow,
     /// One message per sensitivity parameter, in `pipeline.parameters()` order.
     pub(crate) sensitivity: Vec<Arc<JointState>>,
     /// Largest distance of a given passive position from the solution, last published sample.
@@ -141,6 +154,10 @@ impl Processor {
             qda: vec![0.0; na],
             passive_given: [vec![f64::NAN; n], vec![f64::NAN; n]],
             headers: [Header::default(), Header::default()],
+            efforts_given: [vec![f64::NAN; na], vec![f64::NAN; na]],
+            residual: Arc::new(torques.clone()),
+            residual_ready: false,
+            residuals: ResidualWindow::new(na, RESIDUAL_WINDOW),
             torques: Arc::new(torques),
             tree: Arc::new(tree),
             sensitivity: Vec::new(),
@@ -168,6 +185,17 @@ impl Processor {
     /// ([`Processor::set_feedforward`]).
     pub fn effort_command(&self) -> Option<&Arc<super::messages::Float64MultiArray>> {
         self.command.as_ref().map(|c| &c.message)
+    }
+
+    /// `~/residual` of the last published sample, when its message had a finite effort for
+    /// every actuated joint.
+    pub fn residual(&self) -> Option<&Arc<JointState>> {
+        self.residual_ready.then_some(&self.residual)
+    }
+
+    /// Makes the rolling residual window `len` samples long, empty (allocates, once).
+    pub fn set_residual_window(&mut self, len: usize) {
+        self.residuals = ResidualWindow::new(self.torques.name.len(), len);
     }
 
     /// `~/tree_joint_states` of the last published sample.
@@ -279,6 +307,7 @@ impl Processor {
 
     pub fn process(&mut self, msg: &JointState) -> Result<Outcome, Reject> {
         self.trajectory_ready = false;
+        self.residual_ready = false;
         self.restarted = false;
         let n_names = msg.name.len();
         if msg.position.len() != n_names
@@ -327,6 +356,10 @@ impl Processor {
         if !self.estimator.dropped_outlier {
             self.headers.swap(0, 1);
             self.passive_given.swap(0, 1);
+            self.efforts_given.swap(0, 1);
+        }
+        for (a, &i) in actuated.iter().enumerate() {
+            self.efforts_given[0][a] = msg.effort.get(self.found[i]).copied().unwrap_or(f64::NAN);
         }
         self.headers[0].stamp = msg.header.stamp;
         self.headers[0].frame_id.clone_from(&msg.header.frame_id);
@@ -370,9 +403,12 @@ impl Processor {
                 return Err(Reject::NonFiniteResult);
             }
         }
+        // A non-finite effort (or none) gives no residual, and so never reaches the RMS.
+        self.residual_ready = self.efforts_given[lag].iter().all(|v| v.is_finite());
         let header = &self.headers[lag];
         for m in std::iter::once(&mut self.torques)
             .chain(std::iter::once(&mut self.tree))
+            .chain(self.residual_ready.then_some(&mut self.residual))
             .chain(self.sensitivity.iter_mut())
         {
             let m = Arc::make_mut(m);
@@ -383,6 +419,20 @@ impl Processor {
         torques.position.copy_from_slice(&e.q);
         torques.velocity.copy_from_slice(&e.qd);
         torques.effort.copy_from_slice(p.tau_c());
+        if self.residual_ready {
+            let r = Arc::make_mut(&mut self.residual);
+            r.position.copy_from_slice(&e.q);
+            r.velocity.copy_from_slice(&e.qd);
+            for ((r, measured), tau) in r
+                .effort
+                .iter_mut()
+                .zip(&self.efforts_given[lag])
+                .zip(p.tau_c())
+            {
+                *r = measured - tau;
+            }
+            self.residuals.push(&r.effort);
+        }
         let tree = Arc::make_mut(&mut self.tree);
         tree.position.copy_from_slice(p.q());
         tree.velocity.copy_from_slice(p.qd());
@@ -465,6 +515,86 @@ mod tests {
                     "{source:?}"
                 );
             }
+        }
+    }
+
+    /// Efforts that differ per message, some missing or not finite, a sample from the future
+    /// among them: each residual is the published sample's own measured effort − its τ_c (the
+    /// central difference's lag included), a message without finite efforts publishes torques
+    /// but no residual, and the rolling RMS is that of the last residuals.
+    #[test]
+    fn the_residual_is_of_the_sample_published() {
+        let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/five_link.urdf");
+        // Not the actuated joints' order (joint1, joint2, joint4).
+        let names = ["joint4", "joint1", "joint2"];
+        let window = 4;
+        for source in [AccelerationSource::Backward, AccelerationSource::Central] {
+            let pipeline = Pipeline::from_urdf_file(urdf, &["link2/mass"]).unwrap();
+            let mut p = Processor::new(pipeline, source);
+            p.set_residual_window(window);
+            let at = |k: i64| 1_000_000_000 + k * 1_000_000;
+            let send = |k: i64| {
+                let x = 1e-3 * k as f64;
+                let mut m = message(at(k), [0.2 - x, 0.3 + x, 1.2 + 2.0 * x]);
+                m.name = names.iter().map(|n| n.to_string()).collect();
+                m.effort = match k % 6 {
+                    1 => vec![],
+                    4 => vec![1.0, f64::NAN, 2.0],
+                    5 => vec![1.0, 2.0, f64::INFINITY],
+                    _ => vec![0.5 * k as f64, -3.0 + 0.25 * k as f64, 7.0 + (k * k) as f64],
+                };
+                m
+            };
+            let mut sent: Vec<JointState> = Vec::new();
+            let mut residuals: Vec<Vec<f64>> = Vec::new();
+            let mut published = 0;
+            for k in (0..40).chain([500]).chain(40..60) {
+                let m = send(k);
+                let outcome = p.process(&m).unwrap();
+                sent.push(m);
+                if outcome != Outcome::Published {
+                    assert!(p.residual().is_none());
+                    continue;
+                }
+                published += 1;
+                let t = p.torques();
+                let given = sent
+                    .iter()
+                    .find(|m| m.header.stamp == t.header.stamp)
+                    .unwrap();
+                let measured: Vec<f64> = t
+                    .name
+                    .iter()
+                    .map(|n| {
+                        let k = given.name.iter().position(|g| g == n).unwrap();
+                        given.effort.get(k).copied().unwrap_or(f64::NAN)
+                    })
+                    .collect();
+                if !measured.iter().all(|v| v.is_finite()) {
+                    assert!(p.residual().is_none(), "{source:?} at {:?}", t.header);
+                    continue;
+                }
+                let r = p.residual().expect("a residual");
+                assert_eq!(r.header, t.header);
+                assert_eq!(r.name, t.name);
+                assert_eq!(r.position, t.position);
+                assert_eq!(r.velocity, t.velocity);
+                let want: Vec<f64> = measured.iter().zip(&t.effort).map(|(m, t)| m - t).collect();
+                assert_eq!(r.effort, want, "{source:?} at {:?}", t.header);
+                residuals.push(want);
+                let last = &residuals[residuals.len().saturating_sub(window)..];
+                assert_eq!(p.residuals.filled(), last.len());
+                for a in 0..3 {
+                    let ms = last.iter().map(|r| r[a] * r[a]).sum::<f64>() / last.len() as f64;
+                    let rms = p.residuals.rms(a).unwrap();
+                    assert!((rms - ms.sqrt()).abs() <= 1e-14 * ms.sqrt(), "{source:?}");
+                }
+            }
+            // Messages 2 to 59 are published (without velocities, two prime either
+            // difference), the one from the future is not; those with k % 6 in {0, 2, 3}
+            // have finite efforts.
+            assert_eq!(published, 58, "{source:?}");
+            assert_eq!(residuals.len(), 29, "{source:?}");
         }
     }
 }

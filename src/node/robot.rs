@@ -13,6 +13,8 @@ use crate::sensitivity::UnusableParameter;
 
 pub(crate) const TORQUE: &str = "torque_sensitivity";
 pub(crate) const TRAJECTORY: &str = "trajectory_sensitivity";
+/// Measured effort − τ_c, for samples whose message carries efforts.
+pub(crate) const RESIDUAL: &str = "~/residual";
 
 /// The topic of a sensitivity parameter: `~/<prefix>/<owner>/<kind>` (prefix [`TORQUE`] or
 /// [`TRAJECTORY`]), the owner's name mapped by [`token`].
@@ -114,6 +116,7 @@ pub(crate) fn processor(d: &Description, settings: &Settings) -> Result<Processo
     }
     let pipeline = Pipeline::new(Model::with_gravity(d, settings.gravity)?, &ids)?;
     let mut p = Processor::new(pipeline, settings.acceleration_source);
+    p.set_residual_window(settings.residual_window);
     p.set_trajectory_sensitivity(settings.trajectory_sensitivity)?;
     p.set_feedforward(
         &settings.effort_command_joints,

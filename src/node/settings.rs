@@ -5,6 +5,7 @@ use std::path::Path;
 
 use super::estimator::AccelerationSource;
 use super::feedforward::FeedforwardMode;
+use super::processor::RESIDUAL_WINDOW;
 use crate::model::{MAX_GRAVITY, gravity_is_plausible};
 
 /// A ROS 2 parameter value (rcl_interfaces/ParameterValue, without `not set` and byte arrays,
@@ -45,6 +46,10 @@ pub(crate) struct Settings {
     /// The order of that command's entries (empty: the actuated joints in URDF order).
     pub(crate) effort_command_joints: Vec<String>,
     pub(crate) feedforward_mode: FeedforwardMode,
+    /// Samples in the rolling RMS of the torque residual on `/diagnostics`.
+    pub(crate) residual_window: usize,
+    /// A joint's rolling residual RMS above this (N·m or N) makes `/diagnostics` a WARN; 0: off.
+    pub(crate) residual_rms_warn: f64,
     /// A managed node: starts unconfigured and follows lifecycle transitions.
     pub(crate) lifecycle: bool,
 }
@@ -87,6 +92,8 @@ impl Default for Settings {
             effort_command_topic: String::new(),
             effort_command_joints: Vec::new(),
             feedforward_mode: FeedforwardMode::InverseDynamics,
+            residual_window: RESIDUAL_WINDOW,
+            residual_rms_warn: 0.0,
             lifecycle: false,
         }
     }
@@ -153,6 +160,10 @@ pub(crate) fn yaml_value(v: &yaml_serde::Value) -> Result<ParameterValue, String
         other => return Err(format!("unsupported value {other:?}")),
     })
 }
+
+/// The longest rolling residual window (its buffer holds this many samples of every actuated
+/// joint).
+const MAX_RESIDUAL_WINDOW: i64 = 100_000;
 
 fn type_error(name: &str, want: &str, v: &ParameterValue) -> String {
     format!("parameter '{name}' must be {want}, not {v:?}")
@@ -224,6 +235,14 @@ impl Settings {
                 "feedforward_mode",
                 ParameterValue::String(self.feedforward_mode.name().into()),
             ),
+            (
+                "residual_window",
+                ParameterValue::Integer(self.residual_window as i64),
+            ),
+            (
+                "residual_rms_warn",
+                ParameterValue::Double(self.residual_rms_warn),
+            ),
             ("lifecycle", ParameterValue::Boolean(self.lifecycle)),
         ]
     }
@@ -285,6 +304,24 @@ impl Settings {
                 self.feedforward_mode = FeedforwardMode::parse(s)
                     .map_err(|e| format!("parameter 'feedforward_mode': {e}"))?
             }
+            ("residual_window", P::Integer(n)) if (1..=MAX_RESIDUAL_WINDOW).contains(n) => {
+                self.residual_window = *n as usize
+            }
+            ("residual_window", P::Integer(n)) => {
+                return Err(format!(
+                    "parameter 'residual_window' must be 1 to {MAX_RESIDUAL_WINDOW} samples, not {n}"
+                ));
+            }
+            ("residual_rms_warn", P::Double(w)) if w.is_finite() && *w >= 0.0 => {
+                self.residual_rms_warn = *w
+            }
+            ("residual_rms_warn", P::Integer(w)) if *w >= 0 => self.residual_rms_warn = *w as f64,
+            ("residual_rms_warn", P::Double(_) | P::Integer(_)) => {
+                return Err(format!(
+                    "parameter 'residual_rms_warn' must be a finite number ≥ 0 (N·m or N; 0 = off), not {v:?}"
+                ));
+            }
+            ("residual_rms_warn", v) => return Err(type_error(name, "a double", v)),
             ("lifecycle", P::Boolean(b)) => self.lifecycle = *b,
             ("use_sim_time", P::Boolean(_)) => {}
             (
@@ -299,7 +336,9 @@ impl Settings {
             ("sensitivity_parameters" | "effort_command_joints", v) => {
                 return Err(type_error(name, "a string array", v));
             }
-            ("joint_states_depth", v) => return Err(type_error(name, "an integer", v)),
+            ("joint_states_depth" | "residual_window", v) => {
+                return Err(type_error(name, "an integer", v));
+            }
             (
                 "publish_tree_joint_states"
                 | "trajectory_sensitivity"
@@ -425,7 +464,7 @@ mod tests {
     fn the_shipped_parameter_file_applies() {
         let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("msg_config/loopdyn.yaml");
         let p = read_params_file(&f, "/loopdyn").unwrap();
-        assert_eq!(p.len(), 10);
+        assert_eq!(p.len(), 12);
         let mut s = Settings::default();
         for (n, v) in &p {
             s.apply(n, v).unwrap();
@@ -473,5 +512,28 @@ mod tests {
         s.apply("gravity", &ParameterValue::IntegerArray(vec![0, 0, -10]))
             .unwrap();
         assert_eq!(s.gravity, [0.0, 0.0, -10.0]);
+        for bad in [0, 100_001] {
+            let e = s
+                .apply("residual_window", &ParameterValue::Integer(bad))
+                .unwrap_err();
+            assert!(e.contains("1 to 100000"), "{e}");
+        }
+        s.apply("residual_window", &ParameterValue::Integer(100_000))
+            .unwrap();
+        assert_eq!(s.residual_window, 100_000);
+        for bad in [-1.0, f64::NAN, f64::INFINITY] {
+            let e = s
+                .apply("residual_rms_warn", &ParameterValue::Double(bad))
+                .unwrap_err();
+            assert!(e.contains("finite number ≥ 0"), "{e}");
+        }
+        assert!(
+            s.apply("residual_rms_warn", &ParameterValue::String("1".into()))
+                .unwrap_err()
+                .contains("a double")
+        );
+        s.apply("residual_rms_warn", &ParameterValue::Integer(2))
+            .unwrap();
+        assert_eq!(s.residual_rms_warn, 2.0);
     }
 }

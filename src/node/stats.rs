@@ -25,6 +25,8 @@ pub(crate) struct Stats {
     /// and the samples published past [`WARN_CONDITION`].
     pub(crate) worst_condition: f64,
     pub(crate) near_singular: u64,
+    /// Published samples that also had a residual (their message carried efforts).
+    pub(crate) residual_published: u64,
     /// Trajectories on `~/trajectory` answered and refused, and the last refusal's reason.
     pub(crate) trajectories_answered: u64,
     pub(crate) trajectories_refused: u64,
@@ -50,6 +52,7 @@ impl Default for Stats {
             worst_residual: 0.0,
             worst_condition: 0.0,
             near_singular: 0,
+            residual_published: 0,
             trajectories_answered: 0,
             trajectories_refused: 0,
             trajectory_refusal: String::new(),
@@ -84,6 +87,9 @@ impl Stats {
                 if proc.passive_deviation > PASSIVE_TOLERANCE {
                     self.passive_mismatch += 1;
                 }
+                if proc.residual().is_some() {
+                    self.residual_published += 1;
+                }
             }
             Err(r) => self.rejected[r.index()] += 1,
         }
@@ -96,24 +102,47 @@ impl Stats {
         self.record_time(elapsed.as_nanos() as u64);
     }
 
-    /// The `/diagnostics` message for the node's current state.
+    /// The `/diagnostics` message for the node's current state; `residual_rms_warn` > 0 is
+    /// the rolling residual RMS above which a joint makes it a WARN.
     pub(crate) fn report(
         &mut self,
         stamp: Time,
         node: &str,
         robot: &str,
         proc: Option<&Processor>,
+        residual_rms_warn: f64,
     ) -> DiagnosticArray {
+        // Per actuated joint: its name and rolling residual RMS (None: no residual yet).
+        let rms: Vec<(&str, Option<f64>)> = proc.map_or(Vec::new(), |p| {
+            let names = p.torques().name.iter();
+            names
+                .enumerate()
+                .map(|(a, n)| (n.as_str(), p.residuals.rms(a)))
+                .collect()
+        });
+        let over: Vec<String> = rms
+            .iter()
+            .filter_map(|&(n, r)| {
+                let r = r.filter(|r| residual_rms_warn > 0.0 && *r > residual_rms_warn)?;
+                Some(format!("{n} {r:.3e}"))
+            })
+            .collect();
         let state = if let Some(s) = self.lifecycle_state.filter(|s| *s != "active") {
-            s
+            s.to_string()
         } else if proc.is_none() {
-            "waiting for a robot model"
+            "waiting for a robot model".into()
+        } else if !over.is_empty() {
+            // Live, so before the counters since start-up.
+            format!(
+                "residual RMS above residual_rms_warn ({residual_rms_warn:e}): {}",
+                over.join(", ")
+            )
         } else if self.rejected_total() > 0 {
-            "rejected some input"
+            "rejected some input".into()
         } else if self.near_singular > 0 {
-            "near a singular loop configuration"
+            "near a singular loop configuration".into()
         } else {
-            "ok"
+            "ok".into()
         };
         let trajectory = proc.and_then(|p| p.trajectory.as_ref());
         let kv = |k: &str, v: String| KeyValue {
@@ -149,11 +178,20 @@ impl Stats {
                 self.trajectories_refused.to_string(),
             ),
             kv("trajectory_refusal", self.trajectory_refusal.clone()),
+            kv("residual_published", self.residual_published.to_string()),
+            kv(
+                "residual_samples",
+                proc.map_or(0, |p| p.residuals.filled()).to_string(),
+            ),
         ];
+        for (n, r) in rms {
+            let value = r.map_or("n/a".into(), |r| format!("{r:.6e}"));
+            extra.push(kv(&format!("residual_rms_{n}"), value));
+        }
         if let Some(s) = self.lifecycle_state {
             extra.push(kv("lifecycle_state", s.to_string()));
         }
-        self.message(stamp, node, robot, state, extra)
+        self.message(stamp, node, robot, &state, extra)
     }
 
     pub(crate) fn record_time(&mut self, ns: u64) {

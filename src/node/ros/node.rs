@@ -412,6 +412,10 @@ impl Node {
             && let Some(p) = self.robot.as_mut()
         {
             p.set_acceleration_source(self.settings.acceleration_source);
+        } else if name == "residual_window"
+            && let Some(p) = self.robot.as_mut()
+        {
+            p.set_residual_window(self.settings.residual_window);
         }
         let msg = format!("parameter {name} = {value:?}");
         self.log.log(Some(&self.ros), LogLevel::Info, &msg);
@@ -436,6 +440,7 @@ impl Node {
             &self.names.fully_qualified(),
             &robot,
             self.robot.as_ref(),
+            self.settings.residual_rms_warn,
         );
         let _ = self.diagnostics.publish(report);
         Ok(())

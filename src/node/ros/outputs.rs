@@ -1,5 +1,5 @@
-//! The node's publishers: torques, tree joint states, one per sensitivity parameter, the
-//! trajectory with efforts and the effort command.
+//! The node's publishers: torques, tree joint states, the torque residual, one per sensitivity
+//! parameter, the trajectory with efforts and the effort command.
 
 use std::sync::Arc;
 
@@ -9,13 +9,14 @@ use ros2_client::{MessageTypeName, Name, Node, QosProfile};
 use crate::node::Processor;
 use crate::node::messages::{Float64MultiArray, JointState, JointTrajectory};
 use crate::node::names::Names;
-use crate::node::robot::{TORQUE, TRAJECTORY, sensitivity_topic};
+use crate::node::robot::{RESIDUAL, TORQUE, TRAJECTORY, sensitivity_topic};
 
 pub(super) type JointStates = Publisher<Arc<JointState>>;
 
 pub(super) struct Outputs {
     pub torques: JointStates,
     pub tree: JointStates,
+    pub residual: JointStates,
     /// `(topic, publisher)` per parameter, in the processor's parameter order.
     pub sensitivity: Vec<(String, JointStates)>,
     pub trajectory: Vec<(String, JointStates)>,
@@ -55,6 +56,7 @@ pub(super) fn command_topic_name(names: &Names, topic: &str) -> Result<String, S
         "robot_description",
         "~/torques",
         "~/tree_joint_states",
+        "~/residual",
         "~/trajectory",
         "~/trajectory_with_effort",
         "~/transition_event",
@@ -85,6 +87,7 @@ impl Outputs {
     pub fn new(node: &mut Node, names: &Names, qos: QosProfile) -> Result<Self, String> {
         let (_, torques) = publisher(node, names, "~/torques", JOINT_STATE, &qos)?;
         let (_, tree) = publisher(node, names, "~/tree_joint_states", JOINT_STATE, &qos)?;
+        let (_, residual) = publisher(node, names, RESIDUAL, JOINT_STATE, &qos)?;
         let (_, trajectory_with_effort) = publisher(
             node,
             names,
@@ -95,6 +98,7 @@ impl Outputs {
         Ok(Outputs {
             torques,
             tree,
+            residual,
             sensitivity: Vec::new(),
             trajectory: Vec::new(),
             trajectory_with_effort,
@@ -178,6 +182,9 @@ impl Outputs {
         send(&self.torques, proc.torques());
         if tree {
             send(&self.tree, proc.tree_joint_states());
+        }
+        if let Some(r) = proc.residual() {
+            send(&self.residual, r);
         }
         for ((_, p), m) in self.sensitivity.iter().zip(proc.torque_sensitivity()) {
             send(p, m);
