@@ -153,7 +153,8 @@ def test_graph_parameters_and_runtime_sensitivity_change(bags, start_node, repla
 
         names = call(ListParameters, "list_parameters", ListParameters.Request()).result.names
         for n in ["urdf_path", "robot_description", "gravity", "sensitivity_parameters", "acceleration_source",
-                  "joint_states_reliability", "joint_states_depth", "publish_tree_joint_states", "use_sim_time"]:
+                  "joint_states_reliability", "joint_states_depth", "publish_tree_joint_states", "residual_window",
+                  "residual_rms_warn", "use_sim_time"]:
             assert n in names, n
         got = call(GetParameters, "get_parameters", GetParameters.Request(names=["gravity", "sensitivity_parameters"])).values
         assert list(got[0].double_array_value) == [0.0, 0.0, -9.81]
@@ -166,6 +167,12 @@ def test_graph_parameters_and_runtime_sensitivity_change(bags, start_node, repla
         assert not bad.successful and "not one of" in bad.reason
         bad = set_(Parameter("joint_states_depth", Parameter.Type.INTEGER, 5))
         assert not bad.successful and "start-up" in bad.reason
+        bad = set_(Parameter("residual_window", Parameter.Type.INTEGER, 0))
+        assert not bad.successful and "1 to 100000" in bad.reason
+        ok = set_(Parameter("residual_rms_warn", Parameter.Type.DOUBLE, 2.5))
+        assert ok.successful, ok.reason
+        got = call(GetParameters, "get_parameters", GetParameters.Request(names=["residual_window", "residual_rms_warn"])).values
+        assert (got[0].integer_value, got[1].double_value) == (1000, 2.5)
         bad = set_(Parameter("sensitivity_parameters", Parameter.Type.STRING_ARRAY, ["link9/mass"]))
         assert not bad.successful and "link9" in bad.reason
         bad = set_(Parameter("sensitivity_parameters", Parameter.Type.STRING_ARRAY, ["joint3/origin_y"]))
@@ -489,22 +496,50 @@ def actuated_efforts(msg):
     return np.array([msg.effort[idx[n]] for n in ACT])
 
 
+def set_parameter(domain, param):
+    """Sets one parameter of /loopdyn through its service; the result."""
+    import os
+
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    import rclpy
+    from rcl_interfaces.srv import SetParameters
+
+    rclpy.init()
+    try:
+        probe = rclpy.create_node("loopdyn_param_probe")
+        cli = probe.create_client(SetParameters, "/loopdyn/set_parameters")
+        assert cli.wait_for_service(timeout_sec=20)
+        fut = cli.call_async(SetParameters.Request(parameters=[param.to_parameter_msg()]))
+        rclpy.spin_until_future_complete(probe, fut, timeout_sec=20)
+        probe.destroy_node()
+        return fut.result().results[0]
+    finally:
+        rclpy.shutdown()
+
+
 @pytest.mark.parametrize("accel", ["backward", "central"])
-def test_residual_is_measured_effort_minus_torques(bags, start_node, replay, tmp_path, accel):
+def test_residual_is_measured_effort_minus_torques(bags, start_node, replay, tmp_path, domain, accel):
     """`efforts`: every `~/residual` is the same stamp's measured effort − its `~/torques` (the
     central difference's lag included) and near measured − Pinocchio's τ_c, exactly the
     samples with finite efforts have one, and the rolling RMS on /diagnostics is that of the
-    last `residual_window` residuals received; `loopdyn bag` writes the same."""
+    last `residual_window` residuals received (set at start-up, or at run time); `loopdyn bag`
+    writes the same."""
     import os
     import subprocess
 
+    from rclpy.parameter import Parameter
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
 
     window, warn = 300, 500.0 if accel == "backward" else 0.0
     params = tmp_path / "p.yaml"
     params.write_text(f"/**:\n  ros__parameters:\n    acceleration_source: {accel}\n    residual_window: {window}\n    residual_rms_warn: {warn}\n")
-    start_node("--params-file", str(params), *ZERO_LOSS)
+    if accel == "backward":
+        start_node("--params-file", str(params), *ZERO_LOSS)
+    else:
+        start_node("-p", "acceleration_source:=central", *ZERO_LOSS)
+        ok = set_parameter(domain, Parameter("residual_window", Parameter.Type.INTEGER, window))
+        assert ok.successful, ok.reason
     summary, rec = replay(bags / "efforts")
     inputs = bag_inputs(bags, "efforts")
     by_key = {(m.header.stamp.sec, m.header.stamp.nanosec): m for m in inputs}
