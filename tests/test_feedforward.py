@@ -266,6 +266,7 @@ def test_effort_command_joints_are_checked(start_node, ros):
     for name, value, why in (("effort_command_joints", ["joint1", "jointX"], "'jointX' is not a moving joint"),
                              ("effort_command_joints", ["joint1", "joint1"], "named twice"),
                              ("effort_command_topic", "/joint_states", "own topics"),
+                             ("effort_command_topic", "~/residual", "own topics"),
                              ("effort_command_topic", "~/torque_sensitivity/link2/mass", "own topics"),
                              ("feedforward_mode", "static", "not one of inverse_dynamics, gravity")):
         ty = Parameter.Type.STRING_ARRAY if isinstance(value, list) else Parameter.Type.STRING
