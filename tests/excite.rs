@@ -246,11 +246,8 @@ fn velocity_and_acceleration_options_bound_the_motion() {
         }
     }
     assert!(vmax <= 0.3 * (1.0 + 1e-12) && amax <= 0.5 * (1.0 + 1e-12) && dmax <= 0.4 + 1e-12);
-    // The largest size that keeps them: one of them is reached.
-    assert!(
-        vmax > 0.3 * 0.999 || amax > 0.5 * 0.999 || dmax > 0.4 * 0.999,
-        "{vmax} {amax} {dmax}"
-    );
+    // A motion nonetheless (a search may keep joints below their limits, not at rest).
+    assert!(dmax > 0.05, "{vmax} {amax} {dmax}");
 }
 
 #[test]
@@ -289,4 +286,53 @@ fn what_cannot_be_excited_is_refused() {
         Err(ExciteError::NoRoom { joint, .. }) => assert_eq!(joint, "j1_base"),
         other => panic!("{other:?}"),
     }
+}
+
+/// A limit on a joint the closure moves (passive in five_link.urdf, coupled in
+/// five_link_explicit.urdf) holds at every sample: its position from the closure solved by a
+/// pipeline along the written samples, not excite's own walk.
+#[test]
+fn passive_and_coupled_joints_stay_in_their_limits() {
+    for name in ["five_link.urdf", "five_link_explicit.urdf"] {
+        let plain = common::pipeline(name, &[]);
+        let j5 = plain.model().joint_index("joint5").unwrap();
+        let q50 = plain.reference_q()[j5 - 1];
+        let (lo5, hi5) = (q50 - 0.3, q50 + 0.3);
+        let text = std::fs::read_to_string(common::urdf(name)).unwrap().replacen(
+            "<joint name=\"joint5\" type=\"continuous\">",
+            &format!("<joint name=\"joint5\" type=\"revolute\"><limit lower=\"{lo5}\" upper=\"{hi5}\" effort=\"1\" velocity=\"10\"/>"),
+            1,
+        );
+        assert!(text.contains(&format!("upper=\"{hi5}\"")), "{name}");
+        let d = loopdyn::model::Description::from_str(&text, name).unwrap();
+        let model = Model::new(&d).unwrap();
+        let e = excite(&model, &options(8.0, 60, 100.0)).unwrap();
+        let mut p = loopdyn::pipeline::Pipeline::new(model.clone(), &[]).unwrap();
+        let na = model.n_actuated();
+        let (mut q, mut qd, mut qdd) = (vec![0.0; na], vec![0.0; na], vec![0.0; na]);
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &t in &e.times {
+            e.series.state(t, &mut q, &mut qd, &mut qdd);
+            p.step(&q, &qd, &qdd).unwrap();
+            let q5 = p.q()[j5 - 1];
+            assert!(
+                (lo5 - 1e-9..=hi5 + 1e-9).contains(&q5),
+                "{name}: q5 = {q5} at t = {t} outside [{lo5}, {hi5}]"
+            );
+            (lo, hi) = (lo.min(q5), hi.max(q5));
+        }
+        // Without the limit joint 5 would swing by about ±2 rad: the limit binds.
+        assert!(hi - lo > 0.1, "{name}: joint5 moves only over [{lo}, {hi}]");
+    }
+}
+
+#[test]
+fn sample_counts_and_harmonics_are_checked() {
+    let model = Model::new(&common::description("five_link.urdf")).unwrap();
+    let refused = |o: Options| excite(&model, &o).unwrap_err().to_string();
+    let o = options(2.0, 10, 100.3);
+    assert!(refused(o).contains("must be a whole number of them, so that the last sample"));
+    let mut o = options(2.0, 10, 1e4);
+    o.harmonics = 51;
+    assert!(refused(o).contains("--harmonics 51: at most 50"));
 }

@@ -3,12 +3,14 @@
 use std::path::{Path, PathBuf};
 
 use super::error::Error;
+use super::progress;
 use super::{Result, gravity_arg, read_robot};
-use crate::identification::excitation::{ExciteError, Options, excite as optimize};
+use crate::identification::excitation::{ExciteError, Options, excite_observed};
 use crate::io::bag::BagWriter;
 use crate::io::csv::fmt_f64;
 use crate::model::Model;
 use crate::node::messages::{Header, JointState, Time};
+use crate::node::names::Names;
 
 pub(super) struct Output {
     pub csv: PathBuf,
@@ -28,7 +30,15 @@ pub(super) fn excite(urdf: &Path, o: &Options, out: &Output) -> Result<()> {
             bag.display()
         )));
     }
-    let e = optimize(&model, o).map_err(|error| match error {
+    // The topic as `ros2 bag play` will publish it: a valid absolute ROS name.
+    let topic = Names::new("loopdyn", "/", Vec::new())
+        .and_then(|n| n.resolve(&out.topic))
+        .map_err(|why| Error::Argument(format!("--topic {:?}: {why}", out.topic)))?;
+    let bar = progress::bar("excite: search", o.iterations);
+    let shown = bar.clone();
+    let e = excite_observed(&model, o, move |k| shown.set_position(k));
+    bar.finish_and_clear();
+    let e = e.map_err(|error| match error {
         ExciteError::Option(why) => Error::Argument(why),
         error => Error::Excite {
             source: d.source().to_string(),
@@ -45,14 +55,6 @@ pub(super) fn excite(urdf: &Path, o: &Options, out: &Output) -> Result<()> {
         }
     }
     text.push('\n');
-    let mut bag = match &out.bag {
-        Some(dir) => Some(BagWriter::create(dir)?),
-        None => None,
-    };
-    let mut msg = JointState {
-        name: names.clone(),
-        ..Default::default()
-    };
     for &t in &e.times {
         e.series.state(t, &mut q, &mut qd, &mut qdd);
         text.push_str(&fmt_f64(t));
@@ -61,7 +63,20 @@ pub(super) fn excite(urdf: &Path, o: &Options, out: &Output) -> Result<()> {
             text.push_str(&fmt_f64(*v));
         }
         text.push('\n');
-        if let Some(b) = bag.as_mut() {
+    }
+    // The CSV first: a bag is only begun once the trajectory is written.
+    std::fs::write(&out.csv, text).map_err(|error| Error::Io {
+        path: out.csv.display().to_string(),
+        error,
+    })?;
+    if let Some(dir) = &out.bag {
+        let mut bag = BagWriter::create(dir)?;
+        let mut msg = JointState {
+            name: names.clone(),
+            ..Default::default()
+        };
+        for &t in &e.times {
+            e.series.state(t, &mut q, &mut qd, &mut qdd);
             let ns = (t * 1e9).round() as i64;
             msg.header = Header {
                 stamp: Time::from_nanos(ns),
@@ -69,24 +84,24 @@ pub(super) fn excite(urdf: &Path, o: &Options, out: &Output) -> Result<()> {
             };
             msg.position.clone_from(&q);
             msg.velocity.clone_from(&qd);
-            b.write(&out.topic, "sensor_msgs/msg/JointState", ns as u64, &msg)?;
+            bag.write(&topic, "sensor_msgs/msg/JointState", ns as u64, &msg)?;
         }
+        bag.finish()?;
     }
-    std::fs::write(&out.csv, text).map_err(|error| Error::Io {
-        path: out.csv.display().to_string(),
-        error,
-    })?;
-    if let Some(b) = bag {
-        b.finish()?;
-    }
+    let margin = if e.smallest_margin.is_finite() {
+        format!(
+            "; loop margin {:.3e} kept above {:.3e}",
+            e.smallest_margin, e.margin
+        )
+    } else {
+        String::new()
+    };
     eprintln!(
-        "excite: {} samples, condition number {:.4} (the search's start: {:.4}; {} trajectories evaluated); loop margin {:.3e} kept above {:.3e}",
+        "excite: {} samples, condition number {:.4} (the search's start: {:.4}; {} trajectories evaluated){margin}",
         e.times.len(),
         e.condition,
         e.start_condition,
         e.evaluations,
-        e.smallest_margin,
-        e.margin
     );
     Ok(())
 }

@@ -38,10 +38,14 @@ pub const RANGE_PRISMATIC: f64 = 0.1;
 pub const MARGIN_FRACTION: f64 = 0.25;
 /// Samples per period per harmonic on which the search evaluates a trajectory.
 const SAMPLES_PER_HARMONIC: usize = 20;
+/// The largest motion of a joint between two samples written (rad or m).
+const MAX_STEP: f64 = 0.5;
 /// How much a trajectory shrinks per try when a constraint that does not scale with it fails.
 const SHRINK: f64 = 0.7;
 /// Smaller than this, a trajectory barely moves: none is found in that direction.
 const MIN_SHRINK: f64 = 1e-4;
+/// The most harmonics a joint's series may have (its search variables grow with it).
+pub const MAX_HARMONICS: usize = 50;
 /// Random directions the search picks its start from.
 const STARTS: usize = 20;
 /// The cost of a trajectory no constraint-keeping size was found for (a log condition number
@@ -124,9 +128,9 @@ pub struct FourierSeries {
 }
 
 impl FourierSeries {
-    /// The series of free coefficients `x` (per joint a_2..a_N then b_2..b_N), all scaled by
-    /// `scale`.
-    fn from_free(omega: f64, start: &[f64], harmonics: usize, x: &[f64], scale: f64) -> Self {
+    /// The series of free coefficients `x` (per joint a_2..a_N then b_2..b_N; any further
+    /// entries are ignored).
+    fn from_free(omega: f64, start: &[f64], harmonics: usize, x: &[f64]) -> Self {
         let free = harmonics - 1;
         let (mut a, mut b) = (Vec::new(), Vec::new());
         for j in 0..start.len() {
@@ -134,10 +138,8 @@ impl FourierSeries {
             let xb = &x[2 * free * j + free..2 * free * (j + 1)];
             let mut aj = vec![0.0; harmonics];
             let mut bj = vec![0.0; harmonics];
-            for l in 2..=harmonics {
-                aj[l - 1] = scale * xa[l - 2];
-                bj[l - 1] = scale * xb[l - 2];
-            }
+            aj[1..].copy_from_slice(xa);
+            bj[1..].copy_from_slice(xb);
             aj[0] = -aj[1..].iter().sum::<f64>();
             bj[0] = -(2..=harmonics).map(|l| l as f64 * bj[l - 1]).sum::<f64>();
             a.push(aj);
@@ -220,8 +222,8 @@ struct Walker<'a> {
     bounds: Bounds,
     chain: ClosedChain,
     reg: ClosedRegressor,
-    /// The base regressor of the samples (rows: sample × actuator).
-    stack: DMatrix<f64>,
+    /// Y_bᵀ Y_b of the samples walked (p × p: memory independent of their number).
+    gram: DMatrix<f64>,
     /// The smallest loop margin of the last walk.
     smallest_margin: f64,
     q: Vec<f64>,
@@ -240,7 +242,7 @@ impl<'a> Walker<'a> {
             bounds,
             chain: ClosedChain::new(model.clone(), assembly),
             reg: ClosedRegressor::new(model, &base.theta),
-            stack: DMatrix::zeros(0, base.base.len()),
+            gram: DMatrix::zeros(base.base.len(), base.base.len()),
             smallest_margin: f64::INFINITY,
             q: vec![0.0; na],
             qd: vec![0.0; na],
@@ -274,15 +276,13 @@ impl<'a> Walker<'a> {
     }
 
     /// Walks `series` along `times`: whether the loops close with their margin and the passive
-    /// joints stay in range; with `rows`, the base regressor stacked in `self.stack`.
+    /// joints stay in range; with `rows`, Y_bᵀ Y_b of the samples in `self.gram`.
     fn walk(&mut self, series: &FourierSeries, times: &[f64], rows: bool) -> bool {
         let na = self.q.len();
-        if rows {
-            self.stack = DMatrix::zeros(times.len() * na, self.base.base.len());
-        }
+        self.gram.fill(0.0);
         self.chain.cws.reset();
         self.smallest_margin = f64::INFINITY;
-        for (k, &t) in times.iter().enumerate() {
+        for &t in times {
             series.state(t, &mut self.q, &mut self.qd, &mut self.qdd);
             let x = (&self.q[..], &self.qd[..], &self.qdd[..]);
             if self.chain.inverse_dynamics(x, Guess::Stream).is_err() {
@@ -304,9 +304,11 @@ impl<'a> Walker<'a> {
             }
             if rows {
                 self.reg.compute_at(&mut self.chain);
-                for (c, b) in self.base.base.iter().enumerate() {
-                    for a in 0..na {
-                        self.stack[(k * na + a, c)] = self.reg.y[(a, b.kept)];
+                let y = &self.reg.y;
+                for (c, bc) in self.base.base.iter().enumerate() {
+                    for (r, br) in self.base.base.iter().enumerate().skip(c) {
+                        let g: f64 = (0..na).map(|a| y[(a, bc.kept)] * y[(a, br.kept)]).sum();
+                        self.gram[(r, c)] += g;
                     }
                 }
             }
@@ -314,22 +316,28 @@ impl<'a> Walker<'a> {
         true
     }
 
-    /// `series` at the largest size per joint that keeps every constraint at `times` (at most
-    /// `cap`), and its condition number there (`None`: none found, or a joint that cannot
-    /// move).
+    /// `series` with each joint at `fraction` of the largest size its own limits allow at
+    /// `times` (and at most `cap`), all shrunk together if a constraint across joints fails;
+    /// its sizes and condition number (`None`: none found, or a joint that cannot move).
     fn fit(
         &mut self,
         series: &FourierSeries,
         times: &[f64],
         cap: &[f64],
+        fraction: &[f64],
     ) -> Option<(Vec<f64>, f64)> {
-        let s = self.linear_scale(series, times, cap);
+        let s: Vec<f64> = self
+            .linear_scale(series, times, cap)
+            .iter()
+            .zip(fraction)
+            .map(|(s, f)| s * f)
+            .collect();
         if !s.iter().all(|s| *s > 0.0 && s.is_finite()) {
             return None;
         }
         let at = |f: f64| s.iter().map(|s| f * s).collect::<Vec<_>>();
         if self.walk(&series.scaled(&s), times, true) {
-            return Some((s, scaled_condition(&self.stack)));
+            return Some((s, gram_condition(&self.gram)));
         }
         // Shrunk until the constraints hold, then grown back by bisection to near where they
         // stop holding (within 1 %).
@@ -351,7 +359,7 @@ impl<'a> Walker<'a> {
         }
         let s = at(good);
         self.walk(&series.scaled(&s), times, true);
-        Some((s, scaled_condition(&self.stack)))
+        Some((s, gram_condition(&self.gram)))
     }
 }
 
@@ -369,6 +377,28 @@ fn scaled_condition(y: &DMatrix<f64>) -> f64 {
     let s = y.singular_values();
     let (hi, lo) = (s.max(), s.min());
     if lo > 0.0 { hi / lo } else { f64::INFINITY }
+}
+
+/// [`scaled_condition`] of Y from G = YᵀY (its lower triangle): the square root of the scaled
+/// G's eigenvalue ratio (exact to rounding for condition numbers up to ~1e7; beyond, it is
+/// large either way).
+fn gram_condition(gram: &DMatrix<f64>) -> f64 {
+    let p = gram.nrows();
+    let d: Vec<f64> = (0..p).map(|i| gram[(i, i)].sqrt()).collect();
+    if d.iter().any(|v| !(*v > 0.0 && v.is_finite())) {
+        return f64::INFINITY;
+    }
+    let g = DMatrix::from_fn(p, p, |i, j| {
+        let (r, c) = if i >= j { (i, j) } else { (j, i) };
+        gram[(r, c)] / (d[i] * d[j])
+    });
+    let e = g.symmetric_eigenvalues();
+    let (hi, lo) = (e.max(), e.min());
+    if lo > 0.0 {
+        (hi / lo).sqrt()
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// The condition number (columns at unit norm) of the base regressor stacked over the
@@ -409,6 +439,16 @@ pub fn loop_margin(model: &Model, states: &[(Vec<f64>, Vec<f64>, Vec<f64>)]) -> 
     Some(smallest)
 }
 
+/// The series of the search's variables `x` and each joint's size as a fraction of its largest
+/// (the last n_a entries of `x`, z ↦ e^−|z|: a joint need not move as much as its limits allow,
+/// since the condition number of unit-norm columns depends on the motion's size).
+fn sized(omega: f64, start: &[f64], harmonics: usize, x: &[f64]) -> (FourierSeries, Vec<f64>) {
+    let na = start.len();
+    let series = FourierSeries::from_free(omega, start, harmonics, x);
+    let size = x[x.len() - na..].iter().map(|z| (-z.abs()).exp()).collect();
+    (series, size)
+}
+
 /// The search's objective: ln of the condition number of the trajectory of free coefficients
 /// `x` at its largest constraint-keeping size.
 struct Objective<'a, 'b> {
@@ -426,9 +466,12 @@ impl CostFunction for Objective<'_, '_> {
 
     fn cost(&self, x: &Vec<f64>) -> Result<f64, argmin::core::Error> {
         self.evaluations.set(self.evaluations.get() + 1);
-        let series = FourierSeries::from_free(self.omega, self.start, self.harmonics, x, 1.0);
-        let unbounded = vec![f64::INFINITY; self.start.len()];
-        let fitted = self.walker.borrow_mut().fit(&series, self.grid, &unbounded);
+        let (series, size) = sized(self.omega, self.start, self.harmonics, x);
+        let cap = vec![f64::INFINITY; size.len()];
+        let fitted = self
+            .walker
+            .borrow_mut()
+            .fit(&series, self.grid, &cap, &size);
         Ok(match fitted {
             Some((_, c)) if c.is_finite() => c.ln(),
             _ => INFEASIBLE,
@@ -472,20 +515,24 @@ fn bounds(model: &Model, chain_q: &[f64], o: &Options, margin: f64) -> Result<Bo
                 range: (lo, hi),
             });
         }
+        // Half a radian (or metre) per sample at most: samples further apart would not follow
+        // one continuous motion of the loops.
         let v = limit
             .velocity
             .unwrap_or(f64::INFINITY)
-            .min(o.max_velocity.unwrap_or(f64::INFINITY));
+            .min(o.max_velocity.unwrap_or(f64::INFINITY))
+            .min(MAX_STEP * o.rate);
         let a = o.max_acceleration.unwrap_or(f64::INFINITY);
         actuated.push(((lo, hi), v, a));
     }
+    // Every joint the closure moves: passive and coupled (mimic) ones alike.
     let mut passive = Vec::new();
-    for &i in model.passive() {
+    for i in (1..=model.n()).filter(|i| !model.actuated().contains(i)) {
         if let Some((lo, hi)) = d.joints[model.description_joint(i)].limit.position {
             let q0 = chain_q[i - 1];
             if !(lo..=hi).contains(&q0) {
                 return Err(ExciteError::Infeasible(format!(
-                    "passive joint '{}' is at {q0} in the reference configuration, outside its <limit> [{lo}, {hi}]",
+                    "joint '{}' is at {q0} in the reference configuration, outside its <limit> [{lo}, {hi}]",
                     model.joint_names()[i - 1]
                 )));
             }
@@ -513,10 +560,23 @@ fn check_options(o: &Options) -> Result<f64, ExciteError> {
             o.harmonics
         ));
     }
+    if o.harmonics > MAX_HARMONICS {
+        return bad(format!(
+            "--harmonics {}: at most {MAX_HARMONICS}",
+            o.harmonics
+        ));
+    }
     if !(o.rate > 0.0 && o.rate.is_finite()) {
         return bad(format!(
             "--rate {}: must be a positive frequency (Hz)",
             o.rate
+        ));
+    }
+    let samples = o.duration * o.rate;
+    if (samples - samples.round()).abs() > 1e-9 * samples.max(1.0) {
+        return bad(format!(
+            "--duration {} s at --rate {} Hz is {samples} samples: it must be a whole number of them, so that the last sample is the end at rest",
+            o.duration, o.rate
         ));
     }
     let f = o.base_frequency.unwrap_or(1.0 / o.duration);
@@ -551,7 +611,6 @@ fn check_options(o: &Options) -> Result<f64, ExciteError> {
             return bad(format!("{name} {v}: must be a positive number"));
         }
     }
-    let samples = o.duration * o.rate;
     if samples > 1e8 {
         return bad(format!(
             "--duration × --rate = {samples} samples: more than the 1e8 a trajectory file may have"
@@ -562,6 +621,26 @@ fn check_options(o: &Options) -> Result<f64, ExciteError> {
 
 /// The excitation trajectory for `model` (its gravity included): see the module's header.
 pub fn excite(model: &Model, o: &Options) -> Result<Excitation, ExciteError> {
+    excite_observed(model, o, |_| {})
+}
+
+/// Calls its function with the search's iteration count after every iteration.
+struct Progress<F>(F);
+
+impl<F: FnMut(u64), I: State> argmin::core::observers::Observe<I> for Progress<F> {
+    fn observe_iter(&mut self, state: &I, _: &argmin::core::KV) -> Result<(), argmin::core::Error> {
+        (self.0)(state.get_iter());
+        Ok(())
+    }
+}
+
+/// [`excite`], telling `on_iteration` how many search iterations are done (of
+/// [`Options::iterations`]) as it goes.
+pub fn excite_observed(
+    model: &Model,
+    o: &Options,
+    on_iteration: impl FnMut(u64) + 'static,
+) -> Result<Excitation, ExciteError> {
     let f = check_options(o)?;
     let na = model.n_actuated();
     if na == 0 {
@@ -624,7 +703,8 @@ pub fn excite(model: &Model, o: &Options) -> Result<Excitation, ExciteError> {
     // coefficients falling off as 1/l (smooth motions).
     let mut rng = Rng(o.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1);
     let free = o.harmonics - 1;
-    let mut multi_sine = vec![0.0; dim];
+    // Coefficients, then each joint's size variable (0: as large as its limits allow).
+    let mut multi_sine = vec![0.0; dim + na];
     for j in 0..na {
         multi_sine[2 * free * j + j % free] = 1.0;
     }
@@ -634,8 +714,14 @@ pub fn excite(model: &Model, o: &Options) -> Result<Excitation, ExciteError> {
         let x: Vec<f64> = if k == 0 {
             multi_sine.clone()
         } else {
-            (0..dim)
-                .map(|k| rng.symmetric() / (2 + k % free) as f64)
+            (0..dim + na)
+                .map(|k| {
+                    if k < dim {
+                        rng.symmetric() / (2 + k % free) as f64
+                    } else {
+                        0.0
+                    }
+                })
                 .collect()
         };
         let c = objective
@@ -646,9 +732,13 @@ pub fn excite(model: &Model, o: &Options) -> Result<Excitation, ExciteError> {
         }
     }
     let mut simplex = vec![x0.clone()];
-    for k in 0..dim {
+    for k in 0..dim + na {
         let mut x = x0.clone();
-        x[k] += 0.5 / (2 + k % (o.harmonics - 1)) as f64;
+        x[k] += if k < dim {
+            0.5 / (2 + k % free) as f64
+        } else {
+            0.5
+        };
         simplex.push(x);
     }
     let solver = NelderMead::new(simplex)
@@ -656,6 +746,10 @@ pub fn excite(model: &Model, o: &Options) -> Result<Excitation, ExciteError> {
         .map_err(|e| ExciteError::Optimizer(e.to_string()))?;
     let result = Executor::new(objective, solver)
         .configure(|s| s.max_iters(o.iterations))
+        .add_observer(
+            Progress(on_iteration),
+            argmin::core::observers::ObserverMode::Always,
+        )
         .run()
         .map_err(|e| ExciteError::Optimizer(e.to_string()))?;
     let best = result
@@ -673,10 +767,11 @@ pub fn excite(model: &Model, o: &Options) -> Result<Excitation, ExciteError> {
     let samples = (o.duration * o.rate).round() as usize;
     let times: Vec<f64> = (0..=samples).map(|k| k as f64 / o.rate).collect();
     let mut w = walker.borrow_mut();
+    let (unbounded, whole) = (vec![f64::INFINITY; na], vec![1.0; na]);
     let mut final_fit = |x: &[f64]| {
-        let unit = FourierSeries::from_free(omega, &start, o.harmonics, x, 1.0);
-        let (s, _) = w.fit(&unit, &grid, &vec![f64::INFINITY; na])?;
-        let (s, c) = w.fit(&unit, &times, &s)?;
+        let (unit, size) = sized(omega, &start, o.harmonics, x);
+        let (s, _) = w.fit(&unit, &grid, &unbounded, &size)?;
+        let (s, c) = w.fit(&unit, &times, &s, &whole)?;
         Some((unit.scaled(&s), c, w.smallest_margin))
     };
     let (start_series, start_condition, _) = final_fit(&x0).ok_or_else(|| {
@@ -688,6 +783,11 @@ pub fn excite(model: &Model, o: &Options) -> Result<Excitation, ExciteError> {
         Some(found) if found.1 <= start_condition => found,
         _ => (start_series, start_condition, f64::NAN),
     };
+    if !condition.is_finite() {
+        return Err(ExciteError::Infeasible(
+            "no motion within these limits excites every base parameter (the base regressor stays rank deficient): allow more motion".into(),
+        ));
+    }
     let smallest_margin = if smallest_margin.is_nan() {
         w.walk(&series, &times, false);
         w.smallest_margin

@@ -227,3 +227,68 @@ pub(crate) fn fixed_to_body(model: &Model, i: usize) -> [f64; 10] {
     let own = model.link_parameters(model.moving_link_index(i));
     std::array::from_fn(|k| total[FROM_TREE[k]] - own[FROM_TREE[k]])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::closure::Guess;
+    use crate::model::Description;
+
+    /// `compute_at` (from the RNEA's motion) gives `compute`'s Y_c (its own forward pass), and
+    /// Y_c θ is the τ_c of the closed chain's RNEA, on robots with loops, couplings and drive
+    /// terms.
+    #[test]
+    fn compute_at_is_compute_and_gives_tau_c() {
+        for file in [
+            "five_link.urdf",
+            "five_link_explicit.urdf",
+            "palletizer.urdf",
+            "four_bar.urdf",
+        ] {
+            let path = format!("{}/urdf/{file}", env!("CARGO_MANIFEST_DIR"));
+            let text = std::fs::read_to_string(&path).unwrap().replace(
+                "</joint>",
+                "<dynamics damping=\"0.3\" friction=\"0.2\"/></joint>",
+            );
+            let d = Description::from_str(&text, file).unwrap();
+            let model = Model::new(&d).unwrap();
+            let theta = StandardParameters::of(&model);
+            let mut chain = ClosedChain::check(model.clone()).unwrap();
+            let (mut at, mut full) = (
+                ClosedRegressor::new(&model, &theta),
+                ClosedRegressor::new(&model, &theta),
+            );
+            let na = model.n_actuated();
+            let reference: Vec<f64> = model
+                .actuated()
+                .iter()
+                .map(|&i| chain.assembly.reference_q[i - 1])
+                .collect();
+            for k in 0..5 {
+                let s = k as f64;
+                let q: Vec<f64> = (0..na)
+                    .map(|a| reference[a] + 0.05 * (s + a as f64).sin())
+                    .collect();
+                let qd: Vec<f64> = (0..na).map(|a| 0.4 * (1.3 * s + a as f64).cos()).collect();
+                let qdd: Vec<f64> = (0..na).map(|a| 0.7 * (0.7 * s - a as f64).sin()).collect();
+                chain
+                    .inverse_dynamics((&q, &qd, &qdd), Guess::Stream)
+                    .unwrap();
+                at.compute_at(&mut chain);
+                let c = &chain.cws;
+                full.compute(&model, &c.q, &c.qd, &c.qdd, &c.w);
+                let scale = full.y.amax().max(1.0);
+                assert!((&at.y - &full.y).amax() <= 1e-12 * scale, "{file}");
+                let tau = &full.y * nalgebra::DVector::from_column_slice(&theta.values);
+                for a in 0..na {
+                    let want = chain.tau_c[a];
+                    assert!(
+                        (tau[a] - want).abs() <= 1e-9 * (1.0 + want.abs()),
+                        "{file}: {} vs {want}",
+                        tau[a]
+                    );
+                }
+            }
+        }
+    }
+}

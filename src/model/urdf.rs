@@ -66,8 +66,9 @@ pub(crate) struct JointDesc {
     pub(crate) line: u32,
 }
 
-/// What a joint's `<limit>` bounds. URDF's defaults (0) bound nothing here: a range needs
-/// lower < upper, a velocity limit a positive value; a continuous joint has no range.
+/// What a joint's `<limit>` bounds: a range where it states `lower` or `upper` (the other
+/// then 0, URDF's default), a velocity limit where `velocity` is positive; a continuous joint
+/// has no range. Non-finite values bound nothing.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub(crate) struct LimitDesc {
     /// (lower, upper), rad or m.
@@ -455,12 +456,18 @@ impl Description {
             let limit = match node.children().find(|n| is(n, "limit")) {
                 Some(l) if kind != JointType::Fixed => {
                     // Checked as numbers above (NUMBERS).
-                    let value = |a: &str| l.attribute(a).and_then(|v| v.trim().parse::<f64>().ok());
+                    let value = |a: &str| {
+                        l.attribute(a)
+                            .and_then(|v| v.trim().parse::<f64>().ok())
+                            .filter(|v| v.is_finite())
+                    };
                     let continuous = j.joint_type == urdf_rs::JointType::Continuous;
                     LimitDesc {
+                        // A bound not stated is 0, as URDF defines it; neither stated: none.
                         position: match (value("lower"), value("upper")) {
-                            (Some(lo), Some(hi)) if lo < hi && !continuous => Some((lo, hi)),
-                            _ => None,
+                            _ if continuous => None,
+                            (None, None) => None,
+                            (lo, hi) => Some((lo.unwrap_or(0.0), hi.unwrap_or(0.0))),
                         },
                         velocity: value("velocity").filter(|v| *v > 0.0),
                     }
