@@ -682,7 +682,7 @@ fn physical(
     };
     let mut chol = factor(rho)
         .ok_or_else(|| EstimateError::Solver("H + ρ𝟙 is not positive definite".into()))?;
-    let (eps_abs, eps_rel) = (1e-10, 1e-9);
+    let (eps_abs, eps_rel) = (1e-9, 1e-8);
     let q_norm = qv.norm();
     let mut converged = false;
     for k in 0..ADMM_ITERATIONS {
