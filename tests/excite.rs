@@ -288,8 +288,8 @@ fn what_cannot_be_excited_is_refused() {
     }
 }
 
-/// A limit on a joint the closure moves (passive in five_link.urdf, coupled in
-/// five_link_explicit.urdf) holds at every sample: its position from the closure solved by a
+/// A limit (range and speed) on a joint the closure moves (passive in five_link.urdf, coupled
+/// in five_link_explicit.urdf) holds at every sample: its position from the closure solved by a
 /// pipeline along the written samples, not excite's own walk.
 #[test]
 fn passive_and_coupled_joints_stay_in_their_limits() {
@@ -300,7 +300,7 @@ fn passive_and_coupled_joints_stay_in_their_limits() {
         let (lo5, hi5) = (q50 - 0.3, q50 + 0.3);
         let text = std::fs::read_to_string(common::urdf(name)).unwrap().replacen(
             "<joint name=\"joint5\" type=\"continuous\">",
-            &format!("<joint name=\"joint5\" type=\"revolute\"><limit lower=\"{lo5}\" upper=\"{hi5}\" effort=\"1\" velocity=\"10\"/>"),
+            &format!("<joint name=\"joint5\" type=\"revolute\"><limit lower=\"{lo5}\" upper=\"{hi5}\" effort=\"1\" velocity=\"0.6\"/>"),
             1,
         );
         assert!(text.contains(&format!("upper=\"{hi5}\"")), "{name}");
@@ -314,7 +314,8 @@ fn passive_and_coupled_joints_stay_in_their_limits() {
         for &t in &e.times {
             e.series.state(t, &mut q, &mut qd, &mut qdd);
             p.step(&q, &qd, &qdd).unwrap();
-            let q5 = p.q()[j5 - 1];
+            let (q5, v5) = (p.q()[j5 - 1], p.qd()[j5 - 1]);
+            assert!(v5.abs() <= 0.6 + 1e-9, "{name}: q̇5 = {v5} at t = {t}");
             assert!(
                 (lo5 - 1e-9..=hi5 + 1e-9).contains(&q5),
                 "{name}: q5 = {q5} at t = {t} outside [{lo5}, {hi5}]"

@@ -15,7 +15,8 @@
 //! The search (Nelder–Mead, argmin) is over the coefficients' direction; their size is the
 //! largest that keeps every constraint ([`Excitation`]): the limits that scale with it
 //! (actuated positions, velocities, accelerations) are met exactly on the samples, the others
-//! (passive joints' ranges, the loops' margin, loops that close) by shrinking until they hold.
+//! (passive and coupled joints' ranges and speeds, the loops' margin, loops that close) by
+//! shrinking until they hold.
 
 use std::cell::RefCell;
 use std::fmt;
@@ -188,13 +189,14 @@ impl FourierSeries {
     }
 }
 
-/// What limits each actuated joint, and each passive joint with a range.
+/// What limits each actuated joint, and each joint the closure moves that has a `<limit>`.
 #[derive(Clone, Debug)]
 struct Bounds {
     /// Per actuated joint: position range, largest |q̇|, largest |q̈| (∞: none).
     actuated: Vec<((f64, f64), f64, f64)>,
-    /// (tree joint, range) of each passive joint with a position `<limit>`.
-    passive: Vec<(usize, (f64, f64))>,
+    /// (tree joint, range, largest |q̇|) of each passive or coupled joint with a `<limit>`
+    /// (an unbounded range or speed where it states none).
+    passive: Vec<(usize, (f64, f64), f64)>,
     /// J_p's smallest singular value is kept above this.
     margin: f64,
 }
@@ -293,12 +295,12 @@ impl<'a> Walker<'a> {
             if margin < self.bounds.margin {
                 return false;
             }
-            let q = &self.chain.cws.q;
+            let (q, qd) = (&self.chain.cws.q, &self.chain.cws.qd);
             if self
                 .bounds
                 .passive
                 .iter()
-                .any(|&(i, (lo, hi))| !(lo..=hi).contains(&q[i - 1]))
+                .any(|&(i, (lo, hi), v)| !(lo..=hi).contains(&q[i - 1]) || qd[i - 1].abs() > v)
             {
                 return false;
             }
@@ -528,16 +530,19 @@ fn bounds(model: &Model, chain_q: &[f64], o: &Options, margin: f64) -> Result<Bo
     // Every joint the closure moves: passive and coupled (mimic) ones alike.
     let mut passive = Vec::new();
     for i in (1..=model.n()).filter(|i| !model.actuated().contains(i)) {
-        if let Some((lo, hi)) = d.joints[model.description_joint(i)].limit.position {
-            let q0 = chain_q[i - 1];
-            if !(lo..=hi).contains(&q0) {
-                return Err(ExciteError::Infeasible(format!(
-                    "joint '{}' is at {q0} in the reference configuration, outside its <limit> [{lo}, {hi}]",
-                    model.joint_names()[i - 1]
-                )));
-            }
-            passive.push((i, (lo, hi)));
+        let limit = d.joints[model.description_joint(i)].limit;
+        if limit.position.is_none() && limit.velocity.is_none() {
+            continue;
         }
+        let (lo, hi) = limit.position.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+        let q0 = chain_q[i - 1];
+        if !(lo..=hi).contains(&q0) {
+            return Err(ExciteError::Infeasible(format!(
+                "joint '{}' is at {q0} in the reference configuration, outside its <limit> [{lo}, {hi}]",
+                model.joint_names()[i - 1]
+            )));
+        }
+        passive.push((i, (lo, hi), limit.velocity.unwrap_or(f64::INFINITY)));
     }
     Ok(Bounds {
         actuated,
@@ -776,7 +781,7 @@ pub fn excite_observed(
     };
     let (start_series, start_condition, _) = final_fit(&x0).ok_or_else(|| {
         ExciteError::Infeasible(
-            "no trajectory about the reference configuration keeps the loops closed with their margin and the passive joints in range".into(),
+            "no trajectory about the reference configuration keeps the loops closed with their margin and the passive joints within their limits".into(),
         )
     })?;
     let (series, condition, smallest_margin) = match final_fit(&best) {
