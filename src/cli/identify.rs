@@ -127,13 +127,26 @@ pub(super) fn identify(urdf: &Path, o: &Options) -> Result<()> {
     let identified = Pipeline::new(Model::with_gravity(&identified_d, gravity)?, &[])?;
     write(&o.output, &new_text)?;
     let (mut p_nominal, mut p_identified) = (nominal, identified);
-    let rms_of = |sets: &[(String, Samples)], pn: &mut Pipeline, pi: &mut Pipeline| {
+    // Both models' torques at every sample, once: the residuals and the CSV come from them.
+    let mut torques_of = |sets: &[(String, Samples)]| {
         sets.iter()
-            .map(|(name, s)| (name.clone(), residuals(s, pn, pi)))
+            .map(|(name, s)| {
+                (
+                    name.clone(),
+                    model_torques(s, &mut p_nominal, &mut p_identified),
+                )
+            })
             .collect::<Vec<_>>()
     };
-    let fit_rms = rms_of(&data, &mut p_nominal, &mut p_identified);
-    let validate_rms = rms_of(&validate, &mut p_nominal, &mut p_identified);
+    let (fit_torques, validate_torques) = (torques_of(&data), torques_of(&validate));
+    let rms_of = |sets: &[(String, Samples)], torques: &[(String, Vec<ModelTorques>)]| {
+        sets.iter()
+            .zip(torques)
+            .map(|((name, s), (_, m))| (name.clone(), residuals(s, m)))
+            .collect::<Vec<_>>()
+    };
+    let fit_rms = rms_of(&data, &fit_torques);
+    let validate_rms = rms_of(&validate, &validate_torques);
     eprintln!(
         "identified {} base parameters from {} samples ({} left out: {} not closing the loops, {} near a velocity reversal); condition number {:.3e}; wrote {}",
         base.base.len(),
@@ -159,11 +172,13 @@ pub(super) fn identify(urdf: &Path, o: &Options) -> Result<()> {
         write_json(path, &report)?;
     }
     if let Some(path) = &o.csv {
-        let sets: Vec<&(String, Samples)> = data.iter().chain(&validate).collect();
-        write(
-            path,
-            &torques_csv(&sets, &names, &mut p_nominal, &mut p_identified),
-        )?;
+        let sets: Vec<(&Samples, &[ModelTorques])> = data
+            .iter()
+            .chain(&validate)
+            .zip(fit_torques.iter().chain(&validate_torques))
+            .map(|((_, s), (_, m))| (s, &m[..]))
+            .collect();
+        write(path, &torques_csv(&sets, &names))?;
     }
     Ok(())
 }
@@ -489,12 +504,18 @@ struct Rms {
     identified: Vec<f64>,
 }
 
-/// Each actuator's RMS of measured − model torque over `s`, for both models.
-fn residuals(s: &Samples, pn: &mut Pipeline, pi: &mut Pipeline) -> Rms {
-    let na = pn.model().n_actuated();
-    let (mut sn, mut si, mut count) = (vec![0.0; na], vec![0.0; na], 0usize);
+/// τ_c of both models at sample `k` of a set (samples whose loops do not close are left out).
+struct ModelTorques {
+    k: usize,
+    nominal: Vec<f64>,
+    identified: Vec<f64>,
+}
+
+/// Both models' τ_c along the samples `s`, each reached from the one before.
+fn model_torques(s: &Samples, pn: &mut Pipeline, pi: &mut Pipeline) -> Vec<ModelTorques> {
     pn.restart();
     pi.restart();
+    let mut out = Vec::new();
     for k in 0..s.t.len() {
         let x = (&s.qa[k][..], &s.qda[k][..], &s.qdda[k][..]);
         if pn.step(x.0, x.1, x.2).is_err() || pi.step(x.0, x.1, x.2).is_err() {
@@ -502,15 +523,28 @@ fn residuals(s: &Samples, pn: &mut Pipeline, pi: &mut Pipeline) -> Rms {
             pi.restart();
             continue;
         }
+        out.push(ModelTorques {
+            k,
+            nominal: pn.tau_c().to_vec(),
+            identified: pi.tau_c().to_vec(),
+        });
+    }
+    out
+}
+
+/// Each actuator's RMS of measured − model torque over `s`, for both models.
+fn residuals(s: &Samples, torques: &[ModelTorques]) -> Rms {
+    let na = s.tau.first().map_or(0, |t| t.len());
+    let (mut sn, mut si) = (vec![0.0; na], vec![0.0; na]);
+    for m in torques {
         for a in 0..na {
-            sn[a] += (s.tau[k][a] - pn.tau_c()[a]).powi(2);
-            si[a] += (s.tau[k][a] - pi.tau_c()[a]).powi(2);
+            sn[a] += (s.tau[m.k][a] - m.nominal[a]).powi(2);
+            si[a] += (s.tau[m.k][a] - m.identified[a]).powi(2);
         }
-        count += 1;
     }
     let rms = |v: Vec<f64>| {
         v.into_iter()
-            .map(|x| (x / count.max(1) as f64).sqrt())
+            .map(|x| (x / torques.len().max(1) as f64).sqrt())
             .collect()
     };
     Rms {
@@ -579,31 +613,18 @@ fn residual_json(sets: &[(String, Rms)], names: &[String]) -> serde_json::Value 
 
 /// `t, tau_measured:<j>, tau_nominal:<j>, tau_identified:<j>` over every data and validation
 /// sample, for `loopdyn plot`.
-fn torques_csv(
-    sets: &[&(String, Samples)],
-    names: &[String],
-    pn: &mut Pipeline,
-    pi: &mut Pipeline,
-) -> String {
+fn torques_csv(sets: &[(&Samples, &[ModelTorques])], names: &[String]) -> String {
     let mut header = vec!["t".to_string()];
     for kind in ["tau_measured", "tau_nominal", "tau_identified"] {
         header.extend(names.iter().map(|j| format!("{kind}:{j}")));
     }
     let mut out = header.join(",") + "\n";
-    for (_, s) in sets {
-        pn.restart();
-        pi.restart();
-        for k in 0..s.t.len() {
-            let x = (&s.qa[k][..], &s.qda[k][..], &s.qdda[k][..]);
-            if pn.step(x.0, x.1, x.2).is_err() || pi.step(x.0, x.1, x.2).is_err() {
-                pn.restart();
-                pi.restart();
-                continue;
-            }
-            let mut row = vec![fmt_f64(s.t[k])];
-            row.extend(s.tau[k].iter().map(|v| fmt_f64(*v)));
-            row.extend(pn.tau_c().iter().map(|v| fmt_f64(*v)));
-            row.extend(pi.tau_c().iter().map(|v| fmt_f64(*v)));
+    for (s, torques) in sets {
+        for m in *torques {
+            let mut row = vec![fmt_f64(s.t[m.k])];
+            row.extend(s.tau[m.k].iter().map(|v| fmt_f64(*v)));
+            row.extend(m.nominal.iter().map(|v| fmt_f64(*v)));
+            row.extend(m.identified.iter().map(|v| fmt_f64(*v)));
             out += &(row.join(",") + "\n");
         }
     }

@@ -102,6 +102,8 @@ impl Estimator {
     /// Feeds one sample; `qd` is `None` when the message had no velocities.
     pub(crate) fn push(&mut self, t: f64, q: &[f64], qd: Option<&[f64]>) -> Step {
         self.dropped_outlier = false;
+        // (length before, `before_jump`) of a drop made below, to undo if this sample is refused.
+        let mut dropped = None;
         if let Some(old) = self.before_jump.take() {
             // The sample after a gap forward. Back before the jump, but continuing the stream
             // from before it: the jump was one sample stamped from the future. Drop it.
@@ -113,10 +115,22 @@ impl Estimator {
             };
             if t < jump && t > last && t - last <= GAP_MIN.max(GAP_FACTOR * step) {
                 self.hist.rotate_left(1);
+                dropped = Some((self.len, old));
                 self.len = old.min(2);
                 self.dropped_outlier = true;
             }
         }
+        // A refused sample leaves everything as it was: the outlier is still the one to drop
+        // when the next sample comes.
+        let refuse = |e: &mut Self, step: Step| {
+            if let Some((len, old)) = dropped {
+                e.hist.rotate_right(1);
+                e.len = len;
+                e.before_jump = Some(old);
+                e.dropped_outlier = false;
+            }
+            step
+        };
         if self.len > 0 {
             let last = &self.hist[0];
             let dt = t - last.t;
@@ -124,9 +138,9 @@ impl Estimator {
                 self.restarts += 1;
                 self.len = 0;
             } else if dt <= 0.0 {
-                return Step::NotIncreasing;
+                return refuse(self, Step::NotIncreasing);
             } else if dt < MIN_STEP {
-                return Step::TooClose;
+                return refuse(self, Step::TooClose);
             } else {
                 let limit = if self.len > 1 {
                     GAP_MIN.max(GAP_FACTOR * (last.t - self.hist[1].t))

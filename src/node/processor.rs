@@ -431,7 +431,12 @@ impl Processor {
             {
                 *r = measured - tau;
             }
-            self.residuals.push(&r.effort);
+            // Huge finite efforts can still overflow the difference: no residual then.
+            if r.effort.iter().all(|v| v.is_finite()) {
+                self.residuals.push(&r.effort);
+            } else {
+                self.residual_ready = false;
+            }
         }
         let tree = Arc::make_mut(&mut self.tree);
         tree.position.copy_from_slice(p.q());
@@ -522,6 +527,56 @@ mod tests {
     /// among them: each residual is the published sample's own measured effort − its τ_c (the
     /// central difference's lag included), a message without finite efforts publishes torques
     /// but no residual, and the rolling RMS is that of the last residuals.
+    /// A sample stamped from the future, then one too close to the last good sample (refused),
+    /// then the stream going on: every published sample keeps its own stamp, positions and
+    /// measured efforts.
+    #[test]
+    fn a_refused_sample_after_a_future_one_keeps_the_pairing() {
+        let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/five_link.urdf");
+        for source in [AccelerationSource::Backward, AccelerationSource::Central] {
+            let pipeline = Pipeline::from_urdf_file(urdf, &[]).unwrap();
+            let mut p = Processor::new(pipeline, source);
+            let at = |k: i64| 1_000_000_000 + k * 1_000_000;
+            let make = |t_ns: i64, k: i64| {
+                let x = 1e-3 * k as f64;
+                let mut m = message(t_ns, [0.2 - x, 1.3 + x, 0.2 + 2.0 * x]);
+                m.effort = vec![k as f64, 2.0 * k as f64, -(k as f64)];
+                m
+            };
+            let mut sent = Vec::new();
+            let stream = (0..10)
+                .map(|k| (at(k), k))
+                .chain([(at(500), 500), (at(9) + 5_000, 900)])
+                .chain((10..16).map(|k| (at(k), k)));
+            for (t_ns, k) in stream {
+                let m = make(t_ns, k);
+                let outcome = p.process(&m);
+                if k == 900 {
+                    assert_eq!(outcome, Err(Reject::StampTooClose), "{source:?}");
+                    continue;
+                }
+                sent.push(m);
+                if outcome != Ok(Outcome::Published) {
+                    continue;
+                }
+                let t = p.torques();
+                let given = sent
+                    .iter()
+                    .find(|m| m.header.stamp == t.header.stamp)
+                    .unwrap();
+                assert_eq!(t.position, given.position, "{source:?} at {:?}", t.header);
+                let r = p.residual().expect("every message has efforts");
+                let want: Vec<f64> = given
+                    .effort
+                    .iter()
+                    .zip(&t.effort)
+                    .map(|(m, t)| m - t)
+                    .collect();
+                assert_eq!(r.effort, want, "{source:?}");
+            }
+        }
+    }
+
     #[test]
     fn the_residual_is_of_the_sample_published() {
         let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/five_link.urdf");

@@ -56,7 +56,7 @@ pub(super) fn command_topic_name(names: &Names, topic: &str) -> Result<String, S
         "robot_description",
         "~/torques",
         "~/tree_joint_states",
-        "~/residual",
+        RESIDUAL,
         "~/trajectory",
         "~/trajectory_with_effort",
         "~/transition_event",
