@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use serde_json::json;
 
 use super::error::{Error, read};
-use super::{Result, checked, gravity_arg, read_robot};
+use super::{Result, checked, gravity_arg, progress, read_robot};
 use crate::identification::BaseParameters;
 use crate::identification::estimate::{
     Fit, Method, Samples, check_physical, fit, own_link_of, stack,
@@ -82,17 +82,31 @@ pub(super) fn identify(urdf: &Path, o: &Options) -> Result<()> {
             d.source()
         )));
     }
-    let load = |files: &[PathBuf]| -> Result<Vec<(String, Samples)>> {
+    let read = |files: &[PathBuf]| -> Result<Vec<Raw>> {
         files
             .iter()
-            .map(|f| {
-                let raw = read_data(f, &names, &o.topic)?;
-                Ok((raw.source.clone(), condition(raw, o.cutoff)?))
+            .map(|f| read_data(f, &names, &o.topic))
+            .collect()
+    };
+    let (data, validate) = (read(&o.data)?, read(&o.validate)?);
+    // Filtering and differentiation are the long part of a long recording: a bar over the
+    // samples read (shown on a terminal only).
+    let bar = progress::bar(
+        "identify: filtering",
+        data.iter().chain(&validate).map(|r| r.t.len() as u64).sum(),
+    );
+    let conditioned = |raws: Vec<Raw>| -> Result<Vec<(String, Samples)>> {
+        raws.into_iter()
+            .map(|raw| {
+                let n = raw.t.len() as u64;
+                let s = (raw.source.clone(), condition(raw, o.cutoff)?);
+                bar.inc(n);
+                Ok(s)
             })
             .collect()
     };
-    let data = load(&o.data)?;
-    let validate = load(&o.validate)?;
+    let (data, validate) = (conditioned(data)?, conditioned(validate)?);
+    bar.finish_and_clear();
     let mut all = Samples::default();
     for (_, s) in &data {
         all.append(s);
