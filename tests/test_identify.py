@@ -47,6 +47,24 @@ def heavier(text):
     return text.replace("</joint>", '<dynamics damping="0.25" friction="0"/></joint>')
 
 
+def identified_alike(tmp_path, urdf, data, bag):
+    """`identify` of the same samples as a CSV and as a bag: the same sample counts, base
+    parameters and estimates (1e-9); the CSV's report."""
+    reports = []
+    for source in (data, bag):
+        report = tmp_path / f"{source.stem}.json"
+        subprocess.run([LOOPDYN, "identify", str(urdf), "--data", str(source),
+                        "-o", str(tmp_path / f"{source.stem}.urdf"), "--report", str(report)],
+                       check=True, capture_output=True, text=True)
+        reports.append(json.loads(report.read_text()))
+    a, b = reports
+    assert a["samples"] == b["samples"]
+    for x, y in zip(a["base_parameters"], b["base_parameters"]):
+        assert x["expression"] == y["expression"]
+        assert abs(x["estimate"] - y["estimate"]) <= 1e-9 * max(1.0, abs(x["estimate"])), (x, y)
+    return a
+
+
 def test_a_bag_gives_what_its_csv_gives(tmp_path):
     truth = tmp_path / "truth.urdf"
     truth.write_text(heavier((REPO / "urdf" / "five_link.urdf").read_text()))
@@ -85,18 +103,7 @@ def test_a_bag_gives_what_its_csv_gives(tmp_path):
             w.write(conn, ns, TS.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
             msg.effort = np.array([], dtype=np.float64)
             w2.write(conn2, ns, TS.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
-    reports = []
-    for source in (data, bag):
-        report = tmp_path / f"{source.stem}.json"
-        subprocess.run([LOOPDYN, "identify", str(REPO / "urdf" / "five_link.urdf"), "--data", str(source),
-                        "-o", str(tmp_path / f"{source.stem}.urdf"), "--report", str(report)],
-                       check=True, capture_output=True, text=True)
-        reports.append(json.loads(report.read_text()))
-    a, b = reports
-    assert a["samples"] == b["samples"]
-    for x, y in zip(a["base_parameters"], b["base_parameters"]):
-        assert x["expression"] == y["expression"]
-        assert abs(x["estimate"] - y["estimate"]) <= 1e-9 * max(1.0, abs(x["estimate"])), (x, y)
+    a = identified_alike(tmp_path, REPO / "urdf" / "five_link.urdf", data, bag)
     # The heavier robot was found: the identified model's residual is the noise's, filtered
     # (below 0.05), where the description's is the missing mass and friction.
     assert a["samples"]["used"] > 100
@@ -152,17 +159,7 @@ def test_excite_bag_replayed_with_efforts_identifies_as_its_csv(tmp_path):
             f.write(",".join(repr(float(x)) for x in values) + "\n")
             seen += 1
     assert seen == len(rows)
-    reports = []
-    for source in (data, bag):
-        report = tmp_path / f"{source.stem}.json"
-        subprocess.run([LOOPDYN, "identify", str(urdf), "--data", str(source),
-                        "-o", str(tmp_path / f"{source.stem}.urdf"), "--report", str(report)],
-                       check=True, capture_output=True, text=True)
-        reports.append(json.loads(report.read_text()))
-    a, b = reports
-    assert a["samples"] == b["samples"]
-    for x, y in zip(a["base_parameters"], b["base_parameters"]):
-        assert abs(x["estimate"] - y["estimate"]) <= 1e-9 * max(1.0, abs(x["estimate"])), (x, y)
+    a = identified_alike(tmp_path, urdf, data, bag)
     for j in ACT:
         identified, nominal = a["data"][0]["rms_identified"][j], a["data"][0]["rms_nominal"][j]
         assert identified < 0.05 < nominal, (j, identified, nominal)

@@ -17,16 +17,39 @@ use crate::model::{Description, Model, NewInertial, with_values};
 use crate::node::messages::JointState;
 use crate::pipeline::Pipeline;
 
+/// `loopdyn identify`'s options (the command line's, docs/cli.md).
+#[derive(clap::Args)]
 pub(super) struct Options {
+    /// CSVs (t, q:<joint>, tau:<joint>, optional dq:, ddq:) or rosbag2 bags of JointState
+    /// with efforts, of the actuated joints.
+    #[arg(long, required = true, num_args = 1..)]
     pub data: Vec<PathBuf>,
+    /// Data kept out of the fit, to check the identified model on.
+    #[arg(long, num_args = 1..)]
     pub validate: Vec<PathBuf>,
+    /// The identified description (the input file with its values replaced).
+    #[arg(short, long)]
     pub output: PathBuf,
+    /// A JSON report: base parameters (nominal, estimate, standard deviation), condition
+    /// number, residuals.
+    #[arg(long)]
     pub report: Option<PathBuf>,
+    /// A CSV of measured, nominal and identified torques, for `loopdyn plot`.
+    #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// ols, wls or physical (every link physically consistent, drive terms ≥ 0).
+    #[arg(long, value_enum, default_value_t = Method::Physical)]
     pub method: Method,
+    /// Low-pass cutoff (Hz) of the zero-phase filter on positions and torques.
+    #[arg(long, default_value_t = 10.0)]
     pub cutoff: f64,
+    /// `physical`: the pull toward the description's values, relative to the data.
+    #[arg(long, default_value_t = 1e-8)]
     pub prior_weight: f64,
+    /// The JointState topic of bags.
+    #[arg(long, default_value = "/joint_states")]
     pub topic: String,
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub gravity: Option<Vec<f64>>,
 }
 
@@ -586,40 +609,35 @@ fn report(
             })
         })
         .collect();
-    let per_joint = |v: &[f64]| -> serde_json::Map<String, serde_json::Value> {
-        names
-            .iter()
-            .cloned()
-            .zip(v.iter().map(|x| json!(x)))
-            .collect()
-    };
     json!({
         "method": o.method.name(),
         "cutoff_hz": o.cutoff,
         "prior_weight": o.prior_weight,
         "samples": {"used": st.used.len(), "unclosed": st.unclosed, "near_reversal": st.slow},
         "condition_number": fit.condition,
-        "residual_std": per_joint(&fit.sigma),
+        "residual_std": per_joint(names, &fit.sigma),
         "base_parameters": parameters,
         "standard_parameters": base.theta.names.iter().zip(&base.theta.values).zip(&fit.theta).map(|((n, v0), v)| json!({"name": n, "nominal": v0, "estimate": v})).collect::<Vec<_>>(),
     })
 }
 
+/// `{joint: value}` of one value per actuated joint.
+fn per_joint(names: &[String], v: &[f64]) -> serde_json::Map<String, serde_json::Value> {
+    names
+        .iter()
+        .cloned()
+        .zip(v.iter().map(|x| json!(x)))
+        .collect()
+}
+
 /// Each file's torque RMS residuals, nominal and identified, per joint.
 fn residual_json(sets: &[(String, Rms)], names: &[String]) -> serde_json::Value {
-    let per_joint = |v: &[f64]| -> serde_json::Map<String, serde_json::Value> {
-        names
-            .iter()
-            .cloned()
-            .zip(v.iter().map(|x| json!(x)))
-            .collect()
-    };
     sets.iter()
         .map(|(file, r)| {
             json!({
                 "file": file,
-                "rms_nominal": per_joint(&r.nominal),
-                "rms_identified": per_joint(&r.identified),
+                "rms_nominal": per_joint(names, &r.nominal),
+                "rms_identified": per_joint(names, &r.identified),
             })
         })
         .collect()

@@ -19,7 +19,6 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use crate::identification::estimate::Method;
 use crate::model::{DEFAULT_GRAVITY, Description, MAX_GRAVITY, Model, gravity_is_plausible};
 use crate::pipeline::Pipeline;
 pub(crate) use error::{Error, Result};
@@ -69,37 +68,8 @@ enum Command {
     /// (docs/identification.md).
     Identify {
         urdf: PathBuf,
-        /// CSVs (t, q:<joint>, tau:<joint>, optional dq:, ddq:) or rosbag2 bags of JointState
-        /// with efforts, of the actuated joints.
-        #[arg(long, required = true, num_args = 1..)]
-        data: Vec<PathBuf>,
-        /// Data kept out of the fit, to check the identified model on.
-        #[arg(long, num_args = 1..)]
-        validate: Vec<PathBuf>,
-        /// The identified description (the input file with its values replaced).
-        #[arg(short, long)]
-        output: PathBuf,
-        /// A JSON report: base parameters (nominal, estimate, standard deviation), condition
-        /// number, residuals.
-        #[arg(long)]
-        report: Option<PathBuf>,
-        /// A CSV of measured, nominal and identified torques, for `loopdyn plot`.
-        #[arg(long)]
-        csv: Option<PathBuf>,
-        /// ols, wls or physical (every link physically consistent, drive terms ≥ 0).
-        #[arg(long, value_enum, default_value_t = Method::Physical)]
-        method: Method,
-        /// Low-pass cutoff (Hz) of the zero-phase filter on positions and torques.
-        #[arg(long, default_value_t = 10.0)]
-        cutoff: f64,
-        /// `physical`: the pull toward the description's values, relative to the data.
-        #[arg(long, default_value_t = 1e-8)]
-        prior_weight: f64,
-        /// The JointState topic of bags.
-        #[arg(long, default_value = "/joint_states")]
-        topic: String,
-        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
-        gravity: Option<Vec<f64>>,
+        #[command(flatten)]
+        options: identify::Options,
     },
     /// An excitation trajectory for `identify`: per actuated joint a Fourier series that starts
     /// and ends at rest at the reference configuration, chosen to minimize the base regressor's
@@ -259,33 +229,7 @@ pub fn main() -> ExitCode {
             gravity,
         } => inspect::inspect(&urdf, json, base_parameters, gravity),
         Command::Convert { input, output, to } => convert::run(&input, &output, to.as_deref()),
-        Command::Identify {
-            urdf,
-            data,
-            validate,
-            output,
-            report,
-            csv,
-            method,
-            cutoff,
-            prior_weight,
-            topic,
-            gravity,
-        } => identify::identify(
-            &urdf,
-            &identify::Options {
-                data,
-                validate,
-                output,
-                report,
-                csv,
-                method,
-                cutoff,
-                prior_weight,
-                topic,
-                gravity,
-            },
-        ),
+        Command::Identify { urdf, options } => identify::identify(&urdf, &options),
         Command::Excite {
             urdf,
             duration,

@@ -85,8 +85,9 @@ pub struct BaseParameters {
     pub states: usize,
 }
 
-/// xorshift64*: the states are the same at every run.
-struct Rng(u64);
+/// xorshift64*: a deterministic stream (the random states, and `excite`'s starts, are the
+/// same at every run).
+pub(super) struct Rng(pub(super) u64);
 
 impl Rng {
     fn uniform(&mut self) -> f64 {
@@ -95,7 +96,8 @@ impl Rng {
         self.0 ^= self.0 >> 27;
         (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
     }
-    fn symmetric(&mut self) -> f64 {
+    /// Uniform in [−1, 1).
+    pub(super) fn symmetric(&mut self) -> f64 {
         2.0 * self.uniform() - 1.0
     }
 }

@@ -25,7 +25,7 @@ use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::neldermead::NelderMead;
 use nalgebra::DMatrix;
 
-use super::base::{BaseError, BaseParameters};
+use super::base::{BaseError, BaseParameters, Rng};
 use super::standard::ClosedRegressor;
 use crate::closed_chain::ClosedChain;
 use crate::closure::{Assembly, Guess};
@@ -478,19 +478,6 @@ impl CostFunction for Objective<'_, '_> {
             Some((_, c)) if c.is_finite() => c.ln(),
             _ => INFEASIBLE,
         })
-    }
-}
-
-/// A deterministic stream of uniform numbers in [−1, 1) (xorshift64*).
-struct Rng(u64);
-
-impl Rng {
-    fn symmetric(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let u = (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64;
-        2.0 * u - 1.0
     }
 }
 
