@@ -65,10 +65,109 @@ fn root_element_is_not_robot() {
         "<sdf version=\"1.9\"><model name=\"r\"/></sdf>",
         &["root element is <sdf>", "SDFormat"],
     );
-    expect(
-        "<mujoco model=\"r\"/>",
-        &["root element is <mujoco>", "MJCF"],
-    );
+    expect("<mujoco model=\"r\"/>", &["bad.urdf:1", "has no bodies"]);
+}
+
+/// An MJCF robot: a crank on a hinge, `body` inserted in its body, `extra` after the world.
+fn mjcf(body: &str, extra: &str) -> String {
+    format!(
+        r#"<mujoco model="m">
+  <worldbody>
+    <body name="crank">
+      <joint name="j1" axis="0 1 0"/>
+      <geom type="sphere" size="0.1" pos="0.5 0 0"/>
+      {body}
+    </body>
+  </worldbody>
+  {extra}
+</mujoco>"#
+    )
+}
+
+#[test]
+fn mjcf_mistakes_name_the_line_and_the_element() {
+    Model::new(&Description::from_str(&mjcf("", ""), "m.xml").unwrap()).unwrap();
+    let cases: [(&str, &str, &[&str]); 16] = [
+        (
+            "<freejoint/>",
+            "",
+            &["bad.urdf:6", "free joint", "floating base"],
+        ),
+        (
+            "<joint name=\"b\" type=\"ball\"/>",
+            "",
+            &[":6", "ball joint", "<equality><connect>"],
+        ),
+        (
+            "<joint name=\"s\" stiffness=\"3\"/>",
+            "",
+            &[":6", "joint 's'", "springs"],
+        ),
+        (
+            "<joint name=\"r\" ref=\"10\"/>",
+            "",
+            &[":6", "joint 'r'", "ref"],
+        ),
+        (
+            "<joint name=\"z\" axis=\"0 0 0\"/>",
+            "",
+            &[":6", "zero axis"],
+        ),
+        (
+            "<geom type=\"mesh\" mesh=\"m\"/>",
+            "",
+            &[":6", "mesh geom", "<inertial>"],
+        ),
+        (
+            "<inertial pos=\"0 0 0\" mass=\"-1\" diaginertia=\"1 1 1\"/>",
+            "",
+            &[":3", "body 'crank'", "negative mass"],
+        ),
+        (
+            "<body name=\"crank\"/>",
+            "",
+            &[":6", "body 'crank' is defined twice"],
+        ),
+        (
+            "<composite type=\"rope\"/>",
+            "",
+            &[":6", "<composite> is not read"],
+        ),
+        ("", "<include file=\"x.xml\"/>", &[":9", "<include>"]),
+        (
+            "",
+            "<equality><connect body1=\"crank\" body2=\"nope\" anchor=\"0 0 0\"/></equality><actuator><motor joint=\"j1\"/></actuator>",
+            &[":9", "body2", "'nope' is not a body"],
+        ),
+        (
+            "<body name=\"b\"><joint name=\"j2\"/><geom size=\"0.1\"/></body>",
+            "<equality><joint joint1=\"j2\" joint2=\"j1\" polycoef=\"0 1 0.5 0 0\"/></equality>",
+            &[":9", "order above 1"],
+        ),
+        (
+            "",
+            "<equality><tendon tendon1=\"t\"/></equality>",
+            &[":9", "<tendon> equality", "connect, weld and joint"],
+        ),
+        (
+            "",
+            "<actuator><motor name=\"m\" tendon=\"t\"/></actuator>",
+            &[":9", "actuator 'm' drives a tendon"],
+        ),
+        (
+            "<body name=\"b\"><joint name=\"j2\"/><geom size=\"0.1\"/></body>",
+            "<equality><connect body1=\"b\" anchor=\"1 0 0\"/></equality>",
+            &[":1", "no <actuator>"],
+        ),
+        (
+            "",
+            "<compiler angle=\"grad\"/>",
+            &[":9", "<compiler angle=\"grad\">", "degree or radian"],
+        ),
+    ];
+    for (body, extra, parts) in cases {
+        expect(&mjcf(body, extra), parts);
+    }
 }
 
 #[test]

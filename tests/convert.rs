@@ -1,6 +1,6 @@
-//! `model::convert` between the loop-annotated URDF and URDF+: A → B → A gives the same robot
-//! (FATHER array, joint roles, τ_c to 1e-12 on the same samples), and what URDF+ cannot say is
-//! an error naming the element.
+//! `model::convert` between the loop-annotated URDF, URDF+ and MJCF: A → B → A gives the same
+//! robot (FATHER array, joint roles, τ_c to 1e-12 on the same samples), and what the other
+//! format cannot say is an error naming the element.
 
 mod common;
 
@@ -9,11 +9,11 @@ use loopdyn::pipeline::Pipeline;
 
 fn robots() -> Vec<std::path::PathBuf> {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut v: Vec<_> = ["urdf", "tests/urdfplus"]
+    let mut v: Vec<_> = ["urdf", "tests/urdfplus", "tests/mjcf"]
         .iter()
         .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
         .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf" || x == "xml"))
         .collect();
     v.sort();
     v
@@ -64,36 +64,64 @@ fn round_trips_keep_the_robot() {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(&path).unwrap();
         let d = Description::from_str(&text, &name).unwrap();
-        let other = match d.format() {
-            Format::Urdf => Format::UrdfPlus,
-            Format::UrdfPlus => Format::Urdf,
+        let others = match d.format() {
+            Format::Urdf => [Format::UrdfPlus, Format::Mjcf],
+            Format::UrdfPlus => [Format::Urdf, Format::Mjcf],
+            Format::Mjcf => [Format::Urdf, Format::UrdfPlus],
         };
-        let b = match convert(&text, &d, other) {
+        for other in others {
+            converted += round_trip(&name, &text, &d, other) as usize;
+        }
+    }
+    assert!(converted >= 24, "{converted}");
+}
+
+/// `d` (read from `text`) → `other` → back; false where `other` cannot say the robot.
+fn round_trip(name: &str, text: &str, d: &Description, other: Format) -> bool {
+    {
+        let b = match convert(text, d, other) {
             Ok(b) => b,
             Err(e) => {
-                // Only an explicit relation with an offset is beyond URDF+ among these robots.
+                // Beyond URDF+ among these robots: an explicit relation with an offset, a ball
+                // cut; beyond MJCF: a relation of more than two joints.
+                let beyond: &[(&str, &str)] = match other {
+                    Format::UrdfPlus => &[
+                        ("five_link_explicit.urdf", "cannot be written in URDF+"),
+                        ("slider_crank.xml", "URDF+ has no spherical loop"),
+                    ],
+                    _ => &[
+                        (
+                            "five_link_explicit.urdf",
+                            "MJCF's <joint> equality relates two joints",
+                        ),
+                        (
+                            "mit_humanoid_leg.urdf",
+                            "MJCF's <joint> equality relates two joints",
+                        ),
+                    ],
+                };
                 assert!(
-                    name.ends_with("five_link_explicit.urdf")
-                        && e.to_string().contains("cannot be written in URDF+"),
-                    "{name}: {e}"
+                    beyond
+                        .iter()
+                        .any(|(file, why)| name.ends_with(file) && e.to_string().contains(why)),
+                    "{name} → {other}: {e}"
                 );
-                continue;
+                return false;
             }
         };
         let db = Description::from_str(&b, "converted")
             .unwrap_or_else(|e| panic!("{name} → {other}: {e}\n{b}"));
-        let m = Model::new(&d).unwrap();
+        let m = Model::new(d).unwrap();
         if m.n_actuated() < m.n() {
             // Loops or couplings: the converted file says them in the other format.
             assert_eq!(db.format(), other, "{name}");
         }
-        same_robot(&d, &db, &format!("{name} → {other}"));
+        same_robot(d, &db, &format!("{name} → {other}"));
         let back = convert(&b, &db, d.format()).unwrap();
         let dback = Description::from_str(&back, "back").unwrap();
-        same_robot(&d, &dback, &format!("{name} → {other} → back"));
-        converted += 1;
+        same_robot(d, &dback, &format!("{name} → {other} → back"));
+        true
     }
-    assert!(converted >= 10, "{converted}");
 }
 
 /// Names that need escaping survive, and a coupling URDF+ cannot say is refused by name.

@@ -1,4 +1,4 @@
-//! `loopdyn convert`: a robot in the other loop format (loop-annotated URDF ⇄ URDF+).
+//! `loopdyn convert`: a robot in another loop format (loop-annotated URDF, URDF+, MJCF).
 
 use std::path::Path;
 
@@ -11,14 +11,19 @@ pub(super) fn run(input: &Path, output: &Path, to: Option<&str>) -> Result<()> {
     // The input's own errors first, named as the input's.
     let a = Model::new(&d)?;
     let pa = Pipeline::new(a.clone(), &[])?;
+    let xml = output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("xml"));
     let to = match to {
-        None if d.format() == Format::UrdfPlus => Format::Urdf,
-        None => Format::UrdfPlus,
+        None if xml => Format::Mjcf,
+        None if d.format() == Format::Urdf => Format::UrdfPlus,
+        None => Format::Urdf,
         Some("loop-urdf") => Format::Urdf,
         Some("urdf+") => Format::UrdfPlus,
+        Some("mjcf") => Format::Mjcf,
         Some(other) => {
             return Err(Error::Argument(format!(
-                "--to {other}: write loop-urdf or urdf+"
+                "--to {other}: write loop-urdf, urdf+ or mjcf"
             )));
         }
     };
@@ -43,16 +48,26 @@ pub(super) fn run(input: &Path, output: &Path, to: Option<&str>) -> Result<()> {
                         .all(|(s, t)| s.0 == t.0 && close(s.1, t.1))
             })
     };
+    // MJCF states a loop's frames otherwise (sites, one orientation for both ends): the same
+    // joint between the same links, and the same torques below.
+    let mjcf = d.format() == Format::Mjcf || to == Format::Mjcf;
     let loops_agree = d.annotation.loops.len() == back.annotation.loops.len()
         && d.annotation
             .loops
             .iter()
             .zip(&back.annotation.loops)
             .all(|(x, y)| {
-                (&x.name, x.kind, &x.parent, &x.child, x.axis)
-                    == (&y.name, y.kind, &y.parent, &y.child, y.axis)
+                if mjcf {
+                    (&x.name, x.kind, &x.parent.link, &x.child.link)
+                        == (&y.name, y.kind, &y.parent.link, &y.child.link)
+                } else {
+                    (&x.name, x.kind, &x.parent, &x.child, x.axis)
+                        == (&y.name, y.kind, &y.parent, &y.child, y.axis)
+                }
             });
-    let pb = Pipeline::new(b.clone(), &[])?;
+    let mut pa = pa;
+    let mut pb = Pipeline::new(b.clone(), &[])?;
+    let torques_agree = same_torques(&mut pa, &mut pb);
     let reference_agrees = pa
         .reference_q()
         .iter()
@@ -67,6 +82,7 @@ pub(super) fn run(input: &Path, output: &Path, to: Option<&str>) -> Result<()> {
         || !loops_agree
         || !reference_agrees
         || !drives_agree
+        || !torques_agree
     {
         return Err(Error::Argument(format!(
             "{}: the converted robot differs from the original (a bug: please report it)",
@@ -78,4 +94,29 @@ pub(super) fn run(input: &Path, output: &Path, to: Option<&str>) -> Result<()> {
         error,
     })?;
     Ok(())
+}
+
+/// Whether both give the same τ_c (to 1e-9 of the largest) along a short motion of every
+/// actuated joint from the reference.
+fn same_torques(a: &mut Pipeline, b: &mut Pipeline) -> bool {
+    let q0: Vec<f64> = a
+        .model()
+        .actuated()
+        .iter()
+        .map(|&i| a.reference_q()[i - 1])
+        .collect();
+    let mut worst = (0.0f64, 0.0f64);
+    for k in 0..5 {
+        let q: Vec<f64> = q0.iter().map(|q| q + 0.01 * k as f64).collect();
+        let v = vec![0.2; q.len()];
+        let acc = vec![0.5; q.len()];
+        let (ra, rb) = (a.step(&q, &v, &acc), b.step(&q, &v, &acc));
+        if ra.is_err() || rb.is_err() {
+            return ra.is_err() == rb.is_err();
+        }
+        for (x, y) in a.tau_c().iter().zip(b.tau_c()) {
+            worst = (worst.0.max((x - y).abs()), worst.1.max(x.abs()));
+        }
+    }
+    worst.0 <= 1e-9 * worst.1.max(1.0)
 }

@@ -41,7 +41,8 @@ enum Command {
     Convert {
         input: PathBuf,
         output: PathBuf,
-        /// loop-urdf or urdf+ (default: the format the input is not).
+        /// loop-urdf, urdf+ or mjcf (default: mjcf for an .xml output; else URDF+ for a
+        /// loop-annotated URDF input, the loop-annotated URDF for any other).
         #[arg(long)]
         to: Option<String>,
     },

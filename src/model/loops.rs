@@ -152,7 +152,10 @@ impl Roles {
             }
             None => (1..=n).filter(|i| !relation_of.contains_key(i)).collect(),
         };
-        actuated.sort_by_key(|&i| topo.joint[i]);
+        // τ_c's order: the file's joint order; MJCF's actuator order (MuJoCo's ctrl order).
+        if d.format != super::Format::Mjcf {
+            actuated.sort_by_key(|&i| topo.joint[i]);
+        }
         if let Some(i) =
             (1..=n).find(|i| !actuated.contains(i) && d.joints[topo.joint[*i]].drive.stated[OFFSET])
         {

@@ -8,6 +8,8 @@ mod annotation;
 mod error;
 mod joint;
 mod loops;
+mod mjcf;
+mod mjcf_write;
 mod parameters;
 mod topology;
 mod urdf;

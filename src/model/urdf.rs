@@ -7,8 +7,8 @@
 use std::collections::HashMap;
 
 use super::annotation::{self, Annotation};
-use super::urdfplus;
 use super::{MAX_DRIVE, MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_RPY, ModelError, ModelWarning};
+use super::{mjcf, urdfplus};
 
 /// Larger than any URDF (a 10 000-link robot's is a few MB).
 pub(crate) const MAX_SIZE: u64 = 64 << 20;
@@ -174,6 +174,9 @@ pub enum Format {
     /// URDF+ (Chignoli et al. 2024): `<loop>`, `<coupling>`, `independent` joints.
     #[serde(rename = "urdf+")]
     UrdfPlus,
+    /// MuJoCo's MJCF: closed chains as `<equality>` constraints.
+    #[serde(rename = "mjcf")]
+    Mjcf,
 }
 
 impl std::fmt::Display for Format {
@@ -181,6 +184,7 @@ impl std::fmt::Display for Format {
         f.write_str(match self {
             Format::Urdf => "URDF",
             Format::UrdfPlus => "URDF+",
+            Format::Mjcf => "MJCF",
         })
     }
 }
@@ -232,6 +236,9 @@ impl Description {
         })?;
         let lines = Lines::new(text);
         let root = doc.root_element();
+        if mjcf::is_mjcf(root) {
+            return mjcf::parse(&doc, &lines, source);
+        }
         if let Some(deep) = root
             .descendants()
             .find(|n| n.is_element() && n.ancestors().count() > MAX_DEPTH)
@@ -247,13 +254,12 @@ impl Description {
         if root.tag_name().name() != "robot" || root.tag_name().namespace().is_some() {
             let what = match root.tag_name().name() {
                 "sdf" => "an SDFormat file, which loopdyn does not read",
-                "mujoco" => "a MuJoCo MJCF file, which loopdyn does not read",
                 _ => "not a robot description loopdyn reads",
             };
             return Err(err(
                 lines.of(root),
                 format!(
-                    "the root element is <{}>, not <robot>: {what} (it reads URDF with the loop annotation, and URDF+)",
+                    "the root element is <{}>, not <robot>: {what} (it reads URDF with the loop annotation, URDF+ and MJCF)",
                     root.tag_name().name()
                 ),
             ));
@@ -830,7 +836,7 @@ pub(crate) fn check_drive_value(kind: &str, v: f64) -> Result<(), String> {
 
 /// A negative mass or an inertia that is not positive semi-definite is an error; principal
 /// moments no rigid body has (the triangle inequality broken) are `Ok(Some(why))`.
-fn check_inertial(d: &InertialDesc) -> Result<Option<String>, String> {
+pub(crate) fn check_inertial(d: &InertialDesc) -> Result<Option<String>, String> {
     let all = std::iter::once(d.mass)
         .chain(d.xyz)
         .chain(d.rpy)

@@ -13,6 +13,15 @@ pub fn convert(text: &str, d: &Description, to: Format) -> Result<String, ModelE
     if d.format == to {
         return Ok(text.to_string());
     }
+    if to == Format::Mjcf {
+        return super::mjcf_write::to_mjcf(d);
+    }
+    if d.format == Format::Mjcf {
+        // No URDF text to edit: the URDF is written whole, then edited as any other.
+        let urdf = urdf_text(d)?;
+        let back = Description::from_str(&urdf, &d.source)?;
+        return convert(&urdf, &back, to);
+    }
     let doc = roxmltree::Document::parse(text)
         .map_err(|e| ModelError::at(&d.source, e.pos().row, format!("malformed XML: {e}")))?;
     let root = doc.root_element();
@@ -91,6 +100,7 @@ pub fn convert(text: &str, d: &Description, to: Format) -> Result<String, ModelE
             };
             loop_urdf_block(d, &prefix)?
         }
+        Format::Mjcf => unreachable!("written above"),
     };
     // The new elements go where <robot> closes.
     let end = root.range().end;
@@ -187,6 +197,102 @@ fn loop_urdf_block(d: &Description, p: &str) -> Result<String, ModelError> {
         }
         s += &format!("  </{p}:coupling>\n");
     }
+    Ok(s)
+}
+
+/// `d` as a loop-annotated URDF, written whole (for a description read from another format).
+fn urdf_text(d: &Description) -> Result<String, ModelError> {
+    let mut s = format!(
+        "<?xml version=\"1.0\"?>\n<!-- {} written by loopdyn convert from {} ({}). -->\n<robot name=\"{}\" xmlns:loop=\"{NAMESPACE}\">\n",
+        esc(&d.name).replace("--", "- -"),
+        esc(&d.source).replace("--", "- -"),
+        d.format,
+        esc(&d.name)
+    );
+    for l in &d.links {
+        match &l.inertial {
+            None => s += &format!("  <link name=\"{}\"/>\n", esc(&l.name)),
+            Some(i) => {
+                let [xx, xy, xz, yy, yz, zz] = i.inertia;
+                s += &format!(
+                    "  <link name=\"{}\">\n    <inertial>\n      <origin xyz=\"{}\" rpy=\"{}\"/>\n      <mass value=\"{}\"/>\n      <inertia ixx=\"{xx}\" ixy=\"{xy}\" ixz=\"{xz}\" iyy=\"{yy}\" iyz=\"{yz}\" izz=\"{zz}\"/>\n    </inertial>\n  </link>\n",
+                    esc(&l.name),
+                    triple(i.xyz),
+                    triple(i.rpy),
+                    i.mass
+                );
+            }
+        }
+    }
+    // The actuated joints in τ_c's order (an MJCF's actuator order): URDF's is the file's.
+    let mut order: Vec<usize> = (0..d.joints.len()).collect();
+    if let Some((names, _)) = &d.annotation.actuated {
+        let mut slots = order
+            .iter()
+            .copied()
+            .filter(|&k| names.contains(&d.joints[k].name));
+        let places: Vec<usize> = slots.by_ref().collect();
+        let wanted = names.iter().filter_map(|n| d.joint(n));
+        for (place, k) in places.into_iter().zip(wanted) {
+            order[place] = k;
+        }
+    }
+    for j in order.iter().map(|&k| &d.joints[k]) {
+        let kind = match (j.kind, j.limit.position) {
+            (JointType::Revolute, Some(_)) => "revolute",
+            (JointType::Revolute, None) => "continuous",
+            (JointType::Prismatic, _) => "prismatic",
+            (JointType::Fixed, _) => "fixed",
+        };
+        s += &format!(
+            "  <joint name=\"{}\" type=\"{kind}\">\n    <parent link=\"{}\"/>\n    <child link=\"{}\"/>\n    <origin xyz=\"{}\" rpy=\"{}\"/>\n",
+            esc(&j.name),
+            esc(&d.links[j.parent].name),
+            esc(&d.links[j.child].name),
+            triple(j.xyz),
+            triple(j.rpy)
+        );
+        if j.kind != JointType::Fixed {
+            s += &format!("    <axis xyz=\"{}\"/>\n", triple(j.axis));
+            if let Some((lo, hi)) = j.limit.position {
+                let v = j.limit.velocity.unwrap_or(0.0);
+                s += &format!(
+                    "    <limit lower=\"{lo}\" upper=\"{hi}\" effort=\"0\" velocity=\"{v}\"/>\n"
+                );
+            }
+            let [viscous, coulomb, ..] = j.drive.values;
+            if j.drive.stated[0] || j.drive.stated[1] {
+                s += &format!("    <dynamics damping=\"{viscous}\" friction=\"{coulomb}\"/>\n");
+            }
+        }
+        if let Some(m) = &j.mimic {
+            s += &format!(
+                "    <mimic joint=\"{}\" multiplier=\"{}\" offset=\"{}\"/>\n",
+                esc(&m.joint),
+                m.multiplier,
+                m.offset
+            );
+        }
+        s += "  </joint>\n";
+    }
+    s += &loop_urdf_block(d, "loop")?;
+    if !d.annotation.reference.is_empty() {
+        s += "  <loop:reference>\n";
+        for (j, v, _) in &d.annotation.reference {
+            s += &format!("    <loop:position joint=\"{}\" value=\"{v}\"/>\n", esc(j));
+        }
+        s += "  </loop:reference>\n";
+    }
+    for j in &d.joints {
+        let [_, _, armature, offset] = j.drive.values;
+        if j.drive.stated[2] || j.drive.stated[3] {
+            s += &format!(
+                "  <loop:drive joint=\"{}\" armature=\"{armature}\" offset=\"{offset}\"/>\n",
+                esc(&j.name)
+            );
+        }
+    }
+    s += "</robot>\n";
     Ok(s)
 }
 
