@@ -593,6 +593,28 @@ fn deeply_nested_xml_is_refused() {
     assert!(!ok && err.contains("nested deeper than"), "{err}");
 }
 
+/// MJCF bodies nest: a 1000-link chain reads in a thread with Rust's default 2 MiB stack (the
+/// node's loader), and 14 000 nested bodies are refused before the walk over them.
+#[test]
+fn deep_mjcf_chains_read_and_deeper_ones_are_refused() {
+    let chain = |n: usize| {
+        let body = "<body pos=\"0.1 0 0\"><joint axis=\"0 1 0\"/><geom size=\"0.01\"/>";
+        format!(
+            "<mujoco>\n<worldbody>{}{}</worldbody></mujoco>",
+            body.repeat(n),
+            "</body>".repeat(n)
+        )
+    };
+    let text = chain(1000);
+    let d = std::thread::spawn(move || {
+        Description::from_str(&text, "chain.xml").map(|d| Model::new(&d).map(|m| m.n()))
+    })
+    .join()
+    .expect("no stack overflow");
+    assert_eq!(d.unwrap().unwrap(), 1000);
+    expect(&chain(14_000), &["bad.urdf:2", "nested deeper than 1100"]);
+}
+
 fn temp(name: &str, text: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("loopdyn-huge-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

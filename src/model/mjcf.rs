@@ -53,8 +53,9 @@ use super::{DEFAULT_GRAVITY, MAX_ANNOTATION_NUMBER, MAX_LENGTH, ModelError, Mode
 
 type Pose = Isometry3<f64>;
 
-/// Deeper than any MJCF: every body nests in its parent, so a chain of n links is n deep.
-pub(crate) const MAX_DEPTH: usize = 2048;
+/// Deeper than any MJCF robot's: every body nests in its parent, so a chain of n links is n
+/// deep; the bodies are read recursively, in a thread's stack (2 MiB for the node's loader).
+pub(crate) const MAX_DEPTH: usize = 1100;
 
 /// Whether the document is MJCF: its root is `<mujoco>`.
 pub(crate) fn is_mjcf(root: roxmltree::Node) -> bool {
@@ -143,6 +144,19 @@ type Res<T> = Result<T, ModelError>;
 pub(crate) fn parse(doc: &roxmltree::Document, lines: &Lines, source: &str) -> Res<Description> {
     let root = doc.root_element();
     let err = |n: roxmltree::Node, msg: String| ModelError::at(source, lines.of(n), msg);
+    // Before the recursive walk over the bodies.
+    if let Some(deep) = root
+        .descendants()
+        .find(|n| n.is_element() && n.ancestors().count() > MAX_DEPTH)
+    {
+        return Err(err(
+            deep,
+            format!(
+                "<{}> is nested deeper than {MAX_DEPTH} elements",
+                deep.tag_name().name()
+            ),
+        ));
+    }
     for n in root.descendants().filter(|n| n.is_element()) {
         if n.tag_name().name() == "include" {
             return Err(err(
@@ -640,9 +654,6 @@ impl Reader<'_> {
     }
 
     fn body(&mut self, n: roxmltree::Node, parent: &str, frame: Pose, class: &str) -> Res<()> {
-        if n.ancestors().count() > MAX_DEPTH {
-            return Err(self.err(n, format!("bodies nested deeper than {MAX_DEPTH}")));
-        }
         let id = self.next_body;
         self.next_body += 1;
         let name = n
