@@ -593,8 +593,8 @@ fn deeply_nested_xml_is_refused() {
     assert!(!ok && err.contains("nested deeper than"), "{err}");
 }
 
-/// MJCF bodies nest: a 1000-link chain reads in a thread with Rust's default 2 MiB stack (the
-/// node's loader), and 14 000 nested bodies are refused before the walk over them.
+/// MJCF bodies nest: a 5000-link chain is read and modelled in a thread with a 256 KiB stack
+/// (nothing recurses per link), and nesting deeper than any robot is refused.
 #[test]
 fn deep_mjcf_chains_read_and_deeper_ones_are_refused() {
     let chain = |n: usize| {
@@ -605,14 +605,25 @@ fn deep_mjcf_chains_read_and_deeper_ones_are_refused() {
             "</body>".repeat(n)
         )
     };
-    let text = chain(1000);
-    let d = std::thread::spawn(move || {
-        Description::from_str(&text, "chain.xml").map(|d| Model::new(&d).map(|m| m.n()))
-    })
-    .join()
-    .expect("no stack overflow");
-    assert_eq!(d.unwrap().unwrap(), 1000);
-    expect(&chain(14_000), &["bad.urdf:2", "nested deeper than 1100"]);
+    let text = chain(5000);
+    let read = std::thread::Builder::new()
+        .stack_size(256 << 10)
+        .spawn(move || {
+            let d = Description::from_str(&text, "chain.xml").unwrap();
+            Model::new(&d).map(|m| m.n())
+        })
+        .unwrap()
+        .join()
+        .expect("no stack overflow");
+    assert_eq!(read.unwrap(), 5000);
+    let deep = chain(200_000);
+    let e = Description::from_str(&deep, "deep.xml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("deep.xml:2") && e.contains("nested deeper than"),
+        "{e}"
+    );
 }
 
 fn temp(name: &str, text: &str) -> std::path::PathBuf {

@@ -53,9 +53,13 @@ use super::{DEFAULT_GRAVITY, MAX_ANNOTATION_NUMBER, MAX_LENGTH, ModelError, Mode
 
 type Pose = Isometry3<f64>;
 
+/// A body still to read: its element, its parent body's name, the frame it is given in (its
+/// parent's, composed with any `<frame>` between), its default class.
+type Pending<'a, 'i> = (roxmltree::Node<'a, 'i>, String, Pose, String);
+
 /// Deeper than any MJCF robot's: every body nests in its parent, so a chain of n links is n
-/// deep; the bodies are read recursively, in a thread's stack (2 MiB for the node's loader).
-pub(crate) const MAX_DEPTH: usize = 1100;
+/// deep.
+pub(crate) const MAX_DEPTH: usize = 100_000;
 
 /// Whether the document is MJCF: its root is `<mujoco>`.
 pub(crate) fn is_mjcf(root: roxmltree::Node) -> bool {
@@ -144,11 +148,13 @@ type Res<T> = Result<T, ModelError>;
 pub(crate) fn parse(doc: &roxmltree::Document, lines: &Lines, source: &str) -> Res<Description> {
     let root = doc.root_element();
     let err = |n: roxmltree::Node, msg: String| ModelError::at(source, lines.of(n), msg);
-    // Before the recursive walk over the bodies.
-    if let Some(deep) = root
-        .descendants()
-        .find(|n| n.is_element() && n.ancestors().count() > MAX_DEPTH)
-    {
+    // Each node's depth from its parent's, in document order (parents come first).
+    let mut depth = vec![0usize; doc.descendants().count()];
+    if let Some(deep) = doc.descendants().find(|n| {
+        let d = n.parent().map_or(0, |p| depth[p.id().get_usize()] + 1);
+        depth[n.id().get_usize()] = d;
+        n.is_element() && d > MAX_DEPTH
+    }) {
         return Err(err(
             deep,
             format!(
@@ -216,8 +222,16 @@ pub(crate) fn parse(doc: &roxmltree::Document, lines: &Lines, source: &str) -> R
     if !r.defaults.contains_key("main") {
         r.defaults.insert("main".into(), HashMap::new());
     }
+    // Depth first, in file order (MuJoCo's body and joint ids), without recursion: bodies nest.
+    let mut pending = Vec::new();
     for n in tops.iter().filter(|n| n.tag_name().name() == "worldbody") {
-        r.contents(*n, "world", Pose::identity(), "main")?;
+        pending.extend(r.contents(*n, "world", Pose::identity(), "main")?);
+    }
+    pending.reverse();
+    while let Some((n, parent, frame, class)) = pending.pop() {
+        let mut children = r.body(n, &parent, frame, &class)?;
+        children.reverse();
+        pending.extend(children);
     }
     if r.links.len() == 1 {
         return Err(err(
@@ -600,12 +614,20 @@ impl Reader<'_> {
     }
 
     /// What `n` (a body, or the world body as `world`) holds: sites, geoms, its child bodies.
-    fn contents(&mut self, n: roxmltree::Node, body: &str, frame: Pose, class: &str) -> Res<()> {
+    /// Returns the child bodies, to be read next (each with its parent, frame and class).
+    fn contents<'a, 'i>(
+        &mut self,
+        n: roxmltree::Node<'a, 'i>,
+        body: &str,
+        frame: Pose,
+        class: &str,
+    ) -> Res<Vec<Pending<'a, 'i>>> {
         let mut items = Vec::new();
         self.items(n, frame, class, &mut items)?;
+        let mut bodies = Vec::new();
         for (c, f, class) in &items {
             match c.tag_name().name() {
-                "body" => self.body(*c, body, *f, class)?,
+                "body" => bodies.push((*c, body.to_string(), *f, class.clone())),
                 "site" => {
                     let pose = *f * self.pose(*c, class)?;
                     if let Some(name) = c.attribute("name") {
@@ -650,10 +672,17 @@ impl Reader<'_> {
                 }
             }
         }
-        Ok(())
+        Ok(bodies)
     }
 
-    fn body(&mut self, n: roxmltree::Node, parent: &str, frame: Pose, class: &str) -> Res<()> {
+    /// Reads body `n`; returns its child bodies.
+    fn body<'a, 'i>(
+        &mut self,
+        n: roxmltree::Node<'a, 'i>,
+        parent: &str,
+        frame: Pose,
+        class: &str,
+    ) -> Res<Vec<Pending<'a, 'i>>> {
         let id = self.next_body;
         self.next_body += 1;
         let name = n

@@ -45,7 +45,7 @@ impl Topology {
             link_body: vec![(0, Vec::new()); d.links.len()],
             ancestor_pairs: 0,
         };
-        t.walk(d, &children, root, 0, Vec::new());
+        t.walk(d, &children, root);
         // Proper ancestors other than the base: one more than the father's, which has them too.
         let mut ancestors = vec![0usize; t.n() + 1];
         for i in 1..=t.n() {
@@ -61,27 +61,31 @@ impl Topology {
         self.father.len() - 1
     }
 
-    fn walk(
-        &mut self,
-        d: &Description,
-        children: &[Vec<usize>],
-        link: usize,
-        body: usize,
-        chain: Vec<usize>,
-    ) {
-        self.link_body[link] = (body, chain.clone());
-        for &ji in &children[link] {
-            let j = &d.joints[ji];
-            if j.kind == JointType::Fixed {
-                let mut c = chain.clone();
-                c.push(ji);
-                self.walk(d, children, j.child, body, c);
-            } else {
-                let i = self.father.len();
-                self.father.push(body);
-                self.joint.push(ji);
-                self.walk(d, children, j.child, i, Vec::new());
+    /// Numbers the links below `root` depth first, children in file order (pre-order, so
+    /// `father[i] < i`), with a stack of its own: a chain of links is as deep as it is long.
+    fn walk(&mut self, d: &Description, children: &[Vec<usize>], root: usize) {
+        // (link, the joint above it, the numbered link above, fixed joints down from it).
+        let mut stack: Vec<(usize, Option<usize>, usize, Vec<usize>)> =
+            vec![(root, None, 0, Vec::new())];
+        while let Some((link, joint, above, mut chain)) = stack.pop() {
+            let body = match joint {
+                Some(ji) if d.joints[ji].kind != JointType::Fixed => {
+                    let i = self.father.len();
+                    self.father.push(above);
+                    self.joint.push(ji);
+                    chain.clear();
+                    i
+                }
+                Some(ji) => {
+                    chain.push(ji);
+                    above
+                }
+                None => 0,
+            };
+            for &ji in children[link].iter().rev() {
+                stack.push((d.joints[ji].child, Some(ji), body, chain.clone()));
             }
+            self.link_body[link] = (body, chain);
         }
     }
 
