@@ -172,3 +172,44 @@ def test_mjcf_robot_matches_mujoco(robot, tmp_path):
     followed, dropped = simulate(True), simulate(False)
     assert followed < 1e-4, (followed, dropped)
     assert dropped > 100 * followed, (followed, dropped)
+
+
+def test_the_node_runs_an_mjcf_robot(start_node, replay, tmp_path):
+    """`urdf_path` takes an MJCF file (told apart by its content): the node loads it and its
+    ~/torques on a bag equal `loopdyn bag`'s on the same bag (whose τ_c the test above checks
+    against MuJoCo)."""
+    import make_bags
+    from conftest import ZERO_LOSS
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    robot = REPO / "tests" / "mjcf" / "slider_crank.xml"
+    q0 = json.loads(run("inspect", "--json", robot))["reference"]["crank"]
+    msgs = []
+    for k in range(400):
+        t = k * 1e-3
+        q = {"crank": q0 + 0.2 * np.sin(3 * t)}
+        dq = {"crank": 0.6 * np.cos(3 * t)}
+        msgs.append((t, make_bags.joint_state(t, ["crank"], q, dq)))
+    bag = tmp_path / "slider_crank_bag"
+    make_bags.write(bag, msgs)
+    node = start_node("-p", f"urdf_path:={robot}", *ZERO_LOSS)
+    _, rec = replay(bag)
+    assert "slider_crank" in node.output(), node.output()
+    live = rec["/loopdyn/torques"]
+    assert len(live) >= 398, len(live)
+    out = tmp_path / "offline"
+    params = tmp_path / "p.yaml"
+    params.write_text(f"/**:\n  ros__parameters:\n    urdf_path: {robot}\n")
+    run("bag", bag, out, "--params-file", params)
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    offline = {}
+    with Reader(out) as r:
+        for c, _, raw in r.messages():
+            if c.topic == "/loopdyn/torques":
+                m = ts.deserialize_cdr(raw, c.msgtype)
+                offline[(m.header.stamp.sec, m.header.stamp.nanosec)] = m
+    for _, m in live:
+        o = offline[(m.header.stamp.sec, m.header.stamp.nanosec)]
+        assert list(m.name) == ["crank"]
+        np.testing.assert_allclose(np.asarray(m.effort), np.asarray(o.effort), rtol=1e-12, atol=1e-12)
