@@ -63,7 +63,7 @@ fn root_element_is_not_robot() {
     );
     expect(
         "<sdf version=\"1.9\"><model name=\"r\"/></sdf>",
-        &["root element is <sdf>", "SDFormat"],
+        &["bad.urdf:1", "the model floats"],
     );
     expect("<mujoco model=\"r\"/>", &["bad.urdf:1", "has no bodies"]);
 }

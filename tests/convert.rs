@@ -67,7 +67,7 @@ fn round_trips_keep_the_robot() {
         let others = match d.format() {
             Format::Urdf => [Format::UrdfPlus, Format::Mjcf],
             Format::UrdfPlus => [Format::Urdf, Format::Mjcf],
-            Format::Mjcf => [Format::Urdf, Format::UrdfPlus],
+            Format::Mjcf | Format::Sdf => [Format::Urdf, Format::UrdfPlus],
         };
         for other in others {
             converted += round_trip(&name, &text, &d, other) as usize;

@@ -36,7 +36,7 @@ pub(super) fn inspect(
     gravity: Option<Vec<f64>>,
 ) -> Result<()> {
     // Warnings and how the reference was found go into the report, not (again) on stderr.
-    let d = Description::from_file(path)?;
+    let d = Description::from_file_with(path, &super::read_options())?;
     // Gravity decides which first moments torques determine: the base parameters depend on it.
     let p = Pipeline::new(Model::with_gravity(&d, gravity_arg(gravity)?)?, &[])?;
     let (d, m) = (p.description(), p.model());

@@ -19,7 +19,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use crate::model::{DEFAULT_GRAVITY, Description, MAX_GRAVITY, Model, gravity_is_plausible};
+use crate::model::{
+    DEFAULT_GRAVITY, Description, MAX_GRAVITY, Model, ReadOptions, gravity_is_plausible,
+};
 use crate::pipeline::Pipeline;
 pub(crate) use error::{Error, Result};
 
@@ -32,6 +34,32 @@ pub(crate) use error::{Error, Result};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    #[command(flatten)]
+    read: ReadArgs,
+}
+
+/// How an SDF model is read (its joints form a graph; see docs/loop-annotation.md "SDF").
+#[derive(clap::Args)]
+struct ReadArgs {
+    /// SDF: fix a floating model at its canonical link.
+    #[arg(long, global = true)]
+    fixed_base: bool,
+    /// SDF: cut this joint (a loop joint) instead of the one the rule picks; repeatable.
+    #[arg(long = "cut", global = true, value_name = "JOINT")]
+    cut: Vec<String>,
+    /// SDF: hold this joint fixed at 0 (a spring, say); repeatable.
+    #[arg(long = "lock", global = true, value_name = "JOINT")]
+    lock: Vec<String>,
+    /// SDF: the actuated joints, comma-separated.
+    #[arg(long, global = true, value_delimiter = ',', value_name = "JOINTS")]
+    actuated: Option<Vec<String>>,
+}
+
+/// The command line's reading choices, set once in [`main`] for every command's robot.
+static READ: std::sync::OnceLock<ReadOptions> = std::sync::OnceLock::new();
+
+fn read_options() -> ReadOptions {
+    READ.get().cloned().unwrap_or_default()
 }
 
 #[derive(Subcommand)]
@@ -222,6 +250,12 @@ enum Command {
 /// Runs the command line of this process.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    let _ = READ.set(ReadOptions {
+        fixed_base: cli.read.fixed_base,
+        cut: cli.read.cut,
+        lock: cli.read.lock,
+        actuated: cli.read.actuated,
+    });
     let result = match cli.command {
         Command::Inspect {
             urdf,
@@ -345,7 +379,7 @@ fn emit(text: &str) {
 
 /// A URDF file with its loop annotation; what loads but is physically suspect is said on stderr.
 fn read_robot(path: &Path) -> Result<Description> {
-    let d = Description::from_file(path)?;
+    let d = Description::from_file_with(path, &read_options())?;
     for w in d.warnings() {
         eprintln!("warning: {w}");
     }

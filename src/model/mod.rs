@@ -11,6 +11,7 @@ mod loops;
 mod mjcf;
 mod mjcf_write;
 mod parameters;
+mod sdf;
 mod topology;
 mod urdf;
 mod urdfplus;
@@ -26,6 +27,7 @@ pub use error::{ModelError, ModelWarning};
 pub(crate) use joint::JointForm;
 pub(crate) use loops::{Coupled, LoopJoint};
 pub use parameters::{ParamId, ParameterError};
+pub use sdf::ReadOptions;
 pub(crate) use topology::Topology;
 #[cfg(feature = "cli")]
 pub(crate) use urdf::{DRIVE_KINDS, JointDesc};

@@ -7,6 +7,7 @@
 use std::collections::HashMap;
 
 use super::annotation::{self, Annotation};
+use super::sdf::{self, ReadOptions};
 use super::{MAX_DRIVE, MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_RPY, ModelError, ModelWarning};
 use super::{mjcf, urdfplus};
 
@@ -177,6 +178,9 @@ pub enum Format {
     /// MuJoCo's MJCF: closed chains as `<equality>` constraints.
     #[serde(rename = "mjcf")]
     Mjcf,
+    /// SDFormat: a model whose joints may form loops (cut where loopdyn chooses).
+    #[serde(rename = "sdf")]
+    Sdf,
 }
 
 impl std::fmt::Display for Format {
@@ -185,6 +189,7 @@ impl std::fmt::Display for Format {
             Format::Urdf => "URDF",
             Format::UrdfPlus => "URDF+",
             Format::Mjcf => "MJCF",
+            Format::Sdf => "SDF",
         })
     }
 }
@@ -192,6 +197,14 @@ impl std::fmt::Display for Format {
 impl Description {
     /// Reads a URDF file with its loop annotation.
     pub fn from_file(path: &std::path::Path) -> Result<Description, ModelError> {
+        Self::from_file_with(path, &ReadOptions::default())
+    }
+
+    /// Reads a robot description file, with the choices an SDF model leaves open.
+    pub fn from_file_with(
+        path: &std::path::Path,
+        options: &ReadOptions,
+    ) -> Result<Description, ModelError> {
         let unreadable = |why: String| ModelError {
             source: path.display().to_string(),
             line: None,
@@ -211,11 +224,20 @@ impl Description {
             )));
         }
         let text = std::fs::read_to_string(path).map_err(|e| ModelError::unreadable(path, &e))?;
-        Self::from_str(&text, &path.display().to_string())
+        Self::from_str_with(&text, &path.display().to_string(), options)
     }
 
     /// Reads URDF text; `source` names it in errors (a file name, `robot_description (topic)`).
     pub fn from_str(text: &str, source: &str) -> Result<Description, ModelError> {
+        Self::from_str_with(text, source, &ReadOptions::default())
+    }
+
+    /// Reads a robot description, with the choices an SDF model leaves open (`options`).
+    pub fn from_str_with(
+        text: &str,
+        source: &str,
+        options: &ReadOptions,
+    ) -> Result<Description, ModelError> {
         let err = |line: u32, msg: String| ModelError::at(source, line, msg);
         if text.len() as u64 > MAX_SIZE {
             return Err(err(
@@ -236,6 +258,15 @@ impl Description {
         })?;
         let lines = Lines::new(text);
         let root = doc.root_element();
+        if sdf::is_sdf(root) {
+            return sdf::parse(&doc, &lines, source, options);
+        }
+        if !options.is_default() {
+            return Err(err(
+                lines.of(root),
+                "--fixed-base, --cut, --lock and --actuated choose how an SDF model is read; this file is not SDF".into(),
+            ));
+        }
         if mjcf::is_mjcf(root) {
             return mjcf::parse(&doc, &lines, source);
         }
@@ -252,14 +283,10 @@ impl Description {
             ));
         }
         if root.tag_name().name() != "robot" || root.tag_name().namespace().is_some() {
-            let what = match root.tag_name().name() {
-                "sdf" => "an SDFormat file, which loopdyn does not read",
-                _ => "not a robot description loopdyn reads",
-            };
             return Err(err(
                 lines.of(root),
                 format!(
-                    "the root element is <{}>, not <robot>: {what} (it reads URDF with the loop annotation, URDF+ and MJCF)",
+                    "the root element is <{}>, not <robot>: not a robot description loopdyn reads (it reads URDF with the loop annotation, URDF+, MJCF and SDF)",
                     root.tag_name().name()
                 ),
             ));

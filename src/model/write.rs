@@ -16,7 +16,14 @@ pub fn convert(text: &str, d: &Description, to: Format) -> Result<String, ModelE
     if to == Format::Mjcf {
         return super::mjcf_write::to_mjcf(d);
     }
-    if d.format == Format::Mjcf {
+    if to == Format::Sdf {
+        return Err(ModelError::at(
+            &d.source,
+            1,
+            "loopdyn does not write SDF (it writes the loop-annotated URDF, URDF+ and MJCF)",
+        ));
+    }
+    if matches!(d.format, Format::Mjcf | Format::Sdf) {
         // No URDF text to edit: the URDF is written whole, then edited as any other.
         let urdf = urdf_text(d)?;
         let back = Description::from_str(&urdf, &d.source)?;
@@ -100,7 +107,7 @@ pub fn convert(text: &str, d: &Description, to: Format) -> Result<String, ModelE
             };
             loop_urdf_block(d, &prefix)?
         }
-        Format::Mjcf => unreachable!("written above"),
+        Format::Mjcf | Format::Sdf => unreachable!("written above"),
     };
     // The new elements go where <robot> closes.
     let end = root.range().end;
