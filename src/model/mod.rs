@@ -5,6 +5,7 @@
 //! (a seeded one carries the derivative by one parameter) without checking anything again.
 
 mod annotation;
+mod elements;
 mod error;
 mod joint;
 mod loops;

@@ -1,12 +1,14 @@
 //! URDF text → [`Description`]: the robot as written, in plain `f64`, before numbering.
 //!
-//! `urdf-rs` reads the values; it does not check the tree (one root, one parent per link, links
-//! that exist) and it cannot tell a missing `<inertial>` from a zero one, so this module checks
-//! those on the same text with `roxmltree`, which also gives every error its line and column.
+//! The text is parsed once, by `roxmltree`, which gives every error its line. The links' and
+//! joints' values are read from it into urdf-rs's types as urdf-rs reads them (`elements.rs`);
+//! this module checks what urdf-rs does not: the tree (one root, one parent per link, links that
+//! exist), a missing `<inertial>` told from a zero one, the values' ranges.
 
 use std::collections::HashMap;
 
 use super::annotation::{self, Annotation};
+use super::elements::{Elements, is};
 use super::urdfplus;
 use super::{MAX_DRIVE, MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_RPY, ModelError, ModelWarning};
 
@@ -231,73 +233,16 @@ impl Description {
             )
         })?;
         let lines = Lines::new(text);
+        let robot = read_robot(&doc, &lines, source)?;
         let root = doc.root_element();
-        if let Some(deep) = root
-            .descendants()
-            .find(|n| n.is_element() && n.ancestors().count() > MAX_DEPTH)
-        {
-            return Err(err(
-                lines.of(deep),
-                format!(
-                    "<{}> is nested deeper than {MAX_DEPTH} elements: no robot description is",
-                    deep.tag_name().name()
-                ),
-            ));
-        }
-        if root.tag_name().name() != "robot" || root.tag_name().namespace().is_some() {
-            let what = match root.tag_name().name() {
-                "sdf" => "an SDFormat file, which loopdyn does not read",
-                "mujoco" => "a MuJoCo MJCF file, which loopdyn does not read",
-                _ => "not a robot description loopdyn reads",
-            };
-            return Err(err(
-                lines.of(root),
-                format!(
-                    "the root element is <{}>, not <robot>: {what} (it reads URDF with the loop annotation, and URDF+)",
-                    root.tag_name().name()
-                ),
-            ));
-        }
-        // Only un-prefixed <link>/<joint> are URDF (urdf-rs also takes `<x:joint>` as a joint).
-        let is = |n: &roxmltree::Node, tag: &str| {
-            n.is_element() && n.tag_name().name() == tag && n.tag_name().namespace().is_none()
-        };
+        // In the order of `robot`'s links and joints.
         let link_nodes: Vec<_> = root.children().filter(|n| is(n, "link")).collect();
         let joint_nodes: Vec<_> = root.children().filter(|n| is(n, "joint")).collect();
-        // What urdf-rs would only report without a line.
-        for node in &link_nodes {
-            let name = node.attribute("name").unwrap_or("?");
-            if let Some(inode) = node.children().find(|n| is(n, "inertial")) {
-                for tag in ["mass", "inertia"] {
-                    if !inode.children().any(|n| is(&n, tag)) {
-                        return Err(err(
-                            lines.of(inode),
-                            format!("link '{name}': <inertial> has no <{tag}>"),
-                        ));
-                    }
-                }
-            }
-        }
-        for node in link_nodes.iter().chain(&joint_nodes) {
-            check_values(&lines, *node).map_err(|(line, msg)| err(line, msg))?;
-        }
-        // Whatever urdf-rs still finds wrong, it reports without a line: the robot's is given.
-        let robot = urdf_rs::read_from_string(text)
-            .map_err(|e| err(lines.of(root), format!("invalid URDF: {e}")))?;
 
-        // urdf-rs's links and joints by name (the first of a name, as a lookup by find gives).
-        let mut parsed_links: HashMap<&str, &urdf_rs::Link> = HashMap::new();
-        for l in &robot.links {
-            parsed_links.entry(l.name.as_str()).or_insert(l);
-        }
-        let mut parsed_joints: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
-        for j in &robot.joints {
-            parsed_joints.entry(j.name.as_str()).or_insert(j);
-        }
         let mut links = Vec::new();
         let mut warnings = Vec::new();
         let mut link_index: HashMap<String, usize> = HashMap::new();
-        for node in &link_nodes {
+        for (node, parsed) in link_nodes.iter().zip(&robot.links) {
             let name = node
                 .attribute("name")
                 .ok_or_else(|| err(lines.of(*node), "a <link> has no name".into()))?;
@@ -305,12 +250,6 @@ impl Description {
             if link_index.insert(name.to_string(), links.len()).is_some() {
                 return Err(err(line, format!("link '{name}' is defined twice")));
             }
-            let parsed = parsed_links.get(name).ok_or_else(|| {
-                err(
-                    line,
-                    format!("link '{name}' was not read by the URDF parser"),
-                )
-            })?;
             let inertial = match node.children().find(|n| is(n, "inertial")) {
                 None => None,
                 Some(inode) => {
@@ -351,7 +290,7 @@ impl Description {
         let mut joints: Vec<JointDesc> = Vec::new();
         let mut joint_names: std::collections::HashSet<&str> = Default::default();
         let mut parent_of: HashMap<usize, usize> = HashMap::new();
-        for node in &joint_nodes {
+        for (node, j) in joint_nodes.iter().zip(&robot.joints) {
             let line = lines.of(*node);
             let name = node
                 .attribute("name")
@@ -359,12 +298,6 @@ impl Description {
             if !joint_names.insert(name) {
                 return Err(err(line, format!("joint '{name}' is defined twice")));
             }
-            let j = parsed_joints.get(name).ok_or_else(|| {
-                err(
-                    line,
-                    format!("joint '{name}' was not read by the URDF parser"),
-                )
-            })?;
             let kind = match &j.joint_type {
                 urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
                     JointType::Revolute
@@ -566,7 +499,7 @@ impl Description {
             Format::Urdf
         };
         Ok(Description {
-            name: robot.name.clone(),
+            name: robot.name,
             source: source.to_string(),
             links,
             joints,
@@ -634,6 +567,49 @@ impl Description {
     }
 }
 
+/// The links, joints and materials as urdf-rs's types, once the document has passed the checks
+/// that need no values: its depth, its root, every number written as one.
+pub(super) fn read_robot(
+    doc: &roxmltree::Document,
+    lines: &Lines,
+    source: &str,
+) -> Result<urdf_rs::Robot, ModelError> {
+    let err = |line: u32, msg: String| ModelError::at(source, line, msg);
+    let root = doc.root_element();
+    if let Some(deep) = root
+        .descendants()
+        .find(|n| n.is_element() && n.ancestors().count() > MAX_DEPTH)
+    {
+        return Err(err(
+            lines.of(deep),
+            format!(
+                "<{}> is nested deeper than {MAX_DEPTH} elements: no robot description is",
+                deep.tag_name().name()
+            ),
+        ));
+    }
+    if root.tag_name().name() != "robot" || root.tag_name().namespace().is_some() {
+        let what = match root.tag_name().name() {
+            "sdf" => "an SDFormat file, which loopdyn does not read",
+            "mujoco" => "a MuJoCo MJCF file, which loopdyn does not read",
+            _ => "not a robot description loopdyn reads",
+        };
+        return Err(err(
+            lines.of(root),
+            format!(
+                "the root element is <{}>, not <robot>: {what} (it reads URDF with the loop annotation, and URDF+)",
+                root.tag_name().name()
+            ),
+        ));
+    }
+    // Only un-prefixed elements are URDF (elements.rs).
+    let urdf = |n: &roxmltree::Node| ["link", "joint", "material"].iter().any(|t| is(n, t));
+    for node in root.children().filter(urdf) {
+        check_values(lines, node).map_err(|(line, msg)| err(line, msg))?;
+    }
+    Elements::new(root, lines, source).robot(root)
+}
+
 /// The line of every node of one document, from its newlines' offsets found once (roxmltree's
 /// own `text_pos_at` scans the text from its start at every call: quadratic in a file's size).
 pub(crate) struct Lines(Vec<usize>);
@@ -656,9 +632,10 @@ impl Lines {
     }
 }
 
-/// The attributes urdf-rs parses, checked on the same text first so that a bad one is reported
-/// with its line (urdf-rs gives none): element, attribute, how many numbers.
-const NUMBERS: [(&str, &str, usize); 25] = [
+/// The attributes urdf-rs parses as numbers in every URDF version (`elements.rs` checks those
+/// of 1.1 and 1.2), checked wherever they are in a link or joint: element, attribute, how many
+/// numbers.
+const NUMBERS: [(&str, &str, usize); 32] = [
     ("origin", "xyz", 3),
     ("origin", "rpy", 3),
     ("axis", "xyz", 3),
@@ -680,13 +657,21 @@ const NUMBERS: [(&str, &str, usize); 25] = [
     ("box", "size", 3),
     ("cylinder", "radius", 1),
     ("cylinder", "length", 1),
+    ("capsule", "radius", 1),
+    ("capsule", "length", 1),
     ("sphere", "radius", 1),
     ("mesh", "scale", 3),
     ("color", "rgba", 4),
+    ("calibration", "rising", 1),
+    ("calibration", "falling", 1),
+    ("safety_controller", "soft_lower_limit", 1),
+    ("safety_controller", "soft_upper_limit", 1),
+    ("safety_controller", "k_position", 1),
     ("safety_controller", "k_velocity", 1),
 ];
 
-/// Attributes a `<link>` or `<joint>` (and what is inside it) must have, or must have right.
+/// Attributes a `<link>`, `<joint>` or `<material>` (and what is inside it) must have, or must
+/// have right.
 fn check_values(lines: &Lines, top: roxmltree::Node) -> Result<(), (u32, String)> {
     let what = format!(
         "{} '{}'",
@@ -714,7 +699,8 @@ fn check_values(lines: &Lines, top: roxmltree::Node) -> Result<(), (u32, String)
         if node == top && is_joint {
             required("type")?;
         }
-        // Elements that urdf-rs takes once per parent (it refuses a second without a line).
+        // Elements that urdf-rs takes once per parent, refusing a second (`elements.rs` reads
+        // the first).
         let once: &[&str] = match tag {
             "joint" => &[
                 "origin",
@@ -730,6 +716,7 @@ fn check_values(lines: &Lines, top: roxmltree::Node) -> Result<(), (u32, String)
             "inertial" => &["origin", "mass", "inertia"],
             "link" => &["inertial"],
             "visual" | "collision" => &["origin", "geometry", "material"],
+            "material" => &["color", "texture"],
             _ => &[],
         };
         for t in once {
