@@ -10,6 +10,14 @@ use nalgebra::DMatrix;
 
 use crate::scalar::Scalar;
 
+/// An `r × c` zero matrix in memory the allocator hands over zeroed (nalgebra's `zeros` writes
+/// every entry): a large one is fresh pages, which the kernel zeroes only when first touched.
+/// A 1000-joint tree's W and η are 8 MB each, and every sample overwrites all of η before
+/// anything reads it, so zeroing them at load would only add page faults to the load.
+pub(crate) fn zeros<S: Scalar>(r: usize, c: usize) -> DMatrix<S> {
+    DMatrix::from_vec(r, c, vec![S::zero(); r * c])
+}
+
 /// Scratch for [`Lstsq::solve`], sized once. After a solve it keeps the factorization, so that
 /// more right-hand sides for the same matrix cost only [`Lstsq::solve_again`].
 #[derive(Clone, Debug)]

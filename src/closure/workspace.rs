@@ -2,7 +2,7 @@
 
 use nalgebra::DMatrix;
 
-use crate::linalg::Lstsq;
+use crate::linalg::{Lstsq, zeros};
 use crate::model::Model;
 use crate::scalar::Scalar;
 use crate::spatial::Motion;
@@ -99,7 +99,7 @@ impl<S: Scalar> ClosureWorkspace<S> {
             q: vec![S::zero(); n],
             qd: vec![S::zero(); n],
             qdd: vec![S::zero(); n],
-            w: DMatrix::zeros(n, na),
+            w: zeros(n, na),
             w_row_start: vec![0; n + 1],
             w_rows: Vec::with_capacity(n * na),
             w_live: Vec::with_capacity(n * nl),
@@ -109,7 +109,7 @@ impl<S: Scalar> ClosureWorkspace<S> {
             residual: 0.0,
             iterations: 0,
             condition: 1.0,
-            x_pa: DMatrix::zeros(np, na),
+            x_pa: zeros(np, na),
             x_lc: DMatrix::zeros(np, nl),
             jac: DMatrix::zeros(rows, n),
             r: DMatrix::zeros(rows, 1),
@@ -125,7 +125,7 @@ impl<S: Scalar> ClosureWorkspace<S> {
             vel_w: vec![Motion::zero(); n + 1],
             acc_w: vec![Motion::zero(); n + 1],
             prev_q: vec![0.0; n],
-            prev_x: DMatrix::zeros(np, na),
+            prev_x: zeros(np, na),
             has_prev: false,
             qa_step: vec![S::zero(); na],
             qa_turns: vec![0.0; na],

@@ -20,6 +20,7 @@ use super::dual_chain::DualChain;
 use crate::closed_chain::ClosedChain;
 use crate::closure::{Assembly, ClosureError};
 use crate::dynamics::{COULOMB, OFFSET, VISCOUS, coulomb_sign, inertia_change_torques};
+use crate::linalg::zeros;
 use crate::model::{Model, ParamId};
 use crate::spatial::Inertia;
 
@@ -131,8 +132,8 @@ impl TorqueSensitivity {
         Ok(TorqueSensitivity {
             params: params.to_vec(),
             methods,
-            eta_tree: DMatrix::zeros(n, params.len()),
-            eta: DMatrix::zeros(na, params.len()),
+            eta_tree: zeros(n, params.len()),
+            eta: zeros(na, params.len()),
         })
     }
 
