@@ -453,10 +453,16 @@ impl Description {
             .find(|i| !parent_of.contains_key(i))
             .expect("one root");
         let mut reached = vec![false; links.len()];
+        // (parent, child) sorted: each link's children found by bisection, not by a scan of
+        // every joint (quadratic in a large tree).
+        let mut edges: Vec<(usize, usize)> = joints.iter().map(|j| (j.parent, j.child)).collect();
+        edges.sort_unstable();
         let mut stack = vec![root];
         while let Some(l) = stack.pop() {
             reached[l] = true;
-            stack.extend(joints.iter().filter(|j| j.parent == l).map(|j| j.child));
+            let first = edges.partition_point(|&(p, _)| p < l);
+            let children = edges[first..].iter().take_while(|&&(p, _)| p == l);
+            stack.extend(children.map(|&(_, c)| c));
         }
         if let Some(l) = reached.iter().position(|r| !r) {
             let cycle: Vec<&str> = (0..links.len())
@@ -735,8 +741,12 @@ fn check_values(lines: &Lines, top: roxmltree::Node) -> Result<(), (u32, String)
             let Some(text) = node.attribute(*attr) else {
                 continue;
             };
-            let values: Vec<&str> = text.split_whitespace().collect();
-            if values.len() != *count || values.iter().any(|v| v.parse::<f64>().is_err()) {
+            let mut words = text.split_whitespace();
+            let numbers = (&mut words)
+                .take(*count)
+                .filter(|v| v.parse::<f64>().is_ok())
+                .count();
+            if numbers != *count || words.next().is_some() {
                 let want = if *count == 1 {
                     "a number".to_string()
                 } else {
