@@ -1,7 +1,8 @@
-//! Load time of a robot: the URDF read (urdf-rs and loopdyn's own checks), the model built,
+//! Load time of a robot: the URDF read (parsed, checked and its values read), the model built,
 //! the loops closed and checked, the pipeline set up with every link mass as a sensitivity
-//! parameter (the node's default). Median of repeated loads, by stage; the last column is the
-//! part of the read that is urdf-rs's `read_from_string` alone.
+//! parameter (the node's default). Median of repeated loads, by stage; and the first sample
+//! after the load (at the reference configuration, at rest), which is not part of the load
+//! but is where memory the load left untouched is first written.
 //! usage: cargo bench --bench load [-- SIZES] (default: 250 500 1000 2000 4000)
 //! Prints the table and writes it, with the date, the machine and the command, to
 //! docs/speed/load.md.
@@ -39,13 +40,10 @@ fn tree(name: &str, n: usize, parent: impl Fn(usize) -> usize) -> String {
     s + "</robot>"
 }
 
-/// Median (of `runs`) time of each stage, and of urdf-rs's part of the read alone.
+/// Median (of `runs`) time of each stage, and of the first sample.
 fn time(text: &str, runs: usize) -> [Duration; 4] {
     let mut t = vec![[Duration::ZERO; 4]; runs];
     for r in t.iter_mut() {
-        let s = Instant::now();
-        black_box(urdf_rs::read_from_string(text).unwrap());
-        r[3] = s.elapsed();
         let s = Instant::now();
         let d = Description::from_str(text, "bench.urdf").unwrap();
         r[0] = s.elapsed();
@@ -53,8 +51,18 @@ fn time(text: &str, runs: usize) -> [Duration; 4] {
         let m = Model::new(&d).unwrap();
         r[1] = s.elapsed();
         let s = Instant::now();
-        let p = Pipeline::new(m, &ParamId::masses(&d)).unwrap();
+        let mut p = Pipeline::new(m, &ParamId::masses(&d)).unwrap();
         r[2] = s.elapsed();
+        let qa: Vec<f64> = p
+            .model()
+            .actuated()
+            .iter()
+            .map(|&j| p.reference_q()[j - 1])
+            .collect();
+        let rest = vec![0.0; qa.len()];
+        let s = Instant::now();
+        p.step(&qa, &rest, &rest).unwrap();
+        r[3] = s.elapsed();
         black_box(p);
     }
     std::array::from_fn(|k| {
@@ -87,26 +95,21 @@ fn main() {
         robots.push((format!("binary tree {n}"), tree("tree", n, |i| i / 2)));
     }
     println!(
-        "{:<24} {:>10} {:>10} {:>10} {:>10} {:>12}",
-        "robot", "read ms", "model ms", "pipeline ms", "total ms", "(urdf-rs ms)"
+        "{:<24} {:>10} {:>10} {:>11} {:>10} {:>14}",
+        "robot", "read ms", "model ms", "pipeline ms", "total ms", "1st sample ms"
     );
     let mut rows = Vec::new();
     for (name, text) in &robots {
         let runs = if text.len() > 1_000_000 { 3 } else { 9 };
         let t = time(text, runs);
         let ms = |d: Duration| d.as_secs_f64() * 1e3;
-        let (read, model, pipeline, total, urdf) = (
-            ms(t[0]),
-            ms(t[1]),
-            ms(t[2]),
-            ms(t[0] + t[1] + t[2]),
-            ms(t[3]),
-        );
+        let (read, model, pipeline, first) = (ms(t[0]), ms(t[1]), ms(t[2]), ms(t[3]));
+        let total = read + model + pipeline;
         println!(
-            "{name:<24} {read:>10.3} {model:>10.3} {pipeline:>10.3} {total:>10.3} {urdf:>12.3}"
+            "{name:<24} {read:>10.3} {model:>10.3} {pipeline:>11.3} {total:>10.3} {first:>14.3}"
         );
         rows.push(format!(
-            "| {name} | {read:.3} | {model:.3} | {pipeline:.3} | {total:.3} | {urdf:.3} |"
+            "| {name} | {read:.3} | {model:.3} | {pipeline:.3} | {total:.3} | {first:.3} |"
         ));
     }
     let sh = |cmd: &str| {
@@ -120,11 +123,12 @@ fn main() {
         "# Load time\n\nWritten by `cargo bench --bench load`; do not edit by hand.\n\n\
          - date: {}\n- machine: {}, {} cores, Linux {}\n- command: `cargo bench --bench load -- {}`\n\
          - method: each robot loaded 9 times (3 above 1 MB), median per stage: the read \
-         (urdf-rs, then loopdyn's checks with lines), the model (FATHER array, roles, numbers), \
-         the pipeline (loops closed and checked at the reference, η set up for every link mass, \
-         the node's default). The last column is urdf-rs's `read_from_string` alone, which is \
-         part of the read.\n\n\
-         | robot | read ms | model ms | pipeline ms | total ms | urdf-rs alone ms |\n|---|---:|---:|---:|---:|---:|\n{}\n",
+         (the XML parsed once, checked with lines, its values read into urdf-rs's types), the \
+         model (FATHER array, roles, numbers), the pipeline (loops closed and checked at the \
+         reference, η set up for every link mass, the node's default). The last column, not \
+         part of the load, is the first sample after it (at the reference configuration, at \
+         rest): the first to write W and η, which the load leaves to the kernel to zero.\n\n\
+         | robot | read ms | model ms | pipeline ms | total ms | first sample ms |\n|---|---:|---:|---:|---:|---:|\n{}\n",
         sh("date -u '+%Y-%m-%d %H:%M UTC'"),
         sh("grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//'"),
         sh("nproc"),
