@@ -19,10 +19,17 @@ fn robots() -> Vec<std::path::PathBuf> {
     v
 }
 
-/// τ_c along 50 samples about the reference (every actuated joint moving).
+/// τ_c along 50 samples about the reference (every actuated joint moving), each sample's in
+/// the actuated joints' name order, the motion of each joint chosen by its place in that order.
 fn torques(d: &Description) -> Vec<Vec<f64>> {
     let mut p = Pipeline::new(Model::new(d).unwrap(), &[]).unwrap();
     let m = p.model().clone();
+    let names = m.actuated_names();
+    let mut by_name: Vec<usize> = (0..names.len()).collect();
+    by_name.sort_by_key(|&k| &names[k]);
+    let rank: Vec<usize> = (0..names.len())
+        .map(|k| by_name.iter().position(|&b| b == k).unwrap())
+        .collect();
     let qa0: Vec<f64> = m
         .actuated()
         .iter()
@@ -34,12 +41,12 @@ fn torques(d: &Description) -> Vec<Vec<f64>> {
             let q: Vec<f64> = qa0
                 .iter()
                 .enumerate()
-                .map(|(j, q0)| q0 + 0.1 * ((1.0 + j as f64) * t).sin())
+                .map(|(j, q0)| q0 + 0.1 * ((1.0 + rank[j] as f64) * t).sin())
                 .collect();
-            let v: Vec<f64> = (0..q.len()).map(|j| 0.3 + 0.1 * j as f64).collect();
-            let a: Vec<f64> = (0..q.len()).map(|j| 1.0 - 0.2 * j as f64).collect();
+            let v: Vec<f64> = (0..q.len()).map(|j| 0.3 + 0.1 * rank[j] as f64).collect();
+            let a: Vec<f64> = (0..q.len()).map(|j| 1.0 - 0.2 * rank[j] as f64).collect();
             p.step(&q, &v, &a).unwrap();
-            p.tau_c().to_vec()
+            by_name.iter().map(|&j| p.tau_c()[j]).collect()
         })
         .collect()
 }
@@ -48,7 +55,13 @@ fn same_robot(a: &Description, b: &Description, what: &str) {
     let (ma, mb) = (Model::new(a).unwrap(), Model::new(b).unwrap());
     assert_eq!(ma.father(), mb.father(), "{what}: FATHER");
     assert_eq!(ma.joint_names(), mb.joint_names(), "{what}: tree joints");
-    assert_eq!(ma.actuated_names(), mb.actuated_names(), "{what}: actuated");
+    // τ_c's order: the file's joints in a URDF, the actuators in an MJCF.
+    let sorted = |m: &Model| {
+        let mut v = m.actuated_names();
+        v.sort();
+        v
+    };
+    assert_eq!(sorted(&ma), sorted(&mb), "{what}: actuated");
     assert_eq!(ma.passive(), mb.passive(), "{what}: passive");
     let (ta, tb) = (torques(a), torques(b));
     let scale = ta.iter().flatten().fold(1.0f64, |s, x| s.max(x.abs()));

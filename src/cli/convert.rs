@@ -74,8 +74,14 @@ pub(super) fn run(input: &Path, output: &Path, to: Option<&str>) -> Result<()> {
         .zip(pb.reference_q())
         .all(|(x, y)| (x - y).abs() <= 1e-9);
     let drives_agree = (1..=a.n()).all(|i| a.drive(i) == b.drive(i));
+    // τ_c's order is the file's joint order in a URDF, the actuators' in an MJCF.
+    let sorted = |m: &Model| {
+        let mut v = m.actuated_names();
+        v.sort();
+        v
+    };
     if a.father() != b.father()
-        || a.actuated_names() != b.actuated_names()
+        || sorted(&a) != sorted(&b)
         || a.joint_names() != b.joint_names()
         || a.passive() != b.passive()
         || !relations_agree
@@ -105,16 +111,24 @@ fn same_torques(a: &mut Pipeline, b: &mut Pipeline) -> bool {
         .iter()
         .map(|&i| a.reference_q()[i - 1])
         .collect();
+    // b's actuated joint j is a's joint at[j].
+    let (na, nb) = (a.model().actuated_names(), b.model().actuated_names());
+    let at: Vec<usize> = nb
+        .iter()
+        .map(|n| na.iter().position(|m| m == n).expect("the same joints"))
+        .collect();
     let mut worst = (0.0f64, 0.0f64);
     for k in 0..5 {
         let q: Vec<f64> = q0.iter().map(|q| q + 0.01 * k as f64).collect();
         let v = vec![0.2; q.len()];
         let acc = vec![0.5; q.len()];
-        let (ra, rb) = (a.step(&q, &v, &acc), b.step(&q, &v, &acc));
+        let qb: Vec<f64> = at.iter().map(|&k| q[k]).collect();
+        let (ra, rb) = (a.step(&q, &v, &acc), b.step(&qb, &v, &acc));
         if ra.is_err() || rb.is_err() {
             return ra.is_err() == rb.is_err();
         }
-        for (x, y) in a.tau_c().iter().zip(b.tau_c()) {
+        for (y, &k) in b.tau_c().iter().zip(&at) {
+            let x = a.tau_c()[k];
             worst = (worst.0.max((x - y).abs()), worst.1.max(x.abs()));
         }
     }

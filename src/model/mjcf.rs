@@ -141,6 +141,16 @@ struct Reader<'s> {
     /// MuJoCo's body and joint ids, for the names of unnamed ones.
     next_body: usize,
     next_joint: usize,
+    given_bodies: HashSet<String>,
+    given_joints: HashSet<String>,
+}
+
+/// `base`, or `base` with underscores added until no name in `taken` is it.
+fn unique(mut base: String, taken: &HashSet<String>) -> String {
+    while taken.contains(&base) {
+        base.push('_');
+    }
+    base
 }
 
 type Res<T> = Result<T, ModelError>;
@@ -171,6 +181,23 @@ pub(crate) fn parse(doc: &roxmltree::Document, lines: &Lines, source: &str) -> R
             ));
         }
     }
+    // Names the file gives: generated ones (unnamed bodies and joints, welds, folded links)
+    // must not take them.
+    let given = |tag: &str| -> HashSet<String> {
+        root.descendants()
+            .filter(|n| {
+                n.is_element()
+                    && n.tag_name().name() == tag
+                    && n.ancestors().all(|a| a.tag_name().name() != "default")
+            })
+            .filter_map(|n| {
+                n.attribute("name")
+                    .filter(|v| !v.is_empty())
+                    .map(str::to_string)
+            })
+            .collect()
+    };
+    let (given_bodies, given_joints) = (given("body"), given("joint"));
     let mut r = Reader {
         source,
         lines,
@@ -194,6 +221,8 @@ pub(crate) fn parse(doc: &roxmltree::Document, lines: &Lines, source: &str) -> R
         joint_names: HashSet::new(),
         next_body: 1,
         next_joint: 0,
+        given_bodies,
+        given_joints,
     };
     r.bodies.insert(
         "world".into(),
@@ -221,6 +250,24 @@ pub(crate) fn parse(doc: &roxmltree::Document, lines: &Lines, source: &str) -> R
     }
     if !r.defaults.contains_key("main") {
         r.defaults.insert("main".into(), HashMap::new());
+    }
+    for n in root
+        .descendants()
+        .filter(|n| n.is_element() && n.tag_name().name() != "default")
+    {
+        for a in ["class", "childclass"] {
+            if let Some(c) = n.attribute(a)
+                && !r.defaults.contains_key(c)
+            {
+                return Err(err(
+                    n,
+                    format!(
+                        "<{} {a}=\"{c}\">: no default class is named so",
+                        n.tag_name().name()
+                    ),
+                ));
+            }
+        }
     }
     // Depth first, in file order (MuJoCo's body and joint ids), without recursion: bodies nest.
     let mut pending = Vec::new();
@@ -256,9 +303,12 @@ pub(crate) fn parse(doc: &roxmltree::Document, lines: &Lines, source: &str) -> R
         }
     }
     let mut annotation = Annotation::default();
-    for n in tops.iter().filter(|n| n.tag_name().name() == "equality") {
-        r.equalities(*n, &mut annotation)?;
-    }
+    let equalities: Vec<_> = tops
+        .iter()
+        .filter(|n| n.tag_name().name() == "equality")
+        .flat_map(|n| n.children().filter(|c| c.is_element()))
+        .collect();
+    r.equalities(&equalities, &mut annotation)?;
     let mut actuated: Vec<String> = Vec::new();
     let mut actuator_line = None;
     for n in tops.iter().filter(|n| n.tag_name().name() == "actuator") {
@@ -292,9 +342,25 @@ pub(crate) fn parse(doc: &roxmltree::Document, lines: &Lines, source: &str) -> R
             .iter()
             .filter(|j| j.kind != JointType::Fixed)
             .collect();
-        let qpos = r
-            .numbers(key, "main", "qpos", moving.len())?
-            .ok_or_else(|| err(key, "<key name=\"reference\"> has no qpos".into()))?;
+        // MuJoCo pads a short qpos with qpos0 (0 here).
+        let mut qpos = vec![0.0; moving.len()];
+        if let Some(text) = key.attribute("qpos") {
+            let v: Vec<f64> = text
+                .split_whitespace()
+                .map(|x| x.parse::<f64>().ok().filter(|v| v.is_finite()))
+                .collect::<Option<_>>()
+                .filter(|v: &Vec<f64>| v.len() <= moving.len())
+                .ok_or_else(|| {
+                    err(
+                        key,
+                        format!(
+                            "<key name=\"reference\" qpos>: up to {} finite numbers",
+                            moving.len()
+                        ),
+                    )
+                })?;
+            qpos[..v.len()].copy_from_slice(&v);
+        }
         let line = lines.of(key);
         annotation.reference = moving
             .iter()
@@ -428,7 +494,13 @@ impl Reader<'_> {
                     }
                     self.compiler.euler = [axes[0], axes[1], axes[2]];
                 }
-                "autolimits" => self.compiler.autolimits = v == "true",
+                "autolimits" => {
+                    self.compiler.autolimits = match v {
+                        "true" => true,
+                        "false" => false,
+                        _ => return Err(bad("use true or false")),
+                    }
+                }
                 "inertiafromgeom" => {
                     self.compiler.from_geom = match v {
                         "auto" => InertiaFromGeom::Auto,
@@ -520,38 +592,54 @@ impl Reader<'_> {
 
     /// The orientation `n` states (MuJoCo's five forms; identity if none).
     fn orientation(&self, n: roxmltree::Node, class: &str) -> Res<UnitQuaternion<f64>> {
-        let forms: Vec<&str> = ["quat", "axisangle", "euler", "xyaxes", "zaxis"]
-            .into_iter()
+        const ALTERNATIVES: [&str; 4] = ["axisangle", "euler", "xyaxes", "zaxis"];
+        let own: Vec<&str> = std::iter::once("quat")
+            .chain(ALTERNATIVES)
             .filter(|f| n.attribute(*f).is_some())
             .collect();
-        if forms.len() > 1 {
+        if own.len() > 1 {
             return Err(self.err(
                 n,
                 format!(
                     "<{}> states its orientation twice ({})",
                     n.tag_name().name(),
-                    forms.join(", ")
+                    own.join(", ")
                 ),
             ));
         }
+        // As MuJoCo's compiler: an alternative form (the element's, else its class's) wins
+        // over a quaternion (the element's, else its class's).
+        let form = ALTERNATIVES
+            .into_iter()
+            .find(|f| n.attribute(*f).is_some())
+            .or_else(|| {
+                ALTERNATIVES
+                    .into_iter()
+                    .find(|f| self.attr(n, class, f).is_some())
+            })
+            .unwrap_or("quat");
         let tag = n.tag_name().name();
         let zero = |what: &str| self.err(n, format!("<{tag} {what}> is a zero vector"));
-        if let Some(q) = self
-            .numbers(n, class, "quat", 4)?
-            .filter(|_| forms == ["quat"])
-        {
+        let get = |f: &str, k: usize| -> Res<Option<Vec<f64>>> {
+            if f == form {
+                self.numbers(n, class, f, k)
+            } else {
+                Ok(None)
+            }
+        };
+        if let Some(q) = get("quat", 4)? {
             let q = nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]);
             if q.norm() < 1e-12 {
                 return Err(zero("quat"));
             }
             return Ok(UnitQuaternion::from_quaternion(q));
         }
-        if let Some(a) = self.numbers(n, class, "axisangle", 4)? {
+        if let Some(a) = get("axisangle", 4)? {
             let axis = Vector3::new(a[0], a[1], a[2]);
             let axis = Unit::try_new(axis, 1e-12).ok_or_else(|| zero("axisangle"))?;
             return Ok(UnitQuaternion::from_axis_angle(&axis, self.angle(a[3])));
         }
-        if let Some(e) = self.numbers(n, class, "euler", 3)? {
+        if let Some(e) = get("euler", 3)? {
             let mut q = UnitQuaternion::identity();
             for (k, &(axis, rotating)) in self.compiler.euler.iter().enumerate() {
                 let r = UnitQuaternion::from_axis_angle(
@@ -562,7 +650,7 @@ impl Reader<'_> {
             }
             return Ok(q);
         }
-        if let Some(v) = self.numbers(n, class, "xyaxes", 6)? {
+        if let Some(v) = get("xyaxes", 6)? {
             let x = Vector3::new(v[0], v[1], v[2]);
             let x = x.try_normalize(1e-12).ok_or_else(|| zero("xyaxes"))?;
             let y = Vector3::new(v[3], v[4], v[5]);
@@ -572,8 +660,10 @@ impl Reader<'_> {
             let m = Matrix3::from_columns(&[x, y, x.cross(&y)]);
             return Ok(UnitQuaternion::from_matrix(&m));
         }
-        if let Some(z) = self.vec3(n, class, "zaxis")? {
-            let z = z.try_normalize(1e-12).ok_or_else(|| zero("zaxis"))?;
+        if let Some(z) = get("zaxis", 3)? {
+            let z = Vector3::new(z[0], z[1], z[2])
+                .try_normalize(1e-12)
+                .ok_or_else(|| zero("zaxis"))?;
             return Ok(
                 UnitQuaternion::rotation_between(&Vector3::z(), &z).unwrap_or_else(|| {
                     UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
@@ -629,15 +719,20 @@ impl Reader<'_> {
             match c.tag_name().name() {
                 "body" => bodies.push((*c, body.to_string(), *f, class.clone())),
                 "site" => {
-                    let pose = *f * self.pose(*c, class)?;
-                    if let Some(name) = c.attribute("name") {
-                        self.sites.insert(
-                            name.to_string(),
-                            Site {
-                                body: body.to_string(),
-                                pose,
-                            },
-                        );
+                    let own = match self.numbers(*c, class, "fromto", 6)? {
+                        Some(ft) => fromto_pose(&ft).map(|p| p.0).ok_or_else(|| {
+                            self.err(*c, "<site fromto> has coincident ends".into())
+                        })?,
+                        None => self.pose(*c, class)?,
+                    };
+                    if let Some(name) = c.attribute("name").filter(|n| !n.is_empty()) {
+                        let site = Site {
+                            body: body.to_string(),
+                            pose: *f * own,
+                        };
+                        if self.sites.insert(name.to_string(), site).is_some() {
+                            return Err(self.err(*c, format!("site '{name}' is defined twice")));
+                        }
                     }
                 }
                 "joint" | "freejoint" | "inertial" | "geom" => {
@@ -685,10 +780,10 @@ impl Reader<'_> {
     ) -> Res<Vec<Pending<'a, 'i>>> {
         let id = self.next_body;
         self.next_body += 1;
-        let name = n
-            .attribute("name")
-            .map(str::to_string)
-            .unwrap_or_else(|| format!("body{id}"));
+        let name = match n.attribute("name").filter(|v| !v.is_empty()) {
+            Some(v) => v.to_string(),
+            None => unique(format!("body{id}"), &self.given_bodies),
+        };
         if self.bodies.contains_key(&name) {
             return Err(self.err(n, format!("body '{name}' is defined twice")));
         }
@@ -699,6 +794,11 @@ impl Reader<'_> {
                 n,
                 format!("body '{name}': default class '{inner}' is not defined"),
             ));
+        }
+        if let Some(g) = self.number(n, class, "gravcomp")?
+            && g != 0.0
+        {
+            return Err(self.err(n, format!("body '{name}': gravcomp: MuJoCo's gravity compensation forces are not modelled by loopdyn")));
         }
         let parent_body = self.bodies[parent].clone();
         let x = frame * self.pose(n, class)?;
@@ -718,7 +818,7 @@ impl Reader<'_> {
             let child_name = if k + 1 == joints.len() {
                 name.clone()
             } else {
-                format!("{name}__{jname}")
+                unique(format!("{name}__{jname}"), &self.given_bodies)
             };
             let child = self.links.len();
             self.links.push(LinkDesc {
@@ -749,7 +849,7 @@ impl Reader<'_> {
                 inertial: None,
                 line,
             });
-            let mut jname = format!("{name}_fixed");
+            let mut jname = unique(format!("{name}_fixed"), &self.given_joints);
             while self.joint_names.contains(&jname) {
                 jname.push('_');
             }
@@ -847,10 +947,10 @@ impl Reader<'_> {
     )> {
         let id = self.next_joint;
         self.next_joint += 1;
-        let name = j
-            .attribute("name")
-            .map(str::to_string)
-            .unwrap_or_else(|| format!("joint{id}"));
+        let name = match j.attribute("name").filter(|v| !v.is_empty()) {
+            Some(v) => v.to_string(),
+            None => unique(format!("joint{id}"), &self.given_joints),
+        };
         let kind = if j.tag_name().name() == "freejoint" {
             "free".to_string()
         } else {
@@ -886,6 +986,11 @@ impl Reader<'_> {
         let pos = self.vec3(j, class, "pos")?.unwrap_or_default();
         let angular = kind == JointType::Revolute;
         let unit = |v: f64| if angular { self.angle(v) } else { v };
+        if let Some(sd) = self.numbers(j, class, "springdamper", 2)?
+            && sd.iter().any(|v| *v != 0.0)
+        {
+            return Err(self.err(j, format!("joint '{name}': springdamper: joint springs are not modelled by loopdyn (lock the joint, or remove the spring)")));
+        }
         for a in ["ref", "stiffness"] {
             if let Some(v) = self.number(j, class, a)?
                 && v != 0.0
@@ -936,7 +1041,10 @@ impl Reader<'_> {
             InertiaFromGeom::Never => false,
             InertiaFromGeom::Auto => explicit.is_none(),
         };
-        if !from_geom {
+        if from_geom && let Some(i) = self.geom_inertial(n, class, body)? {
+            return Ok(Some(i));
+        }
+        {
             let Some(i) = explicit else {
                 return Ok(None);
             };
@@ -963,17 +1071,31 @@ impl Reader<'_> {
                     * Matrix3::from_diagonal(&Vector3::new(d[0], d[1], d[2]))
                     * r.matrix().transpose()
             };
-            return Ok(Some(inertial_desc(mass, pos, &inertia)));
+            Ok(Some(inertial_desc(mass, pos, &inertia)))
         }
+    }
+
+    /// A body's inertial from its geoms (`None` if they have no mass).
+    fn geom_inertial(
+        &self,
+        n: roxmltree::Node,
+        class: &str,
+        body: &str,
+    ) -> Res<Option<InertialDesc>> {
         let mut items = Vec::new();
         self.items(n, Pose::identity(), class, &mut items)?;
         let (mut mass, mut first) = (0.0, Vector3::zeros());
         let mut parts = Vec::new();
         for (g, f, class) in items.iter().filter(|(c, ..)| c.tag_name().name() == "geom") {
-            let group = self
-                .attr(*g, class, "group")
-                .and_then(|v| v.trim().parse::<i64>().ok())
-                .unwrap_or(0);
+            let group = match self.attr(*g, class, "group") {
+                None => 0,
+                Some(v) => v.trim().parse::<i64>().map_err(|_| {
+                    self.err(
+                        *g,
+                        format!("body '{body}': <geom group=\"{v}\"> is not an integer"),
+                    )
+                })?,
+            };
             if group < self.compiler.groups.0 || group > self.compiler.groups.1 {
                 continue;
             }
@@ -1024,52 +1146,74 @@ impl Reader<'_> {
             ));
         }
         let mut pose = self.pose(g, class)?;
-        let size = self
-            .attr(g, class, "size")
-            .map(|s| {
-                s.split_whitespace()
-                    .map(|x| x.parse::<f64>().ok().filter(|v| v.is_finite() && *v >= 0.0))
-                    .collect::<Option<Vec<f64>>>()
-            })
-            .unwrap_or(Some(vec![]))
-            .ok_or_else(|| {
-                self.err(
+        let sizes = |text: Option<String>| -> Res<Vec<f64>> {
+            let v: Vec<f64> = text
+                .unwrap_or_default()
+                .split_whitespace()
+                .map(|x| x.parse::<f64>().ok().filter(|v| v.is_finite()))
+                .collect::<Option<_>>()
+                .ok_or_else(|| {
+                    self.err(g, format!("body '{body}': <geom size> must be numbers"))
+                })?;
+            if v.len() > 3 {
+                return Err(self.err(
                     g,
-                    format!("body '{body}': <geom size> must be non-negative numbers"),
-                )
-            })?;
+                    format!(
+                        "body '{body}': <geom size> has {} numbers (at most 3)",
+                        v.len()
+                    ),
+                ));
+            }
+            Ok(v)
+        };
+        // The element's numbers over its class's (MuJoCo reads the default first).
+        let class_size = {
+            let c = g.attribute("class").unwrap_or(class);
+            self.defaults
+                .get(c)
+                .and_then(|d| d.get("geom"))
+                .and_then(|d| d.get("size"))
+                .cloned()
+        };
         let mut s = [0.0; 3];
-        for (k, v) in size.iter().take(3).enumerate() {
-            s[k] = *v;
+        for (k, v) in sizes(class_size)?.into_iter().enumerate() {
+            s[k] = v;
+        }
+        for (k, v) in sizes(g.attribute("size").map(str::to_string))?
+            .into_iter()
+            .enumerate()
+        {
+            s[k] = v;
         }
         if let Some(ft) = self.numbers(g, class, "fromto", 6)? {
-            let (a, b) = (
-                Vector3::new(ft[0], ft[1], ft[2]),
-                Vector3::new(ft[3], ft[4], ft[5]),
-            );
-            let d = b - a;
-            let half = d.norm() / 2.0;
-            let rot = UnitQuaternion::rotation_between(&Vector3::z(), &d).unwrap_or_else(|| {
-                UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
-            });
-            pose = Pose::from_parts(Translation3::from((a + b) / 2.0), rot);
+            let (p, half) = fromto_pose(&ft).ok_or_else(|| {
+                self.err(
+                    g,
+                    format!("body '{body}': <geom fromto> has coincident ends"),
+                )
+            })?;
+            pose = p;
             match kind.as_str() {
                 "capsule" | "cylinder" => s[1] = half,
                 "box" | "ellipsoid" => {
                     s[1] = s[0];
                     s[2] = half;
                 }
-                _ => {}
+                other => {
+                    return Err(
+                        self.err(g, format!("body '{body}': a {other} geom takes no fromto"))
+                    );
+                }
             }
         }
         let need = |k: usize| {
-            if size.len() < k && self.numbers(g, class, "fromto", 6).ok().flatten().is_none() {
+            if s[..k].iter().all(|v| *v > 0.0) {
+                Ok(())
+            } else {
                 Err(self.err(
                     g,
-                    format!("body '{body}': a {kind} geom needs {k} size numbers"),
+                    format!("body '{body}': a {kind} geom needs {k} positive size numbers"),
                 ))
-            } else {
-                Ok(())
             }
         };
         use std::f64::consts::PI;
@@ -1081,7 +1225,7 @@ impl Reader<'_> {
                 (4.0 / 3.0 * PI * r.powi(3), [0.4 * r * r; 3])
             }
             "capsule" => {
-                need(if size.len() >= 2 { 2 } else { 1 })?;
+                need(2)?;
                 let (r, h) = (s[0], 2.0 * s[1]);
                 let (vc, vs) = (PI * r * r * h, 4.0 / 3.0 * PI * r.powi(3));
                 let v = vc + vs;
@@ -1092,7 +1236,7 @@ impl Reader<'_> {
                 (v, [t, t, a])
             }
             "cylinder" => {
-                need(if size.len() >= 2 { 2 } else { 1 })?;
+                need(2)?;
                 let (r, h) = (s[0], 2.0 * s[1]);
                 let t = (3.0 * r * r + h * h) / 12.0;
                 (PI * r * r * h, [t, t, r * r / 2.0])
@@ -1173,23 +1317,32 @@ impl Reader<'_> {
         }
     }
 
-    fn equalities(&self, n: roxmltree::Node, out: &mut Annotation) -> Res<()> {
+    /// Every `<equality>` section's elements, numbered as MuJoCo numbers them (for the names
+    /// of unnamed ones).
+    fn equalities(&self, all: &[roxmltree::Node], out: &mut Annotation) -> Res<()> {
         let mut connects: Vec<Connect> = Vec::new();
-        for (count, e) in n.children().filter(|c| c.is_element()).enumerate() {
+        for (count, &e) in all.iter().enumerate() {
             let tag = e.tag_name().name();
             let name = e
                 .attribute("name")
+                .filter(|n| !n.is_empty())
                 .map(str::to_string)
                 .unwrap_or_else(|| format!("{tag}{count}"));
-            let class = "main";
-            if self.attr(e, class, "active").as_deref() == Some("false") {
+            // MJCF's defaults of every equality are under <default><equality>.
+            let class = e.attribute("class").unwrap_or("main");
+            let default = |a: &str| {
+                e.attribute(a)
+                    .map(str::to_string)
+                    .or_else(|| self.defaults.get(class)?.get("equality")?.get(a).cloned())
+            };
+            if default("active").as_deref() == Some("false") {
                 continue;
             }
             let line = self.lines.of(e);
             match tag {
                 "connect" | "weld" => {
-                    let (body1, pose1, body2, pose2) = self.ends(e, class, &name)?;
-                    if tag == "connect" {
+                    let (body1, pose1, body2, pose2, point) = self.ends(e, class, &name)?;
+                    if tag == "connect" || point {
                         connects.push(Connect {
                             name,
                             body1,
@@ -1224,9 +1377,17 @@ impl Reader<'_> {
                         self.err(e, format!("<joint> equality '{name}' has no joint1"))
                     })??;
                     let j2 = joint("joint2").transpose()?;
-                    let c = self
-                        .numbers(e, class, "polycoef", 5)?
-                        .unwrap_or(vec![0.0, 1.0, 0.0, 0.0, 0.0]);
+                    // MuJoCo pads a short polycoef with its default's numbers.
+                    let mut c = vec![0.0, 1.0, 0.0, 0.0, 0.0];
+                    if let Some(text) = e.attribute("polycoef") {
+                        let v: Vec<f64> = text
+                            .split_whitespace()
+                            .map(|x| x.parse::<f64>().ok().filter(|v| v.is_finite()))
+                            .collect::<Option<_>>()
+                            .filter(|v: &Vec<f64>| v.len() <= 5)
+                            .ok_or_else(|| self.err(e, format!("<joint> equality '{name}': polycoef=\"{text}\" must be up to five finite numbers")))?;
+                        c[..v.len()].copy_from_slice(&v);
+                    }
                     if c[2..].iter().any(|v| *v != 0.0) {
                         return Err(self.err(
                             e,
@@ -1323,9 +1484,20 @@ impl Reader<'_> {
         e: roxmltree::Node,
         class: &str,
         name: &str,
-    ) -> Res<(String, Pose, String, Pose)> {
+    ) -> Res<(String, Pose, String, Pose, bool)> {
         let tag = e.tag_name().name();
+        // A weld with torquescale 0 holds its point only (MuJoCo zeroes the rotation rows).
+        let point = tag == "weld" && self.number(e, class, "torquescale")? == Some(0.0);
         if let (Some(s1), s2) = (e.attribute("site1"), e.attribute("site2")) {
+            if let Some(a) = ["body1", "body2", "anchor", "relpose"]
+                .iter()
+                .find(|a| e.attribute(**a).is_some())
+            {
+                return Err(self.err(
+                    e,
+                    format!("<{tag}> '{name}' names sites and {a}: give one or the other"),
+                ));
+            }
             let s2 =
                 s2.ok_or_else(|| self.err(e, format!("<{tag}> '{name}' has site1 but no site2")))?;
             let site = |s: &str| {
@@ -1337,7 +1509,7 @@ impl Reader<'_> {
                 })
             };
             let (a, b) = (site(s1)?, site(s2)?);
-            return Ok((a.body.clone(), a.pose, b.body.clone(), b.pose));
+            return Ok((a.body.clone(), a.pose, b.body.clone(), b.pose, point));
         }
         let body1 = e.attribute("body1").ok_or_else(|| {
             self.err(
@@ -1357,17 +1529,32 @@ impl Reader<'_> {
             let at = |v: Vector3<f64>| {
                 Pose::from_parts(Translation3::from(v), UnitQuaternion::identity())
             };
-            return Ok((body1.into(), at(anchor), body2.into(), at(p2)));
+            return Ok((body1.into(), at(anchor), body2.into(), at(p2), false));
         }
+        // MuJoCo's weld: point relpose.pos of body1 is point `anchor` of body2, and body2 is
+        // turned by relpose.quat from body1; without relpose, as they are at qpos0.
+        let anchor = self.vec3(e, class, "anchor")?.unwrap_or_default();
         let relpose = self.numbers(e, class, "relpose", 7)?;
-        let pose1 = match relpose {
-            Some(r) if r[3..].iter().any(|v| *v != 0.0) => Pose::from_parts(
-                Translation3::new(r[0], r[1], r[2]),
-                UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(r[3], r[4], r[5], r[6])),
-            ),
+        let rel = match relpose {
+            Some(r) if r[3..].iter().any(|v| *v != 0.0) => {
+                let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    r[3], r[4], r[5], r[6],
+                ));
+                Pose::from_parts(
+                    Translation3::from(Vector3::new(r[0], r[1], r[2]) - q * anchor),
+                    q,
+                )
+            }
             _ => rel,
         };
-        Ok((body1.into(), pose1, body2.into(), Pose::identity()))
+        if point {
+            let at = |v: Vector3<f64>| {
+                Pose::from_parts(Translation3::from(v), UnitQuaternion::identity())
+            };
+            let p1 = rel.transform_point(&anchor.into()).coords;
+            return Ok((body1.into(), at(p1), body2.into(), at(anchor), true));
+        }
+        Ok((body1.into(), rel, body2.into(), Pose::identity(), false))
     }
 
     /// The joint an actuator drives.
@@ -1394,6 +1581,26 @@ impl Reader<'_> {
         }
         Ok(joint.to_string())
     }
+}
+
+/// The pose `fromto` gives (its middle, z along it) and its half length; `None` if its ends
+/// coincide.
+fn fromto_pose(ft: &[f64]) -> Option<(Pose, f64)> {
+    let (a, b) = (
+        Vector3::new(ft[0], ft[1], ft[2]),
+        Vector3::new(ft[3], ft[4], ft[5]),
+    );
+    let d = b - a;
+    if d.norm() < 1e-12 {
+        return None;
+    }
+    let rot = UnitQuaternion::rotation_between(&Vector3::z(), &d).unwrap_or_else(|| {
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+    });
+    Some((
+        Pose::from_parts(Translation3::from((a + b) / 2.0), rot),
+        d.norm() / 2.0,
+    ))
 }
 
 /// An inertial about `com` (in the link frame) with `inertia` about the centre of mass, axes

@@ -18,6 +18,7 @@ use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use super::ModelError;
 use super::annotation::{LoopFrame, LoopKind};
 use super::urdf::{Description, Format, JointType, OFFSET};
+use super::write::{comment, esc};
 
 type Pose = Isometry3<f64>;
 
@@ -29,13 +30,6 @@ fn pose(xyz: [f64; 3], rpy: [f64; 3]) -> Pose {
         Translation3::new(xyz[0], xyz[1], xyz[2]),
         UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
     )
-}
-
-fn esc(v: &str) -> String {
-    v.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
 
 fn v3(v: &Vector3<f64>) -> String {
@@ -64,6 +58,14 @@ struct Writer<'d> {
     framed: Vec<bool>,
     /// Joints in the order they are written (MuJoCo's joint order).
     order: Vec<usize>,
+    /// The indentation of each open body.
+    closing: Vec<usize>,
+}
+
+/// Indentation, deep bodies flush at twelve levels (a long chain would otherwise grow the file
+/// with the square of its length).
+fn pad(level: usize) -> String {
+    "  ".repeat(level.min(12))
 }
 
 pub(crate) fn to_mjcf(d: &Description) -> Result<String, ModelError> {
@@ -106,6 +108,7 @@ pub(crate) fn to_mjcf(d: &Description) -> Result<String, ModelError> {
         children,
         framed,
         order: Vec::new(),
+        closing: Vec::new(),
     };
     let mut body = String::new();
     let world = d.links[root].name == "world";
@@ -116,8 +119,30 @@ pub(crate) fn to_mjcf(d: &Description) -> Result<String, ModelError> {
     let mut sites = String::new();
     w.sites(root, indent + 1, &mut sites);
     body += &sites;
-    for &k in &w.children[root].clone() {
-        w.body(k, Vec::new(), indent, &mut body)?;
+    // Depth first without recursion (a chain nests as deep as it is long): each body's
+    // children, then its closing tag.
+    let mut todo: Vec<Option<(usize, usize)>> = w.children[root]
+        .iter()
+        .rev()
+        .map(|&k| Some((k, indent)))
+        .collect();
+    while let Some(task) = todo.pop() {
+        match task {
+            None => {
+                let level = w.closing.pop().expect("a body is open");
+                let _ = writeln!(body, "{}</body>", pad(level));
+            }
+            Some((k, level)) => {
+                let child = w.body(k, level, &mut body)?;
+                todo.push(None);
+                todo.extend(
+                    w.children[child]
+                        .iter()
+                        .rev()
+                        .map(|&c| Some((c, level + 1))),
+                );
+            }
+        }
     }
     if !world {
         body += "    </body>\n";
@@ -209,16 +234,17 @@ pub(crate) fn to_mjcf(d: &Description) -> Result<String, ModelError> {
     let _ = writeln!(
         s,
         "<!-- {} written by loopdyn convert from {} ({}). -->",
-        esc(&d.name).replace("--", "- -"),
-        esc(&d.source).replace("--", "- -"),
+        comment(&d.name),
+        comment(&d.source),
         d.format
     );
     for w in &d.warnings {
-        let _ = writeln!(
-            s,
-            "<!-- {}: MuJoCo refuses such an inertia unless compiled with balanceinertia. -->",
-            esc(&w.message).replace("--", "- -")
-        );
+        let note = if w.message.contains("triangle inequality") {
+            " MuJoCo refuses such an inertia unless compiled with balanceinertia."
+        } else {
+            ""
+        };
+        let _ = writeln!(s, "<!-- {}{note} -->", comment(&w.message));
     }
     let _ = writeln!(s, "<mujoco model=\"{}\">", esc(&d.name));
     s += "  <compiler angle=\"radian\" autolimits=\"true\"/>\n";
@@ -267,7 +293,7 @@ pub(crate) fn to_mjcf(d: &Description) -> Result<String, ModelError> {
 impl Writer<'_> {
     /// The sites of the loop frames on `link`.
     fn sites(&self, link: usize, indent: usize, out: &mut String) {
-        let pad = "  ".repeat(indent);
+        let pad = pad(indent);
         let name = &self.d.links[link].name;
         for l in &self.d.annotation.loops {
             let n = esc(&l.name);
@@ -291,32 +317,32 @@ impl Writer<'_> {
         }
     }
 
-    /// The body of joint `k`'s child; `folded`: the massless links' joints above it, folded in.
-    fn body(
-        &mut self,
-        k: usize,
-        mut folded: Vec<usize>,
-        indent: usize,
-        out: &mut String,
-    ) -> Result<(), ModelError> {
+    /// Opens the body of joint `k`'s child, with the massless links below it folded in
+    /// (their joints first); returns the link whose children come next.
+    fn body(&mut self, mut k: usize, indent: usize, out: &mut String) -> Result<usize, ModelError> {
         let d = self.d;
+        let mut folded = Vec::new();
+        loop {
+            let j = &d.joints[k];
+            let massless = d.links[j.child]
+                .inertial
+                .as_ref()
+                .is_none_or(|i| i.mass == 0.0 && i.inertia.iter().all(|x| *x == 0.0));
+            let only = self.children[j.child].as_slice();
+            folded.push(k);
+            if j.kind != JointType::Fixed
+                && massless
+                && !self.framed[j.child]
+                && only.len() == 1
+                && d.joints[only[0]].kind != JointType::Fixed
+            {
+                k = only[0];
+            } else {
+                break;
+            }
+        }
         let j = &d.joints[k];
         let link = &d.links[j.child];
-        let massless = link
-            .inertial
-            .as_ref()
-            .is_none_or(|i| i.mass == 0.0 && i.inertia.iter().all(|x| *x == 0.0));
-        let only = self.children[j.child].as_slice();
-        if j.kind != JointType::Fixed
-            && massless
-            && !self.framed[j.child]
-            && only.len() == 1
-            && d.joints[only[0]].kind != JointType::Fixed
-        {
-            folded.push(k);
-            return self.body(only[0], folded, indent, out);
-        }
-        folded.push(k);
         // Body pose: the product of the folded joints' origins; each joint's axis and pos in
         // the body's frame are its own frame seen from the body (joint i acts before the
         // origins that follow it).
@@ -325,7 +351,7 @@ impl Writer<'_> {
             .map(|&f| pose(d.joints[f].xyz, d.joints[f].rpy))
             .collect();
         let body_pose = origins.iter().fold(Pose::identity(), |a, b| a * b);
-        let pad = "  ".repeat(indent);
+        let pad = pad(indent);
         let _ = writeln!(
             out,
             "{pad}<body name=\"{}\"{}>",
@@ -389,11 +415,8 @@ impl Writer<'_> {
             );
         }
         self.sites(j.child, indent + 1, out);
-        for &c in &self.children[j.child].clone() {
-            self.body(c, Vec::new(), indent + 1, out)?;
-        }
-        let _ = writeln!(out, "{pad}</body>");
-        Ok(())
+        self.closing.push(indent);
+        Ok(j.child)
     }
 }
 

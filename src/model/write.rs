@@ -26,7 +26,7 @@ pub fn convert(text: &str, d: &Description, to: Format) -> Result<String, ModelE
     if matches!(d.format, Format::Mjcf | Format::Sdf) {
         // No URDF text to edit: the URDF is written whole, then edited as any other.
         let urdf = urdf_text(d)?;
-        let back = Description::from_str(&urdf, &d.source)?;
+        let back = Description::from_str(&urdf, &format!("{} (written as URDF)", d.source))?;
         return convert(&urdf, &back, to);
     }
     let doc = roxmltree::Document::parse(text)
@@ -143,12 +143,28 @@ fn whole_lines(text: &str, r: Range<usize>) -> Range<usize> {
     }
 }
 
-/// `v` as an XML attribute value.
-fn esc(v: &str) -> String {
+/// `v` as an XML attribute value (whitespace other than blanks as references, which reading
+/// would otherwise turn into blanks).
+pub(super) fn esc(v: &str) -> String {
     v.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
+        .replace('\t', "&#9;")
+        .replace('\n', "&#10;")
+        .replace('\r', "&#13;")
+}
+
+/// `v` as the text of an XML comment, which may not hold `--` or end in `-`.
+pub(super) fn comment(v: &str) -> String {
+    let mut s = v.replace('-', "- ");
+    while s.ends_with(' ') {
+        s.pop();
+    }
+    if s.ends_with('-') {
+        s.push(' ');
+    }
+    s
 }
 
 fn triple(v: [f64; 3]) -> String {
@@ -211,8 +227,8 @@ fn loop_urdf_block(d: &Description, p: &str) -> Result<String, ModelError> {
 fn urdf_text(d: &Description) -> Result<String, ModelError> {
     let mut s = format!(
         "<?xml version=\"1.0\"?>\n<!-- {} written by loopdyn convert from {} ({}). -->\n<robot name=\"{}\" xmlns:loop=\"{NAMESPACE}\">\n",
-        esc(&d.name).replace("--", "- -"),
-        esc(&d.source).replace("--", "- -"),
+        comment(&d.name),
+        comment(&d.source),
         d.format,
         esc(&d.name)
     );
@@ -231,20 +247,7 @@ fn urdf_text(d: &Description) -> Result<String, ModelError> {
             }
         }
     }
-    // The actuated joints in τ_c's order (an MJCF's actuator order): URDF's is the file's.
-    let mut order: Vec<usize> = (0..d.joints.len()).collect();
-    if let Some((names, _)) = &d.annotation.actuated {
-        let mut slots = order
-            .iter()
-            .copied()
-            .filter(|&k| names.contains(&d.joints[k].name));
-        let places: Vec<usize> = slots.by_ref().collect();
-        let wanted = names.iter().filter_map(|n| d.joint(n));
-        for (place, k) in places.into_iter().zip(wanted) {
-            order[place] = k;
-        }
-    }
-    for j in order.iter().map(|&k| &d.joints[k]) {
+    for j in &d.joints {
         let kind = match (j.kind, j.limit.position) {
             (JointType::Revolute, Some(_)) => "revolute",
             (JointType::Revolute, None) => "continuous",
