@@ -1378,7 +1378,7 @@ impl Reader<'_> {
                     })??;
                     let j2 = joint("joint2").transpose()?;
                     // MuJoCo pads a short polycoef with its default's numbers.
-                    let mut c = vec![0.0, 1.0, 0.0, 0.0, 0.0];
+                    let mut c = [0.0, 1.0, 0.0, 0.0, 0.0];
                     if let Some(text) = e.attribute("polycoef") {
                         let v: Vec<f64> = text
                             .split_whitespace()
