@@ -64,8 +64,8 @@ fn read_options() -> ReadOptions {
 
 #[derive(Subcommand)]
 enum Command {
-    /// The robot written in the other loop format: a loop-annotated URDF as URDF+, or URDF+ as a
-    /// loop-annotated URDF (the rest of the file kept as it is).
+    /// The robot written in another format: the loop-annotated URDF, URDF+ or MJCF (between the
+    /// URDF formats the rest of the file is kept as it is).
     Convert {
         input: PathBuf,
         output: PathBuf,
