@@ -95,3 +95,81 @@ fn sdf_mistakes_name_the_line_and_the_element() {
         }
     }
 }
+
+/// A universal or ball joint in the tree is revolute joints through massless links: the same
+/// robot as the URDF that says so.
+#[test]
+fn universal_and_ball_joints_in_the_tree_are_revolute_chains() {
+    let inertial = "<inertial><pose>0.1 0 -0.5 0 0 0</pose><mass>2</mass><inertia><ixx>0.1</ixx><ixy>0.01</ixy><ixz>0</ixz><iyy>0.2</iyy><iyz>0</iyz><izz>0.3</izz></inertia></inertial>";
+    let urdf_link = r#"<link name="arm"><inertial><origin xyz="0.1 0 -0.5"/><mass value="2"/><inertia ixx="0.1" ixy="0.01" ixz="0" iyy="0.2" iyz="0" izz="0.3"/></inertial></link>"#;
+    let sdf = |joint: &str| {
+        format!(
+            r#"<sdf version="1.9"><model name="m">
+  <joint name="fix" type="fixed"><parent>world</parent><child>base</child></joint>
+  <link name="base"><pose>0 0 1 0 0 0</pose></link>
+  <link name="arm"><pose>0 0 1 0 0 0.3</pose>{inertial}</link>
+  {joint}
+</model></sdf>"#
+        )
+    };
+    let urdf = |joints: &[(&str, &str, &str, &str)]| {
+        let mut s = String::from(
+            r#"<robot name="m"><link name="world"/><link name="base"/><joint name="fix" type="fixed"><parent link="world"/><child link="base"/><origin xyz="0 0 1"/></joint>"#,
+        );
+        s += urdf_link;
+        for (name, parent, child, axis) in joints {
+            if *child != "arm" {
+                s += &format!(r#"<link name="{child}"/>"#);
+            }
+            let origin = if *parent == "base" {
+                r#"<origin rpy="0 0 0.3"/>"#
+            } else {
+                ""
+            };
+            s += &format!(
+                r#"<joint name="{name}" type="continuous"><parent link="{parent}"/><child link="{child}"/>{origin}<axis xyz="{axis}"/></joint>"#
+            );
+        }
+        s + "</robot>"
+    };
+    let universal = sdf(
+        r#"<joint name="u" type="universal"><parent>base</parent><child>arm</child><axis><xyz>1 0 0</xyz></axis><axis2><xyz>0 1 0</xyz></axis2></joint>"#,
+    );
+    let ball =
+        sdf(r#"<joint name="b" type="ball"><parent>base</parent><child>arm</child></joint>"#);
+    let cases = [
+        (
+            universal,
+            urdf(&[
+                ("u__1", "base", "u__link1", "1 0 0"),
+                ("u__2", "u__link1", "arm", "0 1 0"),
+            ]),
+        ),
+        (
+            ball,
+            urdf(&[
+                ("b__x", "base", "b__link1", "1 0 0"),
+                ("b__y", "b__link1", "b__link2", "0 1 0"),
+                ("b__z", "b__link2", "arm", "0 0 1"),
+            ]),
+        ),
+    ];
+    for (sdf, urdf) in cases {
+        let a = Description::from_str(&sdf, "joint.sdf").unwrap();
+        let b = Description::from_str(&urdf, "joint.urdf").unwrap();
+        let (mut pa, mut pb) = (pipeline(&a), pipeline(&b));
+        assert_eq!(pa.model().actuated_names(), pb.model().actuated_names());
+        let n = pa.model().n_actuated();
+        for k in 0..20 {
+            let t = k as f64 * 0.05;
+            let q: Vec<f64> = (0..n).map(|j| 0.4 * (t + j as f64).sin()).collect();
+            let v: Vec<f64> = (0..n).map(|j| 0.5 * (t - j as f64).cos()).collect();
+            let acc: Vec<f64> = (0..n).map(|j| 0.7 - 0.3 * j as f64).collect();
+            pa.step(&q, &v, &acc).unwrap();
+            pb.step(&q, &v, &acc).unwrap();
+            for (x, y) in pa.tau_c().iter().zip(pb.tau_c()) {
+                assert!((x - y).abs() < 1e-12 * x.abs().max(1.0), "{x} vs {y}");
+            }
+        }
+    }
+}
