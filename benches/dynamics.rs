@@ -201,8 +201,54 @@ fn closed(c: &mut Criterion) {
                 let _ = proc.process(black_box(&m));
             })
         });
-        // One 1-ms step of the trajectory sensitivity for the link masses.
+        // One sample of the live trajectory sensitivity for the link masses, as the node
+        // pushes it: σ advanced 1 ms along the stream (the Hermite interpolant between
+        // samples); the stream restarts (σ = 0) where the states wrap around.
         let p = Pipeline::new(m.clone(), &ParamId::masses(&d)).unwrap();
+        let mut live = p
+            .streaming_trajectory(Some(loopdyn::ode::Tolerances {
+                rtol: 1e-8,
+                atol: 1e-10,
+                h_min: 1e-9,
+            }))
+            .unwrap();
+        let mut j = 0usize;
+        c.bench_function(
+            &format!(
+                "{name}/trajectory_sensitivity_stream ({})",
+                p.parameters().len()
+            ),
+            |b| {
+                b.iter(|| {
+                    if j.is_multiple_of(states.len()) {
+                        live.restart();
+                    }
+                    let (q, v, a) = &states[j % states.len()];
+                    live.push(j as f64 * 1e-3, (q, v, a)).unwrap();
+                    j += 1;
+                })
+            },
+        );
+        // The same stream as `solve --trajectory-sensitivity` integrates it.
+        let mut offline = p.streaming_trajectory(None).unwrap();
+        let mut j = 0usize;
+        c.bench_function(
+            &format!(
+                "{name}/trajectory_sensitivity_stream_offline ({})",
+                p.parameters().len()
+            ),
+            |b| {
+                b.iter(|| {
+                    if j.is_multiple_of(states.len()) {
+                        offline.restart();
+                    }
+                    let (q, v, a) = &states[j % states.len()];
+                    offline.push(j as f64 * 1e-3, (q, v, a)).unwrap();
+                    j += 1;
+                })
+            },
+        );
+        // One 1-ms step of the trajectory sensitivity for the link masses.
         let mut ts = p.trajectory_sensitivity().unwrap();
         let mut t0 = 0.0;
         c.bench_function(&format!("{name}/trajectory_sensitivity_step"), |b| {
