@@ -107,19 +107,19 @@ impl ClosedChain<f64> {
         let w = &self.cws.w;
         fws.d.mul_to(w, &mut fws.dw);
         w.tr_mul_to(&fws.dw, &mut fws.dc);
-        symmetric_eigenvalues(&fws.dc, &mut fws.eig_work, &mut fws.eigenvalues);
-        let (lo, hi) = fws
-            .eigenvalues
-            .iter()
-            .fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
-                (lo.min(e), hi.max(e.abs()))
-            });
-        fws.ratio = if hi > 0.0 { lo / hi } else { 0.0 };
-        if hi.is_nan() || hi <= 0.0 || lo < SINGULAR_RATIO * hi {
-            return Err(ForwardError::Singular { ratio: fws.ratio });
-        }
         fws.chol.copy_from(&fws.dc);
-        cholesky_in_place(&mut fws.chol).map_err(|_| ForwardError::Singular { ratio: fws.ratio })
+        let factored = cholesky_in_place(&mut fws.chol).is_ok();
+        // λ_min ≥ 1/‖L⁻¹‖_F² and λ_max ≤ trace: a ratio that bound clears is clear of the test
+        // below, which costs an eigen-decomposition and is needed only within a factor n_a² of
+        // it (the decision is the eigenvalues' either way).
+        if factored && ratio_lower_bound(&fws.chol, &fws.dc, &mut fws.eig_work) >= SINGULAR_RATIO {
+            return Ok(());
+        }
+        let ratio = fws.eigenvalue_ratio();
+        if !factored || ratio < SINGULAR_RATIO {
+            return Err(ForwardError::Singular { ratio });
+        }
+        Ok(())
     }
 
     /// Forward dynamics: q̈_a from q_a, q̇_a and the actuated torques τ_c (a stream's next
@@ -166,6 +166,27 @@ impl fmt::Display for ForwardError {
 
 impl std::error::Error for ForwardError {}
 
+/// A lower bound of the ratio of the smallest to the largest eigenvalue of the positive definite
+/// `dc` from its Cholesky factor `l` (`work`: n_a × n_a scratch, overwritten by L⁻¹).
+fn ratio_lower_bound(l: &DMatrix<f64>, dc: &DMatrix<f64>, work: &mut DMatrix<f64>) -> f64 {
+    let n = l.nrows();
+    let mut inverse_norm2 = 0.0;
+    // Column j of L⁻¹ by forward substitution of e_j (zero above row j).
+    for j in 0..n {
+        for i in j..n {
+            let mut s = if i == j { 1.0 } else { 0.0 };
+            for k in j..i {
+                s -= l[(i, k)] * work[(k, j)];
+            }
+            let x = s / l[(i, i)];
+            work[(i, j)] = x;
+            inverse_norm2 += x * x;
+        }
+    }
+    let trace: f64 = (0..n).map(|i| dc[(i, i)]).sum();
+    1.0 / (inverse_norm2 * trace)
+}
+
 /// Scratch of [`ClosedChain::mass_matrix`] and [`ClosedChain::forward_dynamics`].
 #[derive(Clone, Debug)]
 pub(crate) struct ForwardWorkspace {
@@ -173,8 +194,6 @@ pub(crate) struct ForwardWorkspace {
     pub d: DMatrix<f64>,
     dw: DMatrix<f64>,
     dc: DMatrix<f64>,
-    /// The ratio of D_c's smallest to largest eigenvalue, at the last call.
-    pub ratio: f64,
     /// D_c's Cholesky factor (lower triangle) after the last call that succeeded.
     pub chol: DMatrix<f64>,
     eig_work: DMatrix<f64>,
@@ -190,13 +209,25 @@ impl ForwardWorkspace {
             d: DMatrix::zeros(n, n),
             dw: DMatrix::zeros(n, na),
             dc: DMatrix::zeros(na, na),
-            ratio: 0.0,
             chol: DMatrix::zeros(na, na),
             eig_work: DMatrix::zeros(na, na),
             eigenvalues: vec![0.0; na],
             h_c: vec![0.0; na],
             zeros: vec![0.0; na],
         }
+    }
+
+    /// The ratio of D_c's smallest to largest eigenvalue at the last
+    /// [`ClosedChain::mass_matrix`] (0 when D_c is zero), for saying how singular it is.
+    pub fn eigenvalue_ratio(&mut self) -> f64 {
+        symmetric_eigenvalues(&self.dc, &mut self.eig_work, &mut self.eigenvalues);
+        let (lo, hi) = self
+            .eigenvalues
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
+                (lo.min(e), hi.max(e.abs()))
+            });
+        if hi > 0.0 { lo / hi } else { 0.0 }
     }
 }
 
@@ -241,3 +272,29 @@ impl fmt::Display for IntegrationError {
 }
 
 impl std::error::Error for IntegrationError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cholesky_bound_is_below_the_eigenvalue_ratio_and_near_it() {
+        let n = 4;
+        for (k, spread) in [1.0, 1e-3, 1e-6, 1e-9, 1e-12].into_iter().enumerate() {
+            // Q diag(λ) Qᵀ with Q from a QR of a fixed matrix: a known eigenvalue ratio.
+            let b = DMatrix::from_fn(n, n, |i, j| ((3 * i + 7 * j + k) as f64 * 0.37).sin());
+            let q = b.qr().q();
+            let lambda = DMatrix::from_diagonal(&nalgebra::DVector::from_fn(n, |i, _| {
+                2.0 * spread.powf(i as f64 / (n - 1) as f64)
+            }));
+            let dc = &q * lambda * q.transpose();
+            let mut l = dc.clone();
+            cholesky_in_place(&mut l).unwrap();
+            let bound = ratio_lower_bound(&l, &dc, &mut DMatrix::zeros(n, n));
+            assert!(
+                bound <= spread * (1.0 + 1e-6) && bound >= spread / (n * n) as f64 * 0.999,
+                "ratio {spread:e}: bound {bound:e}"
+            );
+        }
+    }
+}

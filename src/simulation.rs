@@ -42,7 +42,7 @@ pub fn simulate(
                 let there = pipeline
                     .chain
                     .forward_dynamics(&mut fws, (q, v), &tau, &mut qdd)
-                    .map(|()| fws.ratio);
+                    .map(|()| fws.eigenvalue_ratio());
                 return (out, Err(IntegrationError::StepTooSmall { t, h, there }));
             }
             Err(OdeError::Rhs { t, error }) => {

@@ -191,7 +191,9 @@ impl TrajectorySensitivity {
             Err(OdeError::StepTooSmall { t, h }) => {
                 // Say why: near a singular D_c, σ̈ grows without bound.
                 nominal(t, &mut qa, &mut qda, &mut qdda);
-                let there = self.nominal_at((&qa, &qda, &qdda)).map(|()| self.fws.ratio);
+                let there = self
+                    .nominal_at((&qa, &qda, &qdda))
+                    .map(|()| self.fws.eigenvalue_ratio());
                 Err(IntegrationError::StepTooSmall { t, h, there })
             }
         };
