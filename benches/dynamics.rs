@@ -15,6 +15,7 @@ use loopdyn::model::{Description, Model, ParamId};
 use loopdyn::node::messages::{Header, JointState, Time};
 use loopdyn::node::{AccelerationSource, Processor};
 use loopdyn::pipeline::Pipeline;
+use loopdyn::sensitivity::Integration;
 
 mod support;
 use support::stream_state;
@@ -205,13 +206,7 @@ fn closed(c: &mut Criterion) {
         // pushes it: σ advanced 1 ms along the stream (the Hermite interpolant between
         // samples); the stream restarts (σ = 0) where the states wrap around.
         let p = Pipeline::new(m.clone(), &ParamId::masses(&d)).unwrap();
-        let mut live = p
-            .streaming_trajectory(Some(loopdyn::ode::Tolerances {
-                rtol: 1e-8,
-                atol: 1e-10,
-                h_min: 1e-9,
-            }))
-            .unwrap();
+        let mut live = p.streaming_trajectory(Integration::LIVE).unwrap();
         let mut j = 0usize;
         c.bench_function(
             &format!(
@@ -230,7 +225,7 @@ fn closed(c: &mut Criterion) {
             },
         );
         // The same stream as `solve --trajectory-sensitivity` integrates it.
-        let mut offline = p.streaming_trajectory(None).unwrap();
+        let mut offline = p.streaming_trajectory(Integration::OFFLINE).unwrap();
         let mut j = 0usize;
         c.bench_function(
             &format!(

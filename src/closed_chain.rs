@@ -217,6 +217,11 @@ impl ForwardWorkspace {
         }
     }
 
+    /// D_c at the last [`ClosedChain::mass_matrix`].
+    pub fn dc(&self) -> &DMatrix<f64> {
+        &self.dc
+    }
+
     /// The ratio of D_c's smallest to largest eigenvalue at the last
     /// [`ClosedChain::mass_matrix`] (0 when D_c is zero), for saying how singular it is.
     pub fn eigenvalue_ratio(&mut self) -> f64 {
@@ -247,6 +252,8 @@ pub enum IntegrationError {
         h: f64,
         there: Result<f64, ForwardError>,
     },
+    /// The fixed-step scheme's stage equations, for the step of `h` from `t`, are singular.
+    StageSystemSingular { t: f64, h: f64 },
 }
 
 impl fmt::Display for IntegrationError {
@@ -257,6 +264,10 @@ impl fmt::Display for IntegrationError {
                 "at t = {t}: the time does not increase (the previous sample was at t = {previous})"
             ),
             IntegrationError::At { t, error } => write!(f, "at t = {t:.6}: {error}"),
+            IntegrationError::StageSystemSingular { t, h } => write!(
+                f,
+                "at t = {t:.6}: the implicit step of {h:.1e} s is singular (the linearized motion has a rate of about 1/{h:.1e} s here)"
+            ),
             IntegrationError::StepTooSmall { t, h, there } => {
                 write!(f, "at t = {t:.6}: the step size fell to {h:.1e}: ")?;
                 match there {
@@ -280,7 +291,7 @@ mod tests {
     #[test]
     fn the_cholesky_bound_is_below_the_eigenvalue_ratio_and_near_it() {
         let n = 4;
-        for (k, spread) in [1.0, 1e-3, 1e-6, 1e-9, 1e-12].into_iter().enumerate() {
+        for (k, spread) in [1.0f64, 1e-3, 1e-6, 1e-9, 1e-12].into_iter().enumerate() {
             // Q diag(λ) Qᵀ with Q from a QR of a fixed matrix: a known eigenvalue ratio.
             let b = DMatrix::from_fn(n, n, |i, j| ((3 * i + 7 * j + k) as f64 * 0.37).sin());
             let q = b.qr().q();

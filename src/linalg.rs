@@ -228,6 +228,65 @@ pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
     }
 }
 
+/// A pivot of [`lu_in_place`] was zero (or not finite): the matrix is singular.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SingularMatrix;
+
+/// P A = L U in place with partial pivoting (L unit lower, below the diagonal; U on and above
+/// it), the row swaps in `perm`.
+pub fn lu_in_place(a: &mut DMatrix<f64>, perm: &mut [usize]) -> Result<(), SingularMatrix> {
+    let n = a.nrows();
+    for k in 0..n {
+        let p = (k..n)
+            .max_by(|&i, &j| a[(i, k)].abs().total_cmp(&a[(j, k)].abs()))
+            .unwrap_or(k);
+        perm[k] = p;
+        if p != k {
+            a.swap_rows(p, k);
+        }
+        let d = a[(k, k)];
+        if d == 0.0 || !d.is_finite() {
+            return Err(SingularMatrix);
+        }
+        for i in k + 1..n {
+            let l = a[(i, k)] / d;
+            a[(i, k)] = l;
+            for j in k + 1..n {
+                a[(i, j)] -= l * a[(k, j)];
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Solves A X = B in place, every column of `b`, from [`lu_in_place`]'s `lu` and `perm`.
+pub fn lu_solve_in_place(lu: &DMatrix<f64>, perm: &[usize], b: &mut DMatrix<f64>) {
+    let n = lu.nrows();
+    for k in 0..n {
+        if perm[k] != k {
+            b.swap_rows(perm[k], k);
+        }
+    }
+    for c in 0..b.ncols() {
+        let x = &mut b.as_mut_slice()[c * n..(c + 1) * n];
+        // Sums in a local, not through x[i]: its store would chain every term.
+        for i in 0..n {
+            let mut s = x[i];
+            for k in 0..i {
+                s -= lu[(i, k)] * x[k];
+            }
+            x[i] = s;
+        }
+        for i in (0..n).rev() {
+            let mut s = x[i];
+            for k in i + 1..n {
+                s -= lu[(i, k)] * x[k];
+            }
+            x[i] = s / lu[(i, i)];
+        }
+    }
+}
+
 /// The eigenvalues of the symmetric `a` into `ev`, by cyclic Jacobi rotations on `work` (a
 /// copy, same size): no allocation, and accurate for the small matrices here (D_c is n_a × n_a).
 pub fn symmetric_eigenvalues(a: &DMatrix<f64>, work: &mut DMatrix<f64>, ev: &mut [f64]) {
@@ -307,6 +366,23 @@ mod tests {
         let mut not_pd = a.clone();
         not_pd[(2, 2)] = -1.0;
         assert_eq!(cholesky_in_place(&mut not_pd), Err(NotPositiveDefinite));
+    }
+
+    #[test]
+    fn lu_solves_a_general_matrix_and_reports_a_singular_one() {
+        // Not symmetric, and a small first pivot: the rows must be swapped.
+        let a = DMatrix::from_fn(5, 5, |i, j| {
+            ((3 * i + 7 * j + i * j) as f64 * 0.37).sin() + if i == j && i > 0 { 2.0 } else { 0.0 }
+        });
+        let x_true = DMatrix::from_fn(5, 3, |i, j| (i as f64) - 0.5 * j as f64);
+        let mut b = &a * &x_true;
+        let (mut lu, mut perm) = (a.clone(), [0; 5]);
+        lu_in_place(&mut lu, &mut perm).unwrap();
+        lu_solve_in_place(&lu, &perm, &mut b);
+        assert!((&b - &x_true).amax() < 1e-12, "{b} vs {x_true}");
+        let mut singular = a.clone();
+        singular.column_mut(2).fill(0.0);
+        assert_eq!(lu_in_place(&mut singular, &mut perm), Err(SingularMatrix));
     }
 
     #[test]

@@ -8,9 +8,8 @@ use nalgebra::DMatrix;
 use crate::closed_chain::ClosedChain;
 use crate::closure::{AssemblyError, ClosureError, Guess};
 use crate::model::{Description, JointType, Model, ModelError, ParamId, ParameterError};
-use crate::ode::Tolerances;
 use crate::sensitivity::{
-    StreamingTrajectory, TorqueSensitivity, TrajectorySensitivity, UnusableParameter,
+    Integration, StreamingTrajectory, TorqueSensitivity, TrajectorySensitivity, UnusableParameter,
 };
 
 /// Why a pipeline could not be set up.
@@ -237,22 +236,28 @@ impl Pipeline {
     }
 
     /// The trajectory sensitivity σ of this pipeline's parameters, along a nominal function of
-    /// time.
+    /// time, integrated adaptively ([`Integration::OFFLINE`]).
     pub fn trajectory_sensitivity(&self) -> Result<TrajectorySensitivity, UnusableParameter> {
-        TrajectorySensitivity::new(&self.chain.model, &self.chain.assembly, self.parameters())
+        TrajectorySensitivity::new(
+            &self.chain.model,
+            &self.chain.assembly,
+            self.parameters(),
+            Integration::OFFLINE,
+        )
     }
 
     /// The trajectory sensitivity σ of this pipeline's parameters along a stream of samples,
-    /// integrated to `tolerances` (default: relative 1e-10, absolute 1e-12).
+    /// integrated by `integration` ([`Integration::OFFLINE`] for `solve`,
+    /// [`Integration::LIVE`] for the node).
     pub fn streaming_trajectory(
         &self,
-        tolerances: Option<Tolerances>,
+        integration: Integration,
     ) -> Result<StreamingTrajectory, UnusableParameter> {
         StreamingTrajectory::new(
             &self.chain.model,
             &self.chain.assembly,
             self.parameters(),
-            tolerances,
+            integration,
         )
     }
 }

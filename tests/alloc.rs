@@ -64,7 +64,7 @@ fn stream(names: &[&str], n: usize, f: impl Fn(usize, f64) -> f64) -> Vec<JointS
 }
 
 fn check(file: &str, params: &[&str], names: &[&str], source: AccelerationSource) {
-    check_with(file, params, names, source, false, None);
+    check_with(file, params, names, source, None, None);
 }
 
 fn check_with(
@@ -72,7 +72,7 @@ fn check_with(
     params: &[&str],
     names: &[&str],
     source: AccelerationSource,
-    trajectory: bool,
+    trajectory: Option<&[f64]>,
     command: Option<FeedforwardMode>,
 ) {
     let d = common::description(file);
@@ -83,14 +83,14 @@ fn check_with(
     .unwrap();
     let model = Model::with_gravity(&d, [0.0, 0.0, -9.81]).unwrap();
     let mut p = Processor::new(Pipeline::new(model, &ids).unwrap(), source);
-    p.set_trajectory_sensitivity(trajectory).unwrap();
+    p.set_trajectory_sensitivity(trajectory.is_some()).unwrap();
     if let Some(mode) = command {
         p.set_feedforward(&[], true, mode).unwrap();
     }
-    let msgs = if trajectory {
-        // Away from the five-link robot's flat fold (q2 = q4), where σ is suspended.
+    let msgs = if let Some(base) = trajectory {
+        // About `base`, away from singular D_c (where σ is suspended).
         stream(names, 1200, |j, t| {
-            [0.3, 1.2, 0.2][j] + 0.1 * ((1.0 + j as f64) * t).sin()
+            base[j] + 0.1 * ((1.0 + j as f64) * t).sin()
         })
     } else {
         stream(names, 1200, |j, t| {
@@ -123,7 +123,7 @@ fn check_with(
     }
     let during = allocations() - before;
     assert_eq!(published, 1000);
-    if trajectory {
+    if trajectory.is_some() {
         assert!(
             p.trajectory_sensitivity().is_some(),
             "{file}: σ is published"
@@ -166,12 +166,30 @@ fn processing_a_joint_state_allocates_nothing() {
 
 #[test]
 fn the_live_trajectory_sensitivity_allocates_nothing_either() {
+    // The five-link robot away from its flat fold (q2 = q4), affine and explicit (η of a joint
+    // origin and ∂τ_c/∂q_a in dual numbers), and the palletizer.
     check_with(
         "five_link.urdf",
         &["link1/mass", "link3/iyy", "joint3/origin_x"],
         &["joint1", "joint2", "joint4"],
         AccelerationSource::Backward,
-        true,
+        Some(&[0.3, 1.2, 0.2]),
+        None,
+    );
+    check_with(
+        "five_link_explicit.urdf",
+        &["link3/mass", "joint3/origin_x"],
+        &["joint4", "joint2", "joint1", "extra"],
+        AccelerationSource::Central,
+        Some(&[0.2, 1.2, 0.3, 0.0]),
+        None,
+    );
+    check_with(
+        "palletizer.urdf",
+        &["flange/mass", "upper_arm/com_x", "wrist_pitch/origin_x"],
+        &["j1_base", "j2_lower_arm", "j3_crank", "j4_flange"],
+        AccelerationSource::Backward,
+        Some(&[0.1, 0.05, -0.1, 0.0]),
         None,
     );
 }
@@ -191,7 +209,7 @@ fn the_effort_command_allocates_nothing_either() {
                 &[],
                 names,
                 AccelerationSource::Backward,
-                false,
+                None,
                 Some(mode),
             );
         }

@@ -7,6 +7,7 @@ use common::*;
 use loopdyn::model::{Description, Model, ParamId};
 use loopdyn::ode::Tolerances;
 use loopdyn::pipeline::Pipeline;
+use loopdyn::sensitivity::Integration;
 use loopdyn::simulation::simulate;
 
 type Traj = fn(f64, &mut [f64], &mut [f64], &mut [f64]);
@@ -233,4 +234,164 @@ fn trajectory_17_singularity_is_reported() {
         (t - std::f64::consts::FRAC_PI_2).abs() < 0.01,
         "reported at t = {t}: {err}"
     );
+}
+
+/// The largest error of σ and σ̇ pushed along a stream of `traj` sampled at `rate` for 2 s by
+/// `integration`, against the adaptive scheme at rtol 1e-12 on the same samples (hence the
+/// same Hermite nominal), each relative to the reference's largest |σ| (|σ̇|) over the run.
+fn stream_error(
+    d: &Description,
+    params: &[&str],
+    traj: Traj,
+    rate: f64,
+    integration: Integration,
+) -> (f64, f64) {
+    let ids =
+        ParamId::parse_list(d, &params.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+    let p = pipeline_of(d, &ids);
+    let mut got = p.streaming_trajectory(integration).unwrap();
+    let mut want = p
+        .streaming_trajectory(Integration::Adaptive(TIGHT))
+        .unwrap();
+    let na = p.model().n_actuated();
+    let (mut q, mut v, mut a) = (vec![0.0; na], vec![0.0; na], vec![0.0; na]);
+    let (mut err, mut scale) = ([0.0f64; 2], [0.0f64; 2]);
+    for k in 0..=(2.0 * rate) as usize {
+        let t = k as f64 / rate;
+        traj(t, &mut q, &mut v, &mut a);
+        got.push(t, (&q, &v, &a)).unwrap();
+        want.push(t, (&q, &v, &a)).unwrap();
+        for (i, (g, w)) in [(got.sigma(), want.sigma()), (got.dsigma(), want.dsigma())]
+            .into_iter()
+            .enumerate()
+        {
+            err[i] = err[i].max((g - w).amax());
+            scale[i] = scale[i].max(w.amax());
+        }
+    }
+    (err[0] / scale[0], err[1] / scale[1])
+}
+
+/// The live scheme (two-stage Gauss–Legendre, one step per sample down to 500 Hz) against the
+/// adaptive one at rtol 1e-12, at 1 kHz and at slower rates (several steps per sample), on the
+/// affine five-link robot (also with drive terms, and with 30 times their Coulomb friction:
+/// σ̇'s decay near a velocity reversal then takes a few steps), its explicit (not affine) twin
+/// and the palletizer, with inertial, geometric and drive parameters.
+///
+/// Measured (relative to the largest |σ|, |σ̇|): 1.8e-12 at 1 kHz and 3e-11 at 500 to 100 Hz
+/// without drive terms; 4.2e-9 and 6.7e-8 with them; 1.1e-7 and 1.7e-6 (σ̇) with the heavy
+/// friction. Quartering the step divides the error by ~256 (order 4) down to ~1e-14: the
+/// reference is that good, and the error is the scheme's.
+#[test]
+fn the_live_scheme_matches_the_tight_adaptive_one() {
+    const FIVE: [&str; 5] = [
+        "link2/mass",
+        "link3/mass",
+        "link5/izz",
+        "joint3/origin_x",
+        "link4/com_x",
+    ];
+    let mut heavy_friction = with_drives_text("five_link.urdf");
+    for k in 0..5 {
+        let c = drive_of(k)[1];
+        heavy_friction = heavy_friction.replace(
+            &format!("friction=\"{c}\""),
+            &format!("friction=\"{}\"", 30.0 * c),
+        );
+    }
+    struct Case {
+        name: &'static str,
+        d: Description,
+        params: &'static [&'static str],
+        traj: Traj,
+        /// Bounds at 1 kHz, and at 500, 200 and 100 Hz.
+        at_1k: f64,
+        slower: f64,
+    }
+    let cases = [
+        Case {
+            name: "five_link.urdf",
+            d: description("five_link.urdf"),
+            params: &FIVE,
+            traj: five_link_traj,
+            at_1k: 1e-10,
+            slower: 1e-9,
+        },
+        Case {
+            name: "five_link.urdf with drives",
+            d: with_drives("five_link.urdf"),
+            params: &[
+                "joint1/viscous",
+                "joint3/coulomb",
+                "joint5/armature",
+                "joint4/offset",
+            ],
+            traj: five_link_traj,
+            at_1k: 1e-7,
+            slower: 1e-6,
+        },
+        Case {
+            name: "five_link.urdf with heavy friction",
+            d: Description::from_str(&heavy_friction, "five_link.urdf").unwrap(),
+            params: &["joint1/viscous", "joint3/coulomb", "link2/mass"],
+            traj: five_link_traj,
+            at_1k: 1e-6,
+            slower: 2e-5,
+        },
+        Case {
+            name: "five_link_explicit.urdf",
+            d: description("five_link_explicit.urdf"),
+            params: &FIVE,
+            traj: five_link_traj,
+            at_1k: 1e-10,
+            slower: 1e-9,
+        },
+        Case {
+            name: "palletizer.urdf",
+            d: description("palletizer.urdf"),
+            params: &[
+                "flange/mass",
+                "upper_arm/iyy",
+                "wrist_pitch/origin_x",
+                "lower_arm/com_z",
+            ],
+            traj: palletizer_traj,
+            at_1k: 1e-10,
+            slower: 1e-9,
+        },
+    ];
+    for Case {
+        name,
+        d,
+        params,
+        traj,
+        at_1k,
+        slower,
+    } in &cases
+    {
+        let mut at_rate = 0.0;
+        for rate in [1000.0, 500.0, 200.0, 100.0] {
+            let (s, ds) = stream_error(d, params, *traj, rate, Integration::LIVE);
+            let bound = if rate == 1000.0 { *at_1k } else { *slower };
+            assert!(
+                s <= bound && ds <= bound,
+                "{name} at {rate} Hz: sigma {s:.2e}, dsigma {ds:.2e} (bound {bound:.0e})"
+            );
+            if rate == 1000.0 {
+                at_rate = s.max(ds);
+            }
+        }
+        let (s, ds) = stream_error(
+            d,
+            params,
+            *traj,
+            1000.0,
+            Integration::FixedStep { max_step: 0.25e-3 },
+        );
+        assert!(
+            s.max(ds) <= (at_rate / 100.0).max(1e-13),
+            "{name}: a quarter of the step leaves {:.2e} (from {at_rate:.2e})",
+            s.max(ds)
+        );
+    }
 }

@@ -11,6 +11,7 @@ use crate::node::feedforward::{FeedforwardMode, with_effort};
 use crate::node::messages::JointTrajectory;
 use crate::node::processor::PASSIVE_TOLERANCE;
 use crate::pipeline::Pipeline;
+use crate::sensitivity::Integration;
 
 /// `solve --trajectory`: every trajectory of a YAML file or a bag, with its efforts, as YAML.
 pub(super) fn solve_trajectory(
@@ -110,7 +111,7 @@ pub(super) fn solve(
     let mut p = checked(Pipeline::new(Model::with_gravity(&d, g)?, &ids)?)?;
     let mut sigma = if trajectory {
         Some(
-            p.streaming_trajectory(None)
+            p.streaming_trajectory(Integration::OFFLINE)
                 .map_err(crate::pipeline::SetupError::from)?,
         )
     } else {

@@ -3,16 +3,8 @@
 use std::sync::Arc;
 
 use super::messages::{Header, JointState};
-use crate::ode::Tolerances;
 use crate::pipeline::Pipeline;
-use crate::sensitivity::{StreamingTrajectory, UnusableParameter};
-
-/// Tolerances of the live integration (one sample interval at a time).
-const LIVE_TOLERANCES: Tolerances = Tolerances {
-    rtol: 1e-8,
-    atol: 1e-10,
-    h_min: 1e-9,
-};
+use crate::sensitivity::{Integration, StreamingTrajectory, UnusableParameter};
 
 pub(crate) struct LiveTrajectory {
     sigma: StreamingTrajectory,
@@ -35,7 +27,7 @@ impl LiveTrajectory {
             ..Default::default()
         };
         Ok(LiveTrajectory {
-            sigma: p.streaming_trajectory(Some(LIVE_TOLERANCES))?,
+            sigma: p.streaming_trajectory(Integration::LIVE)?,
             messages: (0..p.parameters().len())
                 .map(|_| Arc::new(template.clone()))
                 .collect(),

@@ -10,4 +10,4 @@ mod trajectory;
 pub use streaming::StreamingTrajectory;
 pub(crate) use torque::TorqueSensitivity;
 pub use torque::{Unusable, UnusableParameter};
-pub use trajectory::{Nominal, TrajectorySensitivity};
+pub use trajectory::{Integration, Nominal, TrajectorySensitivity};

@@ -1,17 +1,18 @@
 //! Trajectory sensitivity along a stream of samples (t, q_a, q̇_a, q̈_a), as the CLI reads them
 //! from a CSV and the node from `/joint_states`: σ(t) = 0 at a stream's first sample; between
 //! two samples the nominal motion is the quintic Hermite interpolant of their (q, q̇, q̈), which
-//! matches both exactly.
+//! matches both exactly. Whatever the [`Integration`], the times it evaluates the coefficients
+//! at lie on that interpolant: the fixed-step scheme's two a step (its Gauss nodes) and the
+//! adaptive scheme's six see the same nominal motion.
 
 use nalgebra::DMatrix;
 
 use super::torque::UnusableParameter;
-use super::trajectory::TrajectorySensitivity;
+use super::trajectory::{Integration, TrajectorySensitivity};
 use crate::closed_chain::IntegrationError;
 use crate::closure::Assembly;
 use crate::interpolation::hermite5;
 use crate::model::{Model, ParamId};
-use crate::ode::Tolerances;
 
 pub struct StreamingTrajectory {
     ts: TrajectorySensitivity,
@@ -27,12 +28,9 @@ impl StreamingTrajectory {
         model: &Model,
         assembly: &Assembly,
         params: &[ParamId],
-        tolerances: Option<Tolerances>,
+        integration: Integration,
     ) -> Result<Self, UnusableParameter> {
-        let mut ts = TrajectorySensitivity::new(model, assembly, params)?;
-        if let Some(t) = tolerances {
-            ts.set_tolerances(t);
-        }
+        let ts = TrajectorySensitivity::new(model, assembly, params, integration)?;
         let na = model.n_actuated();
         Ok(StreamingTrajectory {
             ts,
