@@ -104,9 +104,7 @@ impl ClosedChain<f64> {
                 fws.d[(i - 1, i - 1)] += self.model.drive[i][ARMATURE];
             }
         }
-        let w = &self.cws.w;
-        fws.d.mul_to(w, &mut fws.dw);
-        w.tr_mul_to(&fws.dw, &mut fws.dc);
+        self.cws.project_matrix(&fws.d, &mut fws.dw, &mut fws.dc);
         fws.chol.copy_from(&fws.dc);
         let factored = cholesky_in_place(&mut fws.chol).is_ok();
         // λ_min ≥ 1/‖L⁻¹‖_F² and λ_max ≤ trace: a ratio that bound clears is clear of the test

@@ -237,52 +237,74 @@ pub struct SingularMatrix;
 pub fn lu_in_place(a: &mut DMatrix<f64>, perm: &mut [usize]) -> Result<(), SingularMatrix> {
     let n = a.nrows();
     for k in 0..n {
-        let p = (k..n)
-            .max_by(|&i, &j| a[(i, k)].abs().total_cmp(&a[(j, k)].abs()))
-            .unwrap_or(k);
+        let column = &a.as_slice()[k * n..(k + 1) * n];
+        let mut p = k;
+        for i in k + 1..n {
+            if column[i].abs() > column[p].abs() {
+                p = i;
+            }
+        }
         perm[k] = p;
         if p != k {
             a.swap_rows(p, k);
         }
-        let d = a[(k, k)];
+        let m = a.as_mut_slice();
+        let d = m[k * n + k];
         if d == 0.0 || !d.is_finite() {
             return Err(SingularMatrix);
         }
-        for i in k + 1..n {
-            let l = a[(i, k)] / d;
-            a[(i, k)] = l;
-            for j in k + 1..n {
-                a[(i, j)] -= l * a[(k, j)];
+        for l in &mut m[k * n + k + 1..(k + 1) * n] {
+            *l /= d;
+        }
+        // Column by column (contiguous): the trailing block less l u_k.
+        let (left, right) = m.split_at_mut((k + 1) * n);
+        let l = &left[k * n + k + 1..];
+        for column in right.chunks_exact_mut(n) {
+            let ukj = column[k];
+            for (x, lik) in column[k + 1..].iter_mut().zip(l) {
+                *x -= lik * ukj;
             }
         }
     }
     Ok(())
 }
 
-/// Solves A X = B in place, every column of `b`, from [`lu_in_place`]'s `lu` and `perm`.
-pub fn lu_solve_in_place(lu: &DMatrix<f64>, perm: &[usize], b: &mut DMatrix<f64>) {
+/// Solves A X = B in place for many right-hand sides, given as `bt` = Bᵀ (one row per
+/// right-hand side; X ᵀ on return), from [`lu_in_place`]'s `lu` and `perm`: each step of the
+/// substitutions is then one contiguous axpy over all of them.
+pub fn lu_solve_transposed_in_place(lu: &DMatrix<f64>, perm: &[usize], bt: &mut DMatrix<f64>) {
     let n = lu.nrows();
+    let rhs = bt.nrows();
     for k in 0..n {
         if perm[k] != k {
-            b.swap_rows(perm[k], k);
+            bt.swap_columns(perm[k], k);
         }
     }
-    for c in 0..b.ncols() {
-        let x = &mut b.as_mut_slice()[c * n..(c + 1) * n];
-        // Sums in a local, not through x[i]: its store would chain every term.
-        for i in 0..n {
-            let mut s = x[i];
-            for k in 0..i {
-                s -= lu[(i, k)] * x[k];
+    let m = lu.as_slice();
+    let x = bt.as_mut_slice();
+    for k in 0..n {
+        let (head, tail) = x.split_at_mut((k + 1) * rhs);
+        let xk = &head[k * rhs..];
+        for (xi, lik) in tail
+            .chunks_exact_mut(rhs)
+            .zip(&m[k * n + k + 1..(k + 1) * n])
+        {
+            for (a, b) in xi.iter_mut().zip(xk) {
+                *a -= lik * b;
             }
-            x[i] = s;
         }
-        for i in (0..n).rev() {
-            let mut s = x[i];
-            for k in i + 1..n {
-                s -= lu[(i, k)] * x[k];
+    }
+    for k in (0..n).rev() {
+        let (head, tail) = x.split_at_mut(k * rhs);
+        let xk = &mut tail[..rhs];
+        let d = m[k * n + k];
+        for v in xk.iter_mut() {
+            *v /= d;
+        }
+        for (xi, uik) in head.chunks_exact_mut(rhs).zip(&m[k * n..k * n + k]) {
+            for (a, b) in xi.iter_mut().zip(&*xk) {
+                *a -= uik * b;
             }
-            x[i] = s / lu[(i, i)];
         }
     }
 }
@@ -375,11 +397,15 @@ mod tests {
             ((3 * i + 7 * j + i * j) as f64 * 0.37).sin() + if i == j && i > 0 { 2.0 } else { 0.0 }
         });
         let x_true = DMatrix::from_fn(5, 3, |i, j| (i as f64) - 0.5 * j as f64);
-        let mut b = &a * &x_true;
+        let b = &a * &x_true;
         let (mut lu, mut perm) = (a.clone(), [0; 5]);
         lu_in_place(&mut lu, &mut perm).unwrap();
-        lu_solve_in_place(&lu, &perm, &mut b);
-        assert!((&b - &x_true).amax() < 1e-12, "{b} vs {x_true}");
+        let mut bt = b.transpose();
+        lu_solve_transposed_in_place(&lu, &perm, &mut bt);
+        assert!(
+            (&bt.transpose() - &x_true).amax() < 1e-12,
+            "{bt} vs {x_true}"
+        );
         let mut singular = a.clone();
         singular.column_mut(2).fill(0.0);
         assert_eq!(lu_in_place(&mut singular, &mut perm), Err(SingularMatrix));

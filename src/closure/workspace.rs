@@ -166,6 +166,31 @@ impl<S: Scalar> ClosureWorkspace<S> {
         }
     }
 
+    /// `out` = Wᵀ X W (n_a × n_a) for the n × n `x`, `xw` (n × n_a) scratch, from W's nonzeros
+    /// (a row of W has one or two): X W a column axpy per nonzero, then Wᵀ a row at a time.
+    pub(crate) fn project_matrix(&self, x: &DMatrix<S>, xw: &mut DMatrix<S>, out: &mut DMatrix<S>) {
+        let n = x.nrows();
+        xw.fill(S::zero());
+        let (xs, xws) = (x.as_slice(), xw.as_mut_slice());
+        for s in 0..n {
+            let column = &xs[s * n..(s + 1) * n];
+            for &(b, w) in self.w_row(s) {
+                for (o, v) in xws[b * n..(b + 1) * n].iter_mut().zip(column) {
+                    *o += w * *v;
+                }
+            }
+        }
+        out.fill(S::zero());
+        for b in 0..out.ncols() {
+            for r in 0..n {
+                let v = xw[(r, b)];
+                for &(a, w) in self.w_row(r) {
+                    out[(a, b)] += w * v;
+                }
+            }
+        }
+    }
+
     /// `w_rows` from the whole of W: its nonzeros, and, in the rows `live` marks, every loop
     /// column (which later samples change in place, see [`Self::refresh_w_rows`]).
     pub(super) fn gather_w_rows(&mut self, live: impl Fn(usize) -> bool) {

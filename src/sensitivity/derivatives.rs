@@ -71,11 +71,8 @@ impl ClosedChainDerivatives {
                             d[VISCOUS] + d[COULOMB] * coulomb_sign_slope(cws.qd[i - 1]);
                     }
                 }
-                let w = &cws.w;
-                tree.dtau_dq.mul_to(w, scratch);
-                w.tr_mul_to(scratch, &mut self.dtau_dqa);
-                tree.dtau_dqd.mul_to(w, scratch);
-                w.tr_mul_to(scratch, &mut self.dtau_dqda);
+                cws.project_matrix(&tree.dtau_dq, scratch, &mut self.dtau_dqa);
+                cws.project_matrix(&tree.dtau_dqd, scratch, &mut self.dtau_dqda);
                 return Ok(());
             }
             Method::Dual(c) => c,

@@ -28,7 +28,9 @@ use super::derivatives::ClosedChainDerivatives;
 use super::torque::{TorqueSensitivity, UnusableParameter};
 use crate::closed_chain::{ClosedChain, ForwardError, ForwardWorkspace, IntegrationError};
 use crate::closure::{Assembly, Guess};
-use crate::linalg::{SingularMatrix, cholesky_solve_in_place, lu_in_place, lu_solve_in_place};
+use crate::linalg::{
+    SingularMatrix, cholesky_solve_in_place, lu_in_place, lu_solve_transposed_in_place,
+};
 use crate::model::{Model, ParamId};
 use crate::ode::{Dopri5, OdeError, Tolerances};
 
@@ -167,12 +169,13 @@ const GAUSS_A: [[f64; 2]; 2] = [[0.25, 0.25 - SQRT3_6], [0.25 + SQRT3_6, 0.25]];
 /// The fixed-step scheme's coefficients at the two nodes, its stage system and its solution.
 struct FixedStep {
     nodes: [Coefficients; 2],
-    /// The stages' σ̈ solve M U = R (2n_a × 2n_a; 2n_a × parameters), LU in place.
+    /// The stages' σ̈ solve M U = R (2n_a × 2n_a, LU in place), U and R transposed
+    /// (parameters × 2n_a).
     m: DMatrix<f64>,
     perm: Vec<usize>,
     u: DMatrix<f64>,
-    /// n_a × parameters scratch.
-    scratch: DMatrix<f64>,
+    /// σ₀ + h c_i σ̇₀ and σ̇₀, transposed (parameters × n_a).
+    transposed: [DMatrix<f64>; 2],
 }
 
 /// σ and σ̇ for a list of parameters, integrated along a nominal motion.
@@ -219,8 +222,8 @@ impl TrajectorySensitivity {
                 nodes: [Coefficients::new(na, np), Coefficients::new(na, np)],
                 m: DMatrix::zeros(2 * na, 2 * na),
                 perm: vec![0; 2 * na],
-                u: DMatrix::zeros(2 * na, np),
-                scratch: m(),
+                u: DMatrix::zeros(np, 2 * na),
+                transposed: [DMatrix::zeros(np, na), DMatrix::zeros(np, na)],
             },
         })
     }
@@ -367,41 +370,73 @@ fn gauss_step(
             a[1][0] * a[0][1] + a[1][1] * a[1][1],
         ],
     ];
+    // Column-major slices throughout, the stages' σ̈ transposed (one row per parameter), so
+    // that the inner loops over parameters are contiguous.
+    let n2 = 2 * na;
+    let (s0s, v0s) = (s0.as_mut_slice(), v0.as_mut_slice());
+    let (m, u) = (g.m.as_mut_slice(), g.u.as_mut_slice());
+    let [st, vt] = &mut g.transposed;
+    let (st, vt) = (st.as_mut_slice(), vt.as_mut_slice());
+    for c in 0..na {
+        for p in 0..np {
+            vt[c * np + p] = v0s[p * na + c];
+        }
+    }
     for (i, node) in g.nodes.iter().enumerate() {
+        let (dc, dq, dqd) = (
+            node.dc.as_slice(),
+            node.dtau_dqa.as_slice(),
+            node.dtau_dqda.as_slice(),
+        );
         for k in 0..2 {
             let (by_v, by_s) = (h * a[i][k], h * h * a2[i][k]);
-            for r in 0..na {
-                for c in 0..na {
-                    let d = if i == k { node.dc[(r, c)] } else { 0.0 };
-                    g.m[(i * na + r, k * na + c)] =
-                        d + by_v * node.dtau_dqda[(r, c)] + by_s * node.dtau_dqa[(r, c)];
+            let diagonal = if i == k { 1.0 } else { 0.0 };
+            for c in 0..na {
+                let column = &mut m[(k * na + c) * n2 + i * na..][..na];
+                let at = c * na..(c + 1) * na;
+                for (((x, d), v), s) in column
+                    .iter_mut()
+                    .zip(&dc[at.clone()])
+                    .zip(&dqd[at.clone()])
+                    .zip(&dq[at])
+                {
+                    *x = diagonal * d + by_v * v + by_s * s;
                 }
             }
         }
-        // R_i, with σ₀ + h c_i σ̇₀ in the scratch.
-        g.scratch.copy_from(v0);
-        g.scratch *= h * GAUSS_C[i];
-        g.scratch += &*s0;
-        for p in 0..np {
-            for r in 0..na {
-                let mut x = node.eta[(r, p)];
-                for c in 0..na {
-                    x += node.dtau_dqa[(r, c)] * g.scratch[(c, p)]
-                        + node.dtau_dqda[(r, c)] * v0[(c, p)];
+        // σ₀ + h c_i σ̇₀, transposed.
+        let ahead = h * GAUSS_C[i];
+        for c in 0..na {
+            for p in 0..np {
+                st[c * np + p] = s0s[p * na + c] + ahead * v0s[p * na + c];
+            }
+        }
+        let eta = node.eta.as_slice();
+        for r in 0..na {
+            let out = &mut u[(i * na + r) * np..][..np];
+            for (p, o) in out.iter_mut().enumerate() {
+                *o = -eta[p * na + r];
+            }
+            for c in 0..na {
+                let (kq, kv) = (dq[c * na + r], dqd[c * na + r]);
+                let (sc, vc) = (&st[c * np..(c + 1) * np], &vt[c * np..(c + 1) * np]);
+                for ((o, s), v) in out.iter_mut().zip(sc).zip(vc) {
+                    *o -= kq * s + kv * v;
                 }
-                g.u[(i * na + r, p)] = -x;
             }
         }
     }
     lu_in_place(&mut g.m, &mut g.perm)?;
-    lu_solve_in_place(&g.m, &g.perm, &mut g.u);
+    lu_solve_transposed_in_place(&g.m, &g.perm, &mut g.u);
     // σ₁ = σ₀ + h σ̇₀ + h²/2 Σ_k (a_1k + a_2k) U_k, since V_1 + V_2 = 2σ̇₀ + h Σ_k (a_1k + a_2k) U_k.
+    let (w1, w2) = (a[0][0] + a[1][0], a[0][1] + a[1][1]);
+    let u = g.u.as_slice();
     for p in 0..np {
         for r in 0..na {
-            let (u1, u2) = (g.u[(r, p)], g.u[(na + r, p)]);
-            let sum_v = h * ((a[0][0] + a[1][0]) * u1 + (a[0][1] + a[1][1]) * u2);
-            s0[(r, p)] += h * v0[(r, p)] + 0.5 * h * sum_v;
-            v0[(r, p)] += 0.5 * h * (u1 + u2);
+            let (u1, u2) = (u[r * np + p], u[(na + r) * np + p]);
+            let (s, v) = (&mut s0s[p * na + r], &mut v0s[p * na + r]);
+            *s += h * *v + 0.5 * h * h * (w1 * u1 + w2 * u2);
+            *v += 0.5 * h * (u1 + u2);
         }
     }
     Ok(())
