@@ -51,9 +51,8 @@ impl<S: Scalar> ClosedChain<S> {
         }
     }
 
-    /// The closed chain's inverse dynamics at actuated (q_a, q̇_a, q̈_a): the closure, the
-    /// tree's torques by RNEA on the solved joints (at the closure's poses), τ_c = Wᵀ τ_tree.
-    pub fn inverse_dynamics(
+    /// The closure alone at actuated (q_a, q̇_a, q̈_a): every joint's q, q̇, q̈, W and the poses.
+    pub fn close(
         &mut self,
         (qa, qda, qdda): (&[S], &[S], &[S]),
         guess: Guess,
@@ -65,7 +64,17 @@ impl<S: Scalar> ClosedChain<S> {
             &mut self.ws.poses,
             (qa, qda, qdda),
             guess,
-        )?;
+        )
+    }
+
+    /// The closed chain's inverse dynamics at actuated (q_a, q̇_a, q̈_a): the closure, the
+    /// tree's torques by RNEA on the solved joints (at the closure's poses), τ_c = Wᵀ τ_tree.
+    pub fn inverse_dynamics(
+        &mut self,
+        x: (&[S], &[S], &[S]),
+        guess: Guess,
+    ) -> Result<(), ClosureError> {
+        self.close(x, guess)?;
         rnea_at_poses(
             &self.model,
             &mut self.ws,

@@ -89,6 +89,31 @@ fn loop_columns<S: Scalar>(model: &Model<S>) -> Vec<usize> {
         .collect()
 }
 
+impl ClosureWorkspace<f64> {
+    /// `out` = Wᵀ X W (n_a × n_a) for the n × n `x`, `xw` (n × n_a) scratch: X W from W's
+    /// nonzeros (a row of W has one or two), a column axpy each; Wᵀ (X W) dense, whose sums
+    /// stay in registers where a sparse Wᵀ's would go through memory.
+    pub(crate) fn project_matrix(
+        &self,
+        x: &DMatrix<f64>,
+        xw: &mut DMatrix<f64>,
+        out: &mut DMatrix<f64>,
+    ) {
+        let n = x.nrows();
+        xw.fill(0.0);
+        let (xs, xws) = (x.as_slice(), xw.as_mut_slice());
+        for s in 0..n {
+            let column = &xs[s * n..(s + 1) * n];
+            for &(b, w) in self.w_row(s) {
+                for (o, v) in xws[b * n..(b + 1) * n].iter_mut().zip(column) {
+                    *o += w * v;
+                }
+            }
+        }
+        self.w.tr_mul_to(xw, out);
+    }
+}
+
 impl<S: Scalar> ClosureWorkspace<S> {
     pub(crate) fn new(model: &Model<S>) -> Self {
         let (n, na, np) = (model.n(), model.actuated.len(), model.passive.len());
@@ -162,31 +187,6 @@ impl<S: Scalar> ClosureWorkspace<S> {
         for (i, t) in tau_tree.iter().enumerate() {
             for &(a, w) in self.w_row(i) {
                 tau_c[a] += w * *t;
-            }
-        }
-    }
-
-    /// `out` = Wᵀ X W (n_a × n_a) for the n × n `x`, `xw` (n × n_a) scratch, from W's nonzeros
-    /// (a row of W has one or two): X W a column axpy per nonzero, then Wᵀ a row at a time.
-    pub(crate) fn project_matrix(&self, x: &DMatrix<S>, xw: &mut DMatrix<S>, out: &mut DMatrix<S>) {
-        let n = x.nrows();
-        xw.fill(S::zero());
-        let (xs, xws) = (x.as_slice(), xw.as_mut_slice());
-        for s in 0..n {
-            let column = &xs[s * n..(s + 1) * n];
-            for &(b, w) in self.w_row(s) {
-                for (o, v) in xws[b * n..(b + 1) * n].iter_mut().zip(column) {
-                    *o += w * *v;
-                }
-            }
-        }
-        out.fill(S::zero());
-        for b in 0..out.ncols() {
-            for r in 0..n {
-                let v = xw[(r, b)];
-                for &(a, w) in self.w_row(r) {
-                    out[(a, b)] += w * v;
-                }
             }
         }
     }

@@ -66,6 +66,27 @@ fn inertia_rate<S: Scalar>(i: &Inertia<S>, v: &Motion<S>) -> Inertia<S> {
     }
 }
 
+/// [`crate::dynamics::inertia_change_torques`] from what [`rnea_derivatives`] leaves in `ws`
+/// instead of the RNEA's: the same torques, from the motion, poses and joint axes in base
+/// coordinates (`dpi`, in link coordinates, is carried there first).
+pub(crate) fn inertia_change_torques_in_base<S: Scalar>(
+    model: &Model<S>,
+    ws: &Workspace<S>,
+    body: usize,
+    dpi: &Inertia<S>,
+    tau: &mut [S],
+) {
+    tau.fill(S::zero());
+    let dpi = dpi.to_parent(&ws.poses.x_world[body]);
+    let (v, a) = (&ws.v[body], &ws.a[body]);
+    let f = dpi.mul_motion(a).add(&v.cross_force(&dpi.mul_motion(v)));
+    let mut j = body;
+    while j > 0 {
+        tau[j - 1] = f.dot(&ws.s_world[j]);
+        j = model.father[j];
+    }
+}
+
 /// Fills `out` for the state (q, q̇, q̈) and gravity `g` (base coordinates).
 #[cfg_attr(
     not(feature = "portable"),

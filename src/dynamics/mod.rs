@@ -17,6 +17,7 @@ mod rnea;
 mod workspace;
 
 pub use crba::{Convention, crba, crba_in};
+pub(crate) use derivatives::inertia_change_torques_in_base;
 pub use derivatives::{RneaDerivatives, rnea_derivatives};
 pub(crate) use drive::{ARMATURE, COULOMB, OFFSET, VISCOUS, add_drive_torques, coulomb_sign_slope};
 pub use drive::{COULOMB_VELOCITY, coulomb_sign};

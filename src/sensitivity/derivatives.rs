@@ -104,6 +104,12 @@ impl ClosedChainDerivatives {
         Ok(())
     }
 
+    /// Whether [`ClosedChainDerivatives::compute`] takes the tree's closed-form derivatives
+    /// (leaving their motion in the workspace) rather than dual passes.
+    pub fn is_affine(&self) -> bool {
+        matches!(self.method, Method::Affine(..))
+    }
+
     /// The tree's D at the last state, when [`ClosedChainDerivatives::compute`] had it as a
     /// by-product (an affine closure).
     pub fn tree_mass_matrix(&self) -> Option<&DMatrix<f64>> {

@@ -19,7 +19,9 @@ use nalgebra::DMatrix;
 use super::dual_chain::DualChain;
 use crate::closed_chain::ClosedChain;
 use crate::closure::{Assembly, ClosureError};
-use crate::dynamics::{COULOMB, OFFSET, VISCOUS, coulomb_sign, inertia_change_torques};
+use crate::dynamics::{
+    COULOMB, OFFSET, VISCOUS, coulomb_sign, inertia_change_torques, inertia_change_torques_in_base,
+};
 use crate::model::{Model, ParamId};
 use crate::spatial::Inertia;
 
@@ -141,7 +143,27 @@ impl TorqueSensitivity {
     pub fn compute(
         &mut self,
         chain: &ClosedChain,
+        x: (&[f64], &[f64], &[f64]),
+    ) -> Result<(), ClosureError> {
+        self.compute_from(chain, x, false)
+    }
+
+    /// [`TorqueSensitivity::compute`] when the workspace holds what
+    /// [`crate::dynamics::rnea_derivatives`] left there at that state instead of an RNEA (no
+    /// RNEA is then needed at all).
+    pub fn compute_after_derivatives(
+        &mut self,
+        chain: &ClosedChain,
+        x: (&[f64], &[f64], &[f64]),
+    ) -> Result<(), ClosureError> {
+        self.compute_from(chain, x, true)
+    }
+
+    fn compute_from(
+        &mut self,
+        chain: &ClosedChain,
         (qa, qda, qdda): (&[f64], &[f64], &[f64]),
+        in_base: bool,
     ) -> Result<(), ClosureError> {
         let (model, ws, cws) = (&chain.model, &chain.ws, &chain.cws);
         let n = model.n();
@@ -154,7 +176,11 @@ impl TorqueSensitivity {
                 }
                 Method::Regressor { body, dpi } => {
                     let column = &mut self.eta_tree.as_mut_slice()[k * n..(k + 1) * n];
-                    inertia_change_torques(model, ws, *body, dpi, column);
+                    if in_base {
+                        inertia_change_torques_in_base(model, ws, *body, dpi, column);
+                    } else {
+                        inertia_change_torques(model, ws, *body, dpi, column);
+                    }
                     // Only the body's ancestors carry torque: project those rows alone.
                     let na = self.eta.nrows();
                     let eta = &mut self.eta.as_mut_slice()[k * na..(k + 1) * na];
@@ -201,5 +227,48 @@ impl TorqueSensitivity {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::closure::Guess;
+    use crate::model::Description;
+    use crate::sensitivity::derivatives::ClosedChainDerivatives;
+
+    #[test]
+    fn inertial_eta_from_the_derivatives_motion_is_the_rneas() {
+        for file in ["five_link.urdf", "palletizer.urdf"] {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("urdf")
+                .join(file);
+            let d = Description::from_file(&path).unwrap();
+            let params: Vec<ParamId> = ParamId::all(&d)
+                .into_iter()
+                .filter(|p| p.is_inertial())
+                .collect();
+            let mut chain = ClosedChain::check(Model::new(&d).unwrap()).unwrap();
+            let (model, assembly) = (chain.model.clone(), chain.assembly.clone());
+            let mut eta = TorqueSensitivity::new(&model, &assembly, &params).unwrap();
+            let mut derivatives = ClosedChainDerivatives::new(&model, &assembly);
+            assert!(derivatives.is_affine(), "{file}");
+            let na = model.n_actuated();
+            let qa: Vec<f64> = (0..na).map(|j| 0.3 + 0.1 * j as f64).collect();
+            let qda: Vec<f64> = (0..na).map(|j| 0.5 - 0.3 * j as f64).collect();
+            let qdda: Vec<f64> = (0..na).map(|j| -1.0 + 0.7 * j as f64).collect();
+            let x = (&qa[..], &qda[..], &qdda[..]);
+            chain.inverse_dynamics(x, Guess::Stream).unwrap();
+            eta.compute(&chain, x).unwrap();
+            let by_rnea = eta.eta.clone();
+            derivatives.compute(&mut chain, x).unwrap();
+            eta.compute_after_derivatives(&chain, x).unwrap();
+            let scale = by_rnea.amax();
+            assert!(
+                (&eta.eta - &by_rnea).amax() <= 1e-13 * scale,
+                "{file}: {} vs {by_rnea}",
+                eta.eta
+            );
+        }
     }
 }

@@ -84,16 +84,27 @@ impl Evaluator {
         let [qa, qda, qdda] = &mut self.nominal;
         nominal(t, qa, qda, qdda);
         let x = (&qa[..], &qda[..], &qdda[..]);
-        self.chain
-            .inverse_dynamics(x, Guess::Stream)
-            .map_err(ForwardError::Closure)?;
-        // η reads the RNEA's motion in the workspace: before the CRBA reuses it.
-        self.eta
-            .compute(&self.chain, x)
-            .map_err(ForwardError::Closure)?;
-        self.derivatives
-            .compute(&mut self.chain, x)
-            .map_err(ForwardError::Closure)?;
+        let closure = ForwardError::Closure;
+        if self.derivatives.is_affine() {
+            // The tree's derivatives compute the motion η needs too: no RNEA (τ_c is not needed).
+            self.chain.close(x, Guess::Stream).map_err(closure)?;
+            self.derivatives
+                .compute(&mut self.chain, x)
+                .map_err(closure)?;
+            self.eta
+                .compute_after_derivatives(&self.chain, x)
+                .map_err(closure)?;
+        } else {
+            self.chain
+                .inverse_dynamics(x, Guess::Stream)
+                .map_err(closure)?;
+            // η reads the RNEA's motion in the workspace: before the dual passes and the CRBA
+            // reuse it.
+            self.eta.compute(&self.chain, x).map_err(closure)?;
+            self.derivatives
+                .compute(&mut self.chain, x)
+                .map_err(closure)?;
+        }
         // D_c from the tree's D the derivatives gave, or from a CRBA.
         match self.derivatives.tree_mass_matrix() {
             Some(d) => {
