@@ -236,6 +236,87 @@ pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
     }
 }
 
+/// A pivot of [`lu_in_place`] was zero (or not finite): the matrix is singular.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SingularMatrix;
+
+/// P A = L U in place with partial pivoting (L unit lower, below the diagonal; U on and above
+/// it), the row swaps in `perm`.
+pub fn lu_in_place(a: &mut DMatrix<f64>, perm: &mut [usize]) -> Result<(), SingularMatrix> {
+    let n = a.nrows();
+    for k in 0..n {
+        let column = &a.as_slice()[k * n..(k + 1) * n];
+        let mut p = k;
+        for i in k + 1..n {
+            if column[i].abs() > column[p].abs() {
+                p = i;
+            }
+        }
+        perm[k] = p;
+        if p != k {
+            a.swap_rows(p, k);
+        }
+        let m = a.as_mut_slice();
+        let d = m[k * n + k];
+        if d == 0.0 || !d.is_finite() {
+            return Err(SingularMatrix);
+        }
+        for l in &mut m[k * n + k + 1..(k + 1) * n] {
+            *l /= d;
+        }
+        // Column by column (contiguous): the trailing block less l u_k.
+        let (left, right) = m.split_at_mut((k + 1) * n);
+        let l = &left[k * n + k + 1..];
+        for column in right.chunks_exact_mut(n) {
+            let ukj = column[k];
+            for (x, lik) in column[k + 1..].iter_mut().zip(l) {
+                *x -= lik * ukj;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Solves A X = B in place for many right-hand sides, given as `bt` = Bᵀ (one row per
+/// right-hand side; X ᵀ on return), from [`lu_in_place`]'s `lu` and `perm`: each step of the
+/// substitutions is then one contiguous axpy over all of them.
+pub fn lu_solve_transposed_in_place(lu: &DMatrix<f64>, perm: &[usize], bt: &mut DMatrix<f64>) {
+    let n = lu.nrows();
+    let rhs = bt.nrows();
+    for k in 0..n {
+        if perm[k] != k {
+            bt.swap_columns(perm[k], k);
+        }
+    }
+    let m = lu.as_slice();
+    let x = bt.as_mut_slice();
+    for k in 0..n {
+        let (head, tail) = x.split_at_mut((k + 1) * rhs);
+        let xk = &head[k * rhs..];
+        for (xi, lik) in tail
+            .chunks_exact_mut(rhs)
+            .zip(&m[k * n + k + 1..(k + 1) * n])
+        {
+            for (a, b) in xi.iter_mut().zip(xk) {
+                *a -= lik * b;
+            }
+        }
+    }
+    for k in (0..n).rev() {
+        let (head, tail) = x.split_at_mut(k * rhs);
+        let xk = &mut tail[..rhs];
+        let d = m[k * n + k];
+        for v in xk.iter_mut() {
+            *v /= d;
+        }
+        for (xi, uik) in head.chunks_exact_mut(rhs).zip(&m[k * n..k * n + k]) {
+            for (a, b) in xi.iter_mut().zip(&*xk) {
+                *a -= uik * b;
+            }
+        }
+    }
+}
+
 /// The eigenvalues of the symmetric `a` into `ev`, by cyclic Jacobi rotations on `work` (a
 /// copy, same size): no allocation, and accurate for the small matrices here (D_c is n_a × n_a).
 pub fn symmetric_eigenvalues(a: &DMatrix<f64>, work: &mut DMatrix<f64>, ev: &mut [f64]) {
@@ -315,6 +396,27 @@ mod tests {
         let mut not_pd = a.clone();
         not_pd[(2, 2)] = -1.0;
         assert_eq!(cholesky_in_place(&mut not_pd), Err(NotPositiveDefinite));
+    }
+
+    #[test]
+    fn lu_solves_a_general_matrix_and_reports_a_singular_one() {
+        // Not symmetric, and a small first pivot: the rows must be swapped.
+        let a = DMatrix::from_fn(5, 5, |i, j| {
+            ((3 * i + 7 * j + i * j) as f64 * 0.37).sin() + if i == j && i > 0 { 2.0 } else { 0.0 }
+        });
+        let x_true = DMatrix::from_fn(5, 3, |i, j| (i as f64) - 0.5 * j as f64);
+        let b = &a * &x_true;
+        let (mut lu, mut perm) = (a.clone(), [0; 5]);
+        lu_in_place(&mut lu, &mut perm).unwrap();
+        let mut bt = b.transpose();
+        lu_solve_transposed_in_place(&lu, &perm, &mut bt);
+        assert!(
+            (&bt.transpose() - &x_true).amax() < 1e-12,
+            "{bt} vs {x_true}"
+        );
+        let mut singular = a.clone();
+        singular.column_mut(2).fill(0.0);
+        assert_eq!(lu_in_place(&mut singular, &mut perm), Err(SingularMatrix));
     }
 
     #[test]
