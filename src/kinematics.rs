@@ -34,3 +34,21 @@ pub(crate) fn forward_kinematics<S: Scalar>(model: &Model<S>, poses: &mut Poses<
         poses.x_world[i] = poses.x_world[model.father[i]].compose(&poses.x_up[i]);
     }
 }
+
+/// Fills the poses of `joints` (ascending, their fathers' poses already current) for `q`: the
+/// closure's Newton steps move only the links its loops need.
+#[cfg_attr(
+    not(feature = "portable"),
+    multiversion::multiversion(targets("x86_64+avx2+fma"))
+)]
+pub(crate) fn forward_kinematics_of<S: Scalar>(
+    model: &Model<S>,
+    poses: &mut Poses<S>,
+    q: &[S],
+    joints: &[usize],
+) {
+    for &i in joints {
+        poses.x_up[i] = model.joint_transform(i, q[i - 1]);
+        poses.x_world[i] = poses.x_world[model.father[i]].compose(&poses.x_up[i]);
+    }
+}

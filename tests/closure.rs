@@ -4,6 +4,8 @@
 mod common;
 
 use common::*;
+use loopdyn::model::{Description, Model};
+use loopdyn::pipeline::Pipeline;
 
 /// q2 = 250 000 turns + 1e-3 rad: the configuration of q2 = 1e-3, solved as that (the walk from
 /// the reference takes the short way round), to within what the large angle itself resolves.
@@ -58,4 +60,117 @@ fn unresolvable_angles_are_refused() {
     p.restart();
     p.step(&[2.0], &[0.0], &[0.0]).unwrap();
     assert!(p.residual() < 1e-12);
+}
+
+/// The four-bar text with its base link renamed `frame`, hung from a new root `world` by
+/// `joint` (a `<joint>` element's attributes and children), `actuated` its actuated joints.
+fn four_bar_on(joint: &str, actuated: &str) -> Description {
+    let text = std::fs::read_to_string(urdf("four_bar.urdf")).unwrap();
+    let text = text
+        .replace("\"base_link\"", "\"frame\"")
+        .replace(
+            "<link name=\"frame\"/>",
+            &format!("<link name=\"world\"/><link name=\"frame\"/><joint name=\"mount\" {joint}<parent link=\"world\"/><child link=\"frame\"/></joint>"),
+        )
+        .replace("joints=\"crank_joint\"", &format!("joints=\"{actuated}\""));
+    Description::from_str(&text, "four_bar_on").unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn rot_x(a: f64, v: [f64; 3]) -> [f64; 3] {
+    let (s, c) = a.sin_cos();
+    [v[0], c * v[1] - s * v[2], s * v[1] + c * v[2]]
+}
+
+/// A planar loop whose plane is oblique in the base (the four-bar under a fixed, rotated mount)
+/// or moves with a link turning across its normal (a revolute mount about x, at rest): the
+/// same mechanism as the four-bar, so its crank torque is the four-bar's under gravity seen in
+/// the mount's frame, whatever rows the closure keeps.
+#[test]
+fn planar_loops_in_a_tilted_or_moving_plane_are_the_same_mechanism() {
+    let g = [0.0, 0.0, -G];
+    let cases: [(&str, &str, f64); 2] = [
+        (
+            r#"type="fixed"><origin xyz="0.1 -0.2 0.3" rpy="0.7 0 0"/>"#,
+            "crank_joint",
+            0.7,
+        ),
+        (
+            r#"type="revolute"><origin xyz="0.1 -0.2 0.3"/><axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="1" velocity="1"/>"#,
+            "mount crank_joint",
+            0.7,
+        ),
+    ];
+    let mut rng = Rng::new(7);
+    for (joint, actuated, tilt) in cases {
+        let moving = actuated.starts_with("mount");
+        let mounted = Model::with_gravity(&four_bar_on(joint, actuated), g).unwrap();
+        let mut p = Pipeline::new(mounted, &[]).unwrap();
+        // Gravity in the mount's frame: g turned by −tilt about x.
+        let local = Model::with_gravity(&description("four_bar.urdf"), rot_x(-tilt, g)).unwrap();
+        let mut flat = Pipeline::new(local, &[]).unwrap();
+        for _ in 0..200 {
+            let (q, dq, ddq) = (
+                1.5707963267948966 + rng.uniform(-0.4, 0.4),
+                rng.uniform(-2.0, 2.0),
+                rng.uniform(-5.0, 5.0),
+            );
+            let (qa, dqa, ddqa) = if moving {
+                (vec![tilt, q], vec![0.0, dq], vec![0.0, ddq])
+            } else {
+                (vec![q], vec![dq], vec![ddq])
+            };
+            p.step(&qa, &dqa, &ddqa).unwrap();
+            flat.step(&[q], &[dq], &[ddq]).unwrap();
+            let crank = p.tau_c()[qa.len() - 1];
+            assert_close(
+                "crank torque",
+                crank,
+                flat.tau_c()[0],
+                1e-11 * flat.tau_c()[0].abs().max(1.0),
+            );
+            assert!(p.residual() < 1e-13, "residual {}", p.residual());
+        }
+    }
+}
+
+/// The four-bar with the rocker's axis tilted by 1e-7 rad: the loop is no longer planar and
+/// its revolute cut over-constrains it, so it closes in the least-squares sense, with the
+/// residual reported, and τ_c moves from the exact four-bar's by about the tilt.
+#[test]
+fn a_nearly_planar_loop_closes_in_least_squares() {
+    let text = std::fs::read_to_string(urdf("four_bar.urdf")).unwrap();
+    let rocker = "<origin xyz=\"1.2 0 0\" rpy=\"0 0 0\"/>\n    <axis xyz=\"0 -1 0\"/>";
+    assert!(text.contains(rocker));
+    let tilted = text.replace(
+        rocker,
+        "<origin xyz=\"1.2 0 0\" rpy=\"0 0 0\"/>\n    <axis xyz=\"1e-7 -1 0\"/>",
+    );
+    let g = [0.0, 0.0, -G];
+    let mut p = Pipeline::new(
+        Model::with_gravity(&Description::from_str(&tilted, "tilted").unwrap(), g).unwrap(),
+        &[],
+    )
+    .unwrap();
+    let mut exact = pipeline("four_bar.urdf", &[]);
+    let mut worst = 0.0f64;
+    for k in 0..500 {
+        let t = k as f64 * 1e-3;
+        let (q, dq, ddq) = (
+            1.5707963267948966 + 0.3 * (3.0 * t).sin(),
+            0.9 * (3.0 * t).cos(),
+            -2.7 * (3.0 * t).sin(),
+        );
+        p.step(&[q], &[dq], &[ddq]).unwrap();
+        exact.step(&[q], &[dq], &[ddq]).unwrap();
+        worst = worst.max(p.residual());
+        assert!(p.residual() < 1e-6, "residual {}", p.residual());
+        assert_close(
+            "tau_c",
+            p.tau_c()[0],
+            exact.tau_c()[0],
+            1e-5 * exact.tau_c()[0].abs().max(1.0),
+        );
+    }
+    // Over-constrained, not closed to rounding: the residual says so.
+    assert!(worst > 1e-11, "worst residual {worst}");
 }

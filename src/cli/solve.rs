@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use super::{Error, Result, checked, emit, error::read, gravity_arg, load, progress, read_robot};
-use crate::closure::WARN_CONDITION;
+use crate::closure::{INEXACT_RESIDUAL, WARN_CONDITION};
 use crate::io::bag::read_topic;
 use crate::io::csv::{CsvError, Table, fmt_f64};
 use crate::model::{Model, ParamId};
@@ -204,6 +204,7 @@ pub(super) fn solve(
         }
     }
     header.push("loop_condition".into());
+    header.push("loop_residual".into());
     if !passive_cols.is_empty() {
         header.push("passive_deviation".into());
     }
@@ -215,6 +216,8 @@ pub(super) fn solve(
     let mut worst = 0.0f64;
     // Rows past the warning threshold, and the worst one's (condition, line, t).
     let (mut ill, mut worst_condition) = (0usize, (0.0f64, 0usize, 0.0f64));
+    // Rows whose loops close in the least-squares sense only, and the worst (residual, line, t).
+    let (mut inexact, mut worst_residual) = (0usize, (0.0f64, 0usize, 0.0f64));
     let mut failure = None;
     let bar = progress::bar("solve", table.rows.len() as u64);
     let mut cells = Vec::new();
@@ -266,6 +269,14 @@ pub(super) fn solve(
             worst_condition = (condition, line, t);
         }
         cells.push(condition);
+        let residual = p.residual();
+        if residual > INEXACT_RESIDUAL {
+            inexact += 1;
+        }
+        if residual > worst_residual.0 {
+            worst_residual = (residual, line, t);
+        }
+        cells.push(residual);
         if !passive_cols.is_empty() {
             let dev = passive_cols
                 .iter()
@@ -299,6 +310,12 @@ pub(super) fn solve(
         let (c, line, t) = worst_condition;
         eprintln!(
             "warning: {src}: {ill} rows are near a singular loop configuration (loop_condition above {WARN_CONDITION:e}; the worst, {c:.3e}, at line {line}, t = {t}): τ_c there carries a relative error of about loop_condition² × 1e-16"
+        );
+    }
+    if inexact > 0 {
+        let (r, line, t) = worst_residual;
+        eprintln!(
+            "warning: {src}: in {inexact} rows the loops close in the least-squares sense only (loop_residual above {INEXACT_RESIDUAL:e}; the worst, {r:.3e} m or rad, at line {line}, t = {t}): an over-constrained loop whose joints do not quite agree"
         );
     }
     if worst > 1e-6 {

@@ -100,6 +100,12 @@ impl fmt::Display for AssemblyError {
 
 impl std::error::Error for AssemblyError {}
 
+/// How far (relative) an actuated joint's constraint column may lie outside the passive
+/// columns' span and the joint still count as free: a real file's over-constrained loop
+/// (hinges parallel to 1e-7 rad) leaves it about 1e-7 out; a joint the loops really hold
+/// (Cassie's knee, its rod's hinge 4.5° off the knee's, with both springs locked) lies far out.
+const FREE: f64 = 1e-5;
+
 impl Assembly {
     /// Closes the loops at the model's reference configuration and checks the joints' roles
     /// there; finds whether the closure is affine.
@@ -190,7 +196,7 @@ impl Assembly {
         // span.
         let lhs = &cws.jp * &cws.x_lc + &cws.ja;
         let scale = cws.ja.norm().max(1.0);
-        if lhs.norm() > 1e-8 * scale {
+        if lhs.norm() > FREE * scale {
             let line = d.annotation.actuated.as_ref().map_or(first.line, |a| a.1);
             return Err(error(
                 line,

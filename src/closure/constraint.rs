@@ -13,7 +13,7 @@ use nalgebra::DMatrix;
 use crate::kinematics::Poses;
 use crate::model::{LoopJoint, LoopKind};
 use crate::scalar::Scalar;
-use crate::spatial::{Motion, Transform, V3};
+use crate::spatial::{M3, Motion, Transform, V3};
 
 /// A 3-vector and its first and second time derivatives.
 #[derive(Clone, Copy, Debug)]
@@ -84,11 +84,13 @@ impl<S: Scalar> Jet<S> {
 }
 
 impl<S: Scalar> LoopJoint<S> {
-    /// Number of residual rows (some are redundant: a revolute loop fixes 5, a planar loop 2).
+    /// Number of residual rows: two for a planar loop (its independent ones), else three or
+    /// six, some redundant (a revolute cut fixes five).
     pub(crate) fn rows(&self) -> usize {
-        match self.kind {
-            LoopKind::Spherical => 3,
-            _ => 6,
+        match (self.plane, self.kind) {
+            (Some(_), _) => 2,
+            (None, LoopKind::Spherical) => 3,
+            (None, _) => 6,
         }
     }
 
@@ -96,11 +98,28 @@ impl<S: Scalar> LoopJoint<S> {
     /// free axis in base coordinates.
     #[inline]
     pub(crate) fn pose(&self, poses: &Poses<S>) -> LoopPose<S> {
-        let p = poses.x_world[self.parent.0].compose(&self.parent.1);
-        let c = poses.x_world[self.child.0].compose(&self.child.1);
+        let (xp, xc) = (&poses.x_world[self.parent.0], &poses.x_world[self.child.0]);
+        if let Some(pl) = &self.plane {
+            // A planar loop's rows need the frames' origins and the plane, not their rotations.
+            let at = |x: &Transform<S>, f: &Transform<S>| Transform {
+                rot: M3::zeros(),
+                pos: x.pos + x.rot * f.pos,
+            };
+            let r = &poses.x_world[pl.link].rot;
+            return LoopPose {
+                p: at(xp, &self.parent.1),
+                c: at(xc, &self.child.1),
+                axis_p: V3::zeros(),
+                axis_c: V3::zeros(),
+                plane: [r * pl.u[0], r * pl.u[1]],
+            };
+        }
+        let p = xp.compose(&self.parent.1);
+        let c = xc.compose(&self.child.1);
         LoopPose {
             axis_p: p.rot * self.axis,
             axis_c: c.rot * self.axis,
+            plane: [V3::zeros(); 2],
             p,
             c,
         }
@@ -121,6 +140,10 @@ impl<S: Scalar> LoopJoint<S> {
         let pp = Jet::point::<SECOND>(pose.p.pos, mp, ap);
         let pc = Jet::point::<SECOND>(pose.c.pos, mc, ac);
         let gap = pc.sub(&pp);
+        if self.plane.is_some() {
+            // Only the gap's in-plane components are rows.
+            return [gap, gap];
+        }
         // Frame axes in base coordinates are the rotations' columns.
         let all_axes = || {
             let e = |x: &Transform<S>, m, a, k: usize| {
@@ -154,6 +177,9 @@ pub(crate) struct LoopPose<S: Scalar> {
     c: Transform<S>,
     axis_p: V3<S>,
     axis_c: V3<S>,
+    /// A planar loop's in-plane directions in base coordinates (zero otherwise; a planar
+    /// loop's `p` and `c` then carry no rotation).
+    plane: [V3<S>; 2],
 }
 
 /// Which part of a loop's residual jets to write: the residual, its rate (a Jacobian column)
@@ -170,18 +196,26 @@ pub(crate) enum Part {
 #[inline]
 pub(crate) fn write_rows<S: Scalar>(
     l: &LoopJoint<S>,
+    pose: &LoopPose<S>,
     jets: &[Jet<S>; 2],
     part: Part,
     m: &mut DMatrix<S>,
     row: usize,
     col: usize,
 ) {
+    let of = |jet: &Jet<S>| match part {
+        Part::Value => jet.x,
+        Part::Rate => jet.d,
+        Part::SecondRate => jet.dd,
+    };
+    if l.plane.is_some() {
+        let gap = of(&jets[0]);
+        m[(row, col)] = pose.plane[0].dot(&gap);
+        m[(row + 1, col)] = pose.plane[1].dot(&gap);
+        return;
+    }
     for (k, jet) in jets.iter().enumerate().take(l.rows() / 3) {
-        let v = match part {
-            Part::Value => &jet.x,
-            Part::Rate => &jet.d,
-            Part::SecondRate => &jet.dd,
-        };
+        let v = of(jet);
         for e in 0..3 {
             m[(row + 3 * k + e, col)] = v[e];
         }

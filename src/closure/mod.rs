@@ -17,7 +17,7 @@ mod workspace;
 pub(crate) use assembly::Assembly;
 pub use assembly::{AssemblyError, AssemblyErrorKind};
 pub(crate) use solve::{Guess, solve};
-pub use solve::{SINGULAR_CONDITION, WARN_CONDITION};
+pub use solve::{INEXACT_RESIDUAL, SINGULAR_CONDITION, WARN_CONDITION};
 pub(crate) use workspace::ClosureWorkspace;
 
 use std::fmt;

@@ -5,7 +5,7 @@ use nalgebra::DMatrix;
 
 use super::constraint::{Part, write_rows};
 use super::{Assembly, ClosureError, ClosureWorkspace};
-use crate::kinematics::{Poses, forward_kinematics};
+use crate::kinematics::{Poses, forward_kinematics, forward_kinematics_of};
 use crate::model::{Coupled, JointType, Model};
 use crate::scalar::Scalar;
 use crate::spatial::Motion;
@@ -14,9 +14,14 @@ const MAX_ITER: usize = 50;
 /// Residual (m, rad) below which the loops count as closed at once, if the Newton step that
 /// would follow is below [`ROUNDING_STEP`] too (a well-conditioned loop)...
 pub(super) const CLOSED: f64 = 1e-14;
-/// ... else Newton goes on while its steps shrink, and the loops count as closed where they stop
-/// shrinking (rounding error dominates), if the residual is below this.
-const NEARLY_CLOSED: f64 = 1e-10;
+/// ... else Newton (Gauss–Newton on over-constrained loops) goes on while its steps shrink,
+/// and the loops count as closed where they stop shrinking, if the residual is below this (m or
+/// rad): a real file's loop over-constrained by joints that disagree slightly (axes parallel to
+/// 1e-6 rad) closes only in the least-squares sense, and its residual is reported.
+const LEAST_SQUARES: f64 = 1e-6;
+/// Residual (m or rad) above which the loops close only in the least-squares sense: `solve`
+/// warns and the node's diagnostics say so. Exact loops close to rounding, 1e-14 or so.
+pub const INEXACT_RESIDUAL: f64 = 1e-11;
 /// A Newton step (rad or m) below which the passive positions are as exact as doubles make them.
 const ROUNDING_STEP: f64 = 1e-15;
 /// Condition number of J_p above which the loop counts as singular: τ_c would carry a relative
@@ -72,7 +77,8 @@ fn start_at<S: Scalar>(actuated: &[usize], q0: &[f64], qa: &[S], q: &mut [S]) {
 
 /// Solves the closure at actuated positions `qa`, velocities `qda`, accelerations `qdda`
 /// (URDF order of the actuated joints). Results are in `cws`; `poses` is left with the tree's
-/// poses at the solution, which the RNEA that follows reuses.
+/// poses at the solution (Newton's steps update only the loops' links, the rest follow once),
+/// which the RNEA that follows reuses.
 pub(crate) fn solve<S: Scalar>(
     model: &Model<S>,
     assembly: &Assembly,
@@ -94,6 +100,7 @@ pub(crate) fn solve<S: Scalar>(
         cws.iterations = 0;
     } else if affine_sample(model, assembly, cws, poses, (qa, qda, qdda)) {
         // Whatever the guess: the affine solution is exact, tangents of q_a included.
+        forward_kinematics_of(model, poses, &cws.q, &cws.rest);
         return Ok(());
     } else {
         match guess {
@@ -121,6 +128,8 @@ pub(crate) fn solve<S: Scalar>(
             }
             Guess::Stream => continuation(model, cws, poses, &assembly.reference_q, None, qa)?,
         }
+        // The links off the loops, where the closed passive positions put them.
+        forward_kinematics_of(model, poses, &cws.q, &cws.rest);
     }
 
     velocity_map(model, cws)?;
@@ -286,12 +295,12 @@ pub(super) fn newton<S: Scalar>(
         for (k, &j) in model.passive.iter().enumerate() {
             cws.q[j - 1] += cws.delta[(k, 0)] * scale;
         }
-        let rounding = big < ROUNDING_STEP && res <= 1e-9;
-        let stalled = big >= last_step && res <= NEARLY_CLOSED;
+        let rounding = big < ROUNDING_STEP && res <= LEAST_SQUARES;
+        let stalled = big >= last_step && res <= LEAST_SQUARES;
         if (rounding || stalled) && iter >= polish {
             // The step is rounding noise: the positions are as exact as this scale of robot
             // and this conditioning allow. The Jacobian (evaluated a noise-sized step away) stays.
-            forward_kinematics(model, poses, &cws.q);
+            forward_kinematics_of(model, poses, &cws.q, &cws.support);
             cws.residual = res;
             cws.iterations = iter + 1;
             return closed_tangent(cws);
@@ -323,29 +332,28 @@ fn jacobian<S: Scalar>(
     cws: &mut ClosureWorkspace<S>,
     poses: &mut Poses<S>,
 ) -> f64 {
-    let n = model.n();
-    let res = residual(model, cws, poses);
-    for i in 1..=n {
+    forward_kinematics_of(model, poses, &cws.q, &cws.support);
+    for &i in &cws.support {
         cws.axis_w[i] = model.world_axis(i, &poses.x_world[i]);
     }
     let zero = Motion::zero();
     let mut row = 0;
-    for l in &model.loop_joints {
+    for (l, path) in model.loop_joints.iter().zip(&cws.paths) {
         let pose = l.pose(poses);
-        for j in 1..=n {
-            let on_p = l.parent.0 > 0 && model.topology.supports(j, l.parent.0);
-            let on_c = l.child.0 > 0 && model.topology.supports(j, l.child.0);
-            if !on_p && !on_c {
-                // A joint off the loop: its column stays as made, zero.
-                continue;
-            }
+        let value = l.residual::<false>(&pose, &zero, &zero, &zero, &zero);
+        write_rows(l, &pose, &value, Part::Value, &mut cws.r, row, 0);
+        // Joints off the loop's paths: their columns stay as made, zero.
+        for &(j, on_p, on_c) in path {
             let mp = if on_p { cws.axis_w[j] } else { zero };
             let mc = if on_c { cws.axis_w[j] } else { zero };
             let col = l.residual::<false>(&pose, &mp, &zero, &mc, &zero);
-            write_rows(l, &col, Part::Rate, &mut cws.jac, row, j - 1);
+            write_rows(l, &pose, &col, Part::Rate, &mut cws.jac, row, j - 1);
         }
         row += l.rows();
     }
+    let res = (0..row)
+        .map(|i| cws.r[(i, 0)].re().abs())
+        .fold(0.0, f64::max);
     // Column k of q_a's and q_p's Jacobian: the joint's own column plus those of the joints
     // coupled to it.
     let substituted = |jac: &DMatrix<S>, r: usize, k: usize| {
@@ -369,18 +377,20 @@ fn jacobian<S: Scalar>(
     res
 }
 
-/// The loops' residual `cws.r` at `cws.q` (poses into `poses`); returns its largest entry.
+/// The loops' residual `cws.r` at `cws.q` (the poses of the loops' links into `poses`);
+/// returns its largest entry.
 pub(super) fn residual<S: Scalar>(
     model: &Model<S>,
     cws: &mut ClosureWorkspace<S>,
     poses: &mut Poses<S>,
 ) -> f64 {
-    forward_kinematics(model, poses, &cws.q);
+    forward_kinematics_of(model, poses, &cws.q, &cws.support);
     let zero = Motion::zero();
     let mut row = 0;
     for l in &model.loop_joints {
-        let value = l.residual::<false>(&l.pose(poses), &zero, &zero, &zero, &zero);
-        write_rows(l, &value, Part::Value, &mut cws.r, row, 0);
+        let pose = l.pose(poses);
+        let value = l.residual::<false>(&pose, &zero, &zero, &zero, &zero);
+        write_rows(l, &pose, &value, Part::Value, &mut cws.r, row, 0);
         row += l.rows();
     }
     (0..row)
@@ -537,10 +547,9 @@ fn velocity_map<S: Scalar>(
 
 /// J̇q̇ into `cws.bias`, at `cws.q`, `cws.qd` (world axes must be current).
 fn bias_acceleration<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>, poses: &Poses<S>) {
-    let n = model.n();
     cws.vel_w[0] = Motion::zero();
     cws.acc_w[0] = Motion::zero();
-    for i in 1..=n {
+    for &i in &cws.support {
         let f = model.father[i];
         let s = cws.axis_w[i];
         cws.vel_w[i] = cws.vel_w[f].add(&s.scale(cws.qd[i - 1]));
@@ -549,14 +558,15 @@ fn bias_acceleration<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>,
     let mut row = 0;
     for l in &model.loop_joints {
         let (p, c) = (l.parent.0, l.child.0);
+        let pose = l.pose(poses);
         let jets = l.residual::<true>(
-            &l.pose(poses),
+            &pose,
             &cws.vel_w[p],
             &cws.acc_w[p],
             &cws.vel_w[c],
             &cws.acc_w[c],
         );
-        write_rows(l, &jets, Part::SecondRate, &mut cws.bias, row, 0);
+        write_rows(l, &pose, &jets, Part::SecondRate, &mut cws.bias, row, 0);
         row += l.rows();
     }
 }

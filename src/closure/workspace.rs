@@ -57,6 +57,14 @@ pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     pub(super) y: DMatrix<S>,
     pub(super) ls: Lstsq<S>,
     pub(super) ls_vel: Lstsq<S>,
+    /// Per loop, the tree joints that move its frame P or C (ascending): `(joint, moves P,
+    /// moves C)`, the Jacobian's nonzero columns.
+    pub(super) paths: Vec<Vec<(usize, bool, bool)>>,
+    /// Every joint on some loop's path, ascending (fathers first): where the closure needs
+    /// world axes and velocities.
+    pub(super) support: Vec<usize>,
+    /// The other joints, ascending: their poses are filled once the loops are closed.
+    pub(super) rest: Vec<usize>,
     pub(super) axis_w: Vec<Motion<S>>,
     pub(super) vel_w: Vec<Motion<S>>,
     pub(super) acc_w: Vec<Motion<S>>,
@@ -120,6 +128,20 @@ impl<S: Scalar> ClosureWorkspace<S> {
         let rows: usize = model.loop_joints.iter().map(|l| l.rows()).sum();
         let loop_cols = loop_columns(model);
         let nl = loop_cols.len();
+        let paths: Vec<Vec<(usize, bool, bool)>> = model
+            .loop_joints
+            .iter()
+            .map(|l| {
+                let on = |j: usize, link: usize| link > 0 && model.topology.supports(j, link);
+                (1..=n)
+                    .map(|j| (j, on(j, l.parent.0), on(j, l.child.0)))
+                    .filter(|&(_, p, c)| p || c)
+                    .collect()
+            })
+            .collect();
+        let on_a_path = |j: usize| paths.iter().flatten().any(|&(i, _, _)| i == j);
+        let support = (1..=n).filter(|&j| on_a_path(j)).collect();
+        let rest = (1..=n).filter(|&j| !on_a_path(j)).collect();
         ClosureWorkspace {
             q: vec![S::zero(); n],
             qd: vec![S::zero(); n],
@@ -146,6 +168,9 @@ impl<S: Scalar> ClosureWorkspace<S> {
             y: DMatrix::zeros(np, 1),
             ls: Lstsq::new(rows, np, 1),
             ls_vel: Lstsq::new(rows, np, nl.max(1)),
+            paths,
+            support,
+            rest,
             axis_w: vec![Motion::zero(); n + 1],
             vel_w: vec![Motion::zero(); n + 1],
             acc_w: vec![Motion::zero(); n + 1],

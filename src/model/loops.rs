@@ -35,6 +35,103 @@ pub(crate) struct LoopJoint<S: Scalar> {
     pub axis: V3<S>,
     /// Line of the `<loop:loop_joint>`.
     pub line: u32,
+    /// The plane the loop moves in, when it is planar (see [`Plane`]).
+    pub plane: Option<Plane<S>>,
+}
+
+/// A planar loop: every joint between the loop's frames and their deepest common link `link`
+/// turns about the normal `n` or slides across it, and the cut (revolute about `n`, or
+/// spherical) lies in the plane. Then the gap's component along `n` stays zero and the axes
+/// stay parallel, so the closure has two independent rows: the gap along `u[0]` and `u[1]`
+/// (unit, orthogonal to `n` and to each other, in `link`'s frame). Solving for those alone
+/// keeps the least-squares problem square.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Plane<S: Scalar> {
+    pub link: usize,
+    pub u: [V3<S>; 2],
+}
+
+/// Parallel (or orthogonal) to within this, in rad, and in the plane to within this many m:
+/// exact in a file written with round axes; a real file's 1e-7 rad keeps all six rows.
+const PLANAR: f64 = 1e-12;
+
+/// The plane of loop `l` of a tree with fathers `father`, joint kinds `kind`, axes `axis` (in
+/// the joint frames) and joint frames `x_tree` (in the fathers' at q = 0), if it is planar.
+pub(crate) fn plane_of<S: Scalar>(
+    l: &LoopJoint<S>,
+    father: &[usize],
+    kind: &[JointType],
+    axis: &[V3<S>],
+    x_tree: &[Transform<S>],
+) -> Option<Plane<S>> {
+    if !matches!(l.kind, LoopKind::Revolute | LoopKind::Spherical) {
+        return None;
+    }
+    let re = |v: &V3<S>| nalgebra::Vector3::new(v[0].re(), v[1].re(), v[2].re());
+    let (mut p, mut c) = (l.parent.0, l.child.0);
+    let (mut path_p, mut path_c) = (Vec::new(), Vec::new());
+    while p != c {
+        if p > c {
+            path_p.push(p);
+            p = father[p];
+        } else {
+            path_c.push(c);
+            c = father[c];
+        }
+    }
+    let a = p;
+    // Each path link's frame in `a`'s at q = 0 (joint motions preserve what is checked).
+    let in_a = |path: &[usize]| -> Vec<(usize, Transform<f64>)> {
+        let mut x = Transform::<f64>::identity();
+        let mut out = Vec::with_capacity(path.len());
+        for &i in path.iter().rev() {
+            let t = &x_tree[i];
+            let t = Transform {
+                rot: t.rot.map(|v| v.re()),
+                pos: re(&t.pos),
+            };
+            x = x.compose(&t);
+            out.push((i, x));
+        }
+        out
+    };
+    let (frames_p, frames_c) = (in_a(&path_p), in_a(&path_c));
+    let end = |frames: &[(usize, Transform<f64>)], f: &Transform<S>| {
+        let base = frames.last().map_or(Transform::identity(), |x| x.1);
+        base.compose(&Transform {
+            rot: f.rot.map(|v| v.re()),
+            pos: re(&f.pos),
+        })
+    };
+    let (fp, fc) = (end(&frames_p, &l.parent.1), end(&frames_c, &l.child.1));
+    let joint_axis = |&(i, x): &(usize, Transform<f64>)| (kind[i], x.rot * re(&axis[i]));
+    let joints: Vec<(JointType, nalgebra::Vector3<f64>)> =
+        frames_p.iter().chain(&frames_c).map(joint_axis).collect();
+    let n = match l.kind {
+        LoopKind::Revolute => fp.rot * re(&l.axis),
+        _ => joints.iter().find(|(k, _)| *k == JointType::Revolute)?.1,
+    };
+    let n = n.try_normalize(0.0)?;
+    let in_plane = joints.iter().all(|(k, v)| match k {
+        JointType::Revolute => v.cross(&n).norm() <= PLANAR * v.norm(),
+        _ => v.dot(&n).abs() <= PLANAR * v.norm(),
+    });
+    let axes_agree =
+        l.kind != LoopKind::Revolute || (fc.rot * re(&l.axis)).cross(&n).norm() <= PLANAR;
+    let scale = fp.pos.norm().max(fc.pos.norm()).max(1.0);
+    if !in_plane || !axes_agree || (fc.pos - fp.pos).dot(&n).abs() > PLANAR * scale {
+        return None;
+    }
+    // The coordinate axis least along n, crossed with n.
+    let e = (0..3)
+        .min_by(|&i, &j| n[i].abs().total_cmp(&n[j].abs()))
+        .map(nalgebra::Vector3::ith_axis)?;
+    let u0 = n.cross(&e).normalize();
+    let u1 = n.cross(&u0);
+    Some(Plane {
+        link: a,
+        u: [lift3(&u0), lift3(&u1)],
+    })
 }
 
 /// The joints' roles and the loops, resolved against the tree (no number a parameter moves).
@@ -331,6 +428,7 @@ pub(crate) fn loop_joints<S: Scalar>(
             child: place(&l.child, c),
             axis: lift3(&l.axis.into()),
             line: l.line,
+            plane: None,
         })
         .collect()
 }

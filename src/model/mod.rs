@@ -305,6 +305,14 @@ impl<S: Scalar> Model<S> {
                 inertia[*body] = inertia[*body].add(&own);
             }
         }
+        let mut loop_joints = loops::loop_joints(d, &self.loop_links, &link_frame);
+        // A seeded origin may tilt a joint out of a loop's plane: such a model keeps all rows,
+        // so that the tangent of every row is checked.
+        if !matches!(seed, Some(ParamId::Origin { .. })) {
+            for l in &mut loop_joints {
+                l.plane = loops::plane_of(l, &self.father, &self.kind, &axis, &x_tree);
+            }
+        }
         Model {
             description: Arc::clone(&self.description),
             topology: self.topology.clone(),
@@ -314,7 +322,7 @@ impl<S: Scalar> Model<S> {
             x_tree,
             form,
             inertia,
-            loop_joints: loops::loop_joints(d, &self.loop_links, &link_frame),
+            loop_joints,
             link_frame,
             gravity: lift3(&self.gravity_f64.into()),
             drive,

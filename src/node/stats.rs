@@ -2,7 +2,7 @@
 
 use super::messages::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
 use super::processor::{Outcome, PASSIVE_TOLERANCE, Processor, Reject};
-use crate::closure::WARN_CONDITION;
+use crate::closure::{INEXACT_RESIDUAL, WARN_CONDITION};
 
 const WINDOW: usize = 4096;
 
@@ -141,6 +141,11 @@ impl Stats {
             "rejected some input".into()
         } else if self.near_singular > 0 {
             "near a singular loop configuration".into()
+        } else if self.worst_residual > INEXACT_RESIDUAL {
+            format!(
+                "the loops close in the least-squares sense only (worst_loop_closure_residual {:.3e})",
+                self.worst_residual
+            )
         } else {
             "ok".into()
         };
