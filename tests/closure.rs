@@ -110,7 +110,7 @@ fn planar_loops_in_a_tilted_or_moving_plane_are_the_same_mechanism() {
         let mut flat = Pipeline::new(local, &[]).unwrap();
         for _ in 0..200 {
             let (q, dq, ddq) = (
-                1.5707963267948966 + rng.uniform(-0.4, 0.4),
+                std::f64::consts::FRAC_PI_2 + rng.uniform(-0.4, 0.4),
                 rng.uniform(-2.0, 2.0),
                 rng.uniform(-5.0, 5.0),
             );
@@ -156,7 +156,7 @@ fn a_nearly_planar_loop_closes_in_least_squares() {
     for k in 0..500 {
         let t = k as f64 * 1e-3;
         let (q, dq, ddq) = (
-            1.5707963267948966 + 0.3 * (3.0 * t).sin(),
+            std::f64::consts::FRAC_PI_2 + 0.3 * (3.0 * t).sin(),
             0.9 * (3.0 * t).cos(),
             -2.7 * (3.0 * t).sin(),
         );
