@@ -173,3 +173,34 @@ fn universal_and_ball_joints_in_the_tree_are_revolute_chains() {
         }
     }
 }
+
+/// Without `--actuated` or `<loop:actuated>`, the joints a gz-sim controller plugin drives are
+/// the actuated ones: the same robot as the annotated file.
+#[test]
+fn controller_plugins_name_the_actuated_joints() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let four = std::fs::read_to_string(root.join("tests/sdf/four_bar.sdf")).unwrap();
+    let annotated = "<loop:actuated joints=\"crank_joint\"/>";
+    assert!(four.contains(annotated));
+    let plugin = four.replace(
+        annotated,
+        "<plugin filename=\"gz-sim-joint-position-controller-system\" name=\"gz::sim::systems::JointPositionController\">\n      <joint_name>crank_joint</joint_name>\n    </plugin>\n    <plugin filename=\"gz-sim-joint-state-publisher-system\" name=\"gz::sim::systems::JointStatePublisher\">\n      <joint_name>coupler_joint</joint_name>\n    </plugin>",
+    );
+    let (a, b) = (
+        Description::from_str(&four, "annotated.sdf").unwrap(),
+        Description::from_str(&plugin, "plugin.sdf").unwrap(),
+    );
+    let (mut pa, mut pb) = (pipeline(&a), pipeline(&b));
+    assert_eq!(pa.model().actuated_names(), pb.model().actuated_names());
+    pa.step(&[0.3], &[0.5], &[-1.0]).unwrap();
+    pb.step(&[0.3], &[0.5], &[-1.0]).unwrap();
+    assert_eq!(pa.tau_c(), pb.tau_c());
+    let empty = plugin.replace(
+        "<joint_name>crank_joint</joint_name>",
+        "<joint_name> </joint_name>",
+    );
+    let e = Description::from_str(&empty, "empty.sdf")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("empty <joint_name>"), "{e}");
+}

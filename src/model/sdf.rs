@@ -18,7 +18,8 @@
 //!   frame's x, y, z through `JOINT__1`, `JOINT__2`: singular where the second is at ±π/2, so the
 //!   reference, all joints at 0, is far from it). A tree joint met from its child's side is
 //!   reversed: its axis negated, so q means the same.
-//! - **Actuated joints**: `actuated` (command line) or `<loop:actuated joints>` in the model;
+//! - **Actuated joints**: `actuated` (command line) or `<loop:actuated joints>` in the model,
+//!   else the `<joint_name>`s of the model's gz-sim joint controller plugins;
 //!   with no loop every joint is. `lock` makes joints fixed at 0 (e.g. springs);
 //!   `<loop:lock joint>`, `<loop:cut joint>` and `<loop:fixed_base/>` say the same in the file.
 //! - Defaults as SDFormat's: an `<inertial>` without `<mass>` is 1 kg, without `<inertia>` the
@@ -214,6 +215,20 @@ impl Frames<'_, '_> {
     }
 }
 
+/// A gz-sim (or Ignition Gazebo) system that drives the joints its `<joint_name>`s name: a
+/// joint controller, position controller, trajectory controller or applied joint force.
+fn is_joint_controller(plugin: &roxmltree::Node) -> bool {
+    let system = plugin.attribute("name").unwrap_or("");
+    let system = system.rsplit("::").next().unwrap_or(system);
+    matches!(
+        system,
+        "JointController"
+            | "JointPositionController"
+            | "JointTrajectoryController"
+            | "ApplyJointForce"
+    )
+}
+
 pub(crate) fn parse(
     doc: &roxmltree::Document,
     lines: &Lines,
@@ -258,6 +273,29 @@ pub(crate) fn parse(
             "lock" => options.lock.push(attr("joint")?.to_string()),
             "fixed_base" => options.fixed_base = true,
             other => return Err(r.err(n, format!("unknown annotation element <loop:{other}> in an SDF model (known: actuated, cut, lock, fixed_base)"))),
+        }
+    }
+    if options.actuated.is_none() {
+        // The joints a Gazebo controller plugin drives, when neither the command line nor the
+        // model's annotation says.
+        let driven: Vec<_> = model
+            .children()
+            .filter(|c| is(c, "plugin") && is_joint_controller(c))
+            .flat_map(|p| p.children().filter(|c| is(c, "joint_name")))
+            .collect();
+        if let Some(first) = driven.first() {
+            actuated_line = lines.of(first.parent().unwrap_or(*first));
+            let mut names: Vec<String> = Vec::new();
+            for n in &driven {
+                let name = n.text().unwrap_or("").trim().to_string();
+                if name.is_empty() {
+                    return Err(r.err(*n, "an empty <joint_name> in a controller plugin".into()));
+                }
+                if !names.contains(&name) {
+                    names.push(name);
+                }
+            }
+            options.actuated = Some(names);
         }
     }
     if let Some(n) = model
