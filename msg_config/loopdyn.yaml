@@ -6,6 +6,11 @@
     # node subscribes to the robot_description topic (std_msgs/String, transient local).
     urdf_path: urdf/five_link.urdf
     robot_description: ""
+    # An SDF model's open choices (as loopdyn's --fixed-base, --actuated, --lock, --cut), e.g. Cassie:
+    #   fixed_base: true
+    #   actuated_joints: [left-roll-op, left-yaw-op, ...]
+    #   locked_joints: [left-knee-shin-joint, right-knee-shin-joint]
+    #   cut_joints: [...]
     gravity: [0.0, 0.0, -9.81]
     # Torque-sensitivity topics ~/torque_sensitivity/<owner>/<kind>; link/joint names as in the URDF.
     sensitivity_parameters: [link1/mass, link2/mass, link3/mass, link4/mass, link5/mass]

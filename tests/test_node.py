@@ -154,7 +154,7 @@ def test_graph_parameters_and_runtime_sensitivity_change(bags, start_node, repla
         names = call(ListParameters, "list_parameters", ListParameters.Request()).result.names
         for n in ["urdf_path", "robot_description", "gravity", "sensitivity_parameters", "acceleration_source",
                   "joint_states_reliability", "joint_states_depth", "publish_tree_joint_states", "residual_window",
-                  "residual_rms_warn", "use_sim_time"]:
+                  "residual_rms_warn", "use_sim_time", "fixed_base", "cut_joints", "locked_joints", "actuated_joints"]:
             assert n in names, n
         got = call(GetParameters, "get_parameters", GetParameters.Request(names=["gravity", "sensitivity_parameters"])).values
         assert list(got[0].double_array_value) == [0.0, 0.0, -9.81]
@@ -167,6 +167,8 @@ def test_graph_parameters_and_runtime_sensitivity_change(bags, start_node, repla
         assert not bad.successful and "not one of" in bad.reason
         bad = set_(Parameter("joint_states_depth", Parameter.Type.INTEGER, 5))
         assert not bad.successful and "start-up" in bad.reason
+        bad = set_(Parameter("actuated_joints", Parameter.Type.STRING_ARRAY, ["joint1"]))
+        assert not bad.successful and "this file is not SDF" in bad.reason, bad.reason
         bad = set_(Parameter("residual_window", Parameter.Type.INTEGER, 0))
         assert not bad.successful and "1 to 100000" in bad.reason
         ok = set_(Parameter("residual_rms_warn", Parameter.Type.DOUBLE, 2.5))

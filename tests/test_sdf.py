@@ -173,3 +173,49 @@ def test_cassie_closes_its_loops_and_balances_power(tmp_path):
     scale = np.abs(power_in).max()
     assert scale > 1.0, scale
     assert residual.max() < 1e-5 * scale, (residual.max(), scale)
+
+
+def test_the_node_reads_cassie_with_its_reading_parameters(start_node, replay, tmp_path):
+    """The node's fixed_base, actuated_joints and locked_joints do for an SDF what the command
+    line's --fixed-base, --actuated and --lock do: the node loads Cassie from urdf_path, and its
+    ~/torques on a bag equal `loopdyn bag`'s with the same parameters from a file, whose
+    robot is the one the test above checks."""
+    import make_bags
+    from conftest import ZERO_LOSS
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    info = json.loads(run("inspect", "--json", CASSIE, *OPTIONS))
+    msgs = []
+    for k in range(300):
+        t = k * 1e-3
+        q = {a: info["reference"][a] + 0.1 * np.sin((2.0 + i) * t) for i, a in enumerate(MOTORS)}
+        dq = {a: 0.1 * (2.0 + i) * np.cos((2.0 + i) * t) for i, a in enumerate(MOTORS)}
+        msgs.append((t, make_bags.joint_state(t, MOTORS, q, dq)))
+    bag = tmp_path / "cassie_bag"
+    make_bags.write(bag, msgs)
+    params = ["-p", f"urdf_path:={CASSIE}", "-p", "fixed_base:=true",
+              "-p", f"actuated_joints:=[{','.join(MOTORS)}]", "-p", f"locked_joints:=[{','.join(LOCKED)}]"]
+    node = start_node(*params, *ZERO_LOSS)
+    _, rec = replay(bag)
+    live = rec["/loopdyn/torques"]
+    assert len(live) >= 298, (len(live), node.output())
+    out = tmp_path / "offline"
+    pfile = tmp_path / "p.yaml"
+    pfile.write_text(f"/**:\n  ros__parameters:\n    urdf_path: {CASSIE}\n    fixed_base: true\n"
+                     f"    actuated_joints: [{', '.join(MOTORS)}]\n    locked_joints: [{', '.join(LOCKED)}]\n")
+    run("bag", bag, out, "--params-file", pfile)
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    offline = {}
+    with Reader(out) as r:
+        for c, _, raw in r.messages():
+            if c.topic == "/loopdyn/torques":
+                m = ts.deserialize_cdr(raw, c.msgtype)
+                offline[(m.header.stamp.sec, m.header.stamp.nanosec)] = m
+    for _, m in live:
+        o = offline[(m.header.stamp.sec, m.header.stamp.nanosec)]
+        assert sorted(m.name) == sorted(MOTORS)
+        assert np.all(np.isfinite(m.effort))
+        # The two runs agree to the closure's rounding (loop condition ~750 here; measured 4e-12
+        # relative), not bit for bit as the MJCF slider-crank's do.
+        np.testing.assert_allclose(np.asarray(m.effort), np.asarray(o.effort), rtol=1e-9, atol=1e-9)

@@ -266,7 +266,7 @@ impl Description {
         if !options.is_default() {
             return Err(err(
                 lines.of(root),
-                "--fixed-base, --cut, --lock and --actuated choose how an SDF model is read; this file is not SDF".into(),
+                "the reading options (--fixed-base, --cut, --lock, --actuated; the node's fixed_base, cut_joints, locked_joints, actuated_joints) choose how an SDF model is read; this file is not SDF".into(),
             ));
         }
         if mjcf::is_mjcf(root) {

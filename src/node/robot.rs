@@ -82,12 +82,18 @@ impl From<UnusableParameter> for RobotError {
 /// The robot description the settings name: `robot_description` text, else `urdf_path`, else
 /// none (the node then waits for the `robot_description` topic).
 pub(crate) fn description(settings: &Settings) -> Result<Option<Description>, ModelError> {
+    let options = settings.read_options();
     if !settings.robot_description.is_empty() {
-        return Description::from_str(&settings.robot_description, "robot_description (parameter)")
-            .map(Some);
+        return Description::from_str_with(
+            &settings.robot_description,
+            "robot_description (parameter)",
+            &options,
+        )
+        .map(Some);
     }
     if !settings.urdf_path.is_empty() {
-        return Description::from_file(std::path::Path::new(&settings.urdf_path)).map(Some);
+        let path = std::path::Path::new(&settings.urdf_path);
+        return Description::from_file_with(path, &options).map(Some);
     }
     Ok(None)
 }
@@ -125,4 +131,37 @@ pub(crate) fn processor(d: &Description, settings: &Settings) -> Result<Processo
     )
     .map_err(RobotError::Feedforward)?;
     Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::node::settings::ParameterValue;
+
+    /// tests/sdf/four_bar.sdf without its `<loop:actuated>`: the node's reading parameters
+    /// say what the file leaves open, as `--actuated` does; a URDF refuses them.
+    #[test]
+    fn reading_parameters_complete_an_sdf_model() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let four = std::fs::read_to_string(root.join("tests/sdf/four_bar.sdf")).unwrap();
+        let open = four.replace("<loop:actuated joints=\"crank_joint\"/>", "");
+        assert_ne!(open, four);
+        let mut settings = Settings {
+            robot_description: open,
+            ..Settings::default()
+        };
+        let e = description(&settings).unwrap_err().to_string();
+        assert!(e.contains("say which joints are driven"), "{e}");
+        let crank = ParameterValue::StringArray(vec!["crank_joint".into()]);
+        settings.apply("actuated_joints", &crank).unwrap();
+        let d = description(&settings).unwrap().unwrap();
+        let model = Model::new(&d).unwrap();
+        assert_eq!(model.actuated_names(), ["crank_joint"]);
+        assert!(settings.apply("fixed_base", &crank).is_err());
+        // The bundled URDF with an SDF option: refused, not ignored.
+        let mut urdf = Settings::default();
+        urdf.apply("fixed_base", &ParameterValue::Boolean(true))
+            .unwrap();
+        assert!(description(&urdf).is_err());
+    }
 }

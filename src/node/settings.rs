@@ -6,7 +6,7 @@ use std::path::Path;
 use super::estimator::AccelerationSource;
 use super::feedforward::FeedforwardMode;
 use super::processor::RESIDUAL_WINDOW;
-use crate::model::{MAX_GRAVITY, gravity_is_plausible};
+use crate::model::{MAX_GRAVITY, ReadOptions, gravity_is_plausible};
 
 /// A ROS 2 parameter value (rcl_interfaces/ParameterValue, without `not set` and byte arrays,
 /// which no loopdyn parameter takes).
@@ -52,6 +52,12 @@ pub(crate) struct Settings {
     pub(crate) residual_rms_warn: f64,
     /// A managed node: starts unconfigured and follows lifecycle transitions.
     pub(crate) lifecycle: bool,
+    /// How to read an SDF model where it leaves a choice (`loopdyn --fixed-base`, `--cut`,
+    /// `--lock`, `--actuated`); empty `actuated_joints`: not given.
+    pub(crate) fixed_base: bool,
+    pub(crate) cut_joints: Vec<String>,
+    pub(crate) locked_joints: Vec<String>,
+    pub(crate) actuated_joints: Vec<String>,
 }
 
 /// Parameters that only take effect at start-up.
@@ -95,6 +101,10 @@ impl Default for Settings {
             residual_window: RESIDUAL_WINDOW,
             residual_rms_warn: 0.0,
             lifecycle: false,
+            fixed_base: false,
+            cut_joints: Vec::new(),
+            locked_joints: Vec::new(),
+            actuated_joints: Vec::new(),
         }
     }
 }
@@ -170,6 +180,16 @@ fn type_error(name: &str, want: &str, v: &ParameterValue) -> String {
 }
 
 impl Settings {
+    /// The SDF reading options these settings give.
+    pub(crate) fn read_options(&self) -> ReadOptions {
+        ReadOptions {
+            fixed_base: self.fixed_base,
+            cut: self.cut_joints.clone(),
+            lock: self.locked_joints.clone(),
+            actuated: (!self.actuated_joints.is_empty()).then(|| self.actuated_joints.clone()),
+        }
+    }
+
     /// The declared parameters and their current values (the order `ros2 param list` shows).
     #[cfg(feature = "ros")]
     pub(crate) fn declared(
@@ -244,6 +264,19 @@ impl Settings {
                 ParameterValue::Double(self.residual_rms_warn),
             ),
             ("lifecycle", ParameterValue::Boolean(self.lifecycle)),
+            ("fixed_base", ParameterValue::Boolean(self.fixed_base)),
+            (
+                "cut_joints",
+                ParameterValue::StringArray(self.cut_joints.clone()),
+            ),
+            (
+                "locked_joints",
+                ParameterValue::StringArray(self.locked_joints.clone()),
+            ),
+            (
+                "actuated_joints",
+                ParameterValue::StringArray(self.actuated_joints.clone()),
+            ),
         ]
     }
 
@@ -323,6 +356,10 @@ impl Settings {
             }
             ("residual_rms_warn", v) => return Err(type_error(name, "a double", v)),
             ("lifecycle", P::Boolean(b)) => self.lifecycle = *b,
+            ("fixed_base", P::Boolean(b)) => self.fixed_base = *b,
+            ("cut_joints", P::StringArray(s)) => self.cut_joints = s.clone(),
+            ("locked_joints", P::StringArray(s)) => self.locked_joints = s.clone(),
+            ("actuated_joints", P::StringArray(s)) => self.actuated_joints = s.clone(),
             ("use_sim_time", P::Boolean(_)) => {}
             (
                 "urdf_path"
@@ -333,7 +370,14 @@ impl Settings {
                 | "feedforward_mode",
                 v,
             ) => return Err(type_error(name, "a string", v)),
-            ("sensitivity_parameters" | "effort_command_joints", v) => {
+            (
+                "sensitivity_parameters"
+                | "effort_command_joints"
+                | "cut_joints"
+                | "locked_joints"
+                | "actuated_joints",
+                v,
+            ) => {
                 return Err(type_error(name, "a string array", v));
             }
             ("joint_states_depth" | "residual_window", v) => {
@@ -343,6 +387,7 @@ impl Settings {
                 "publish_tree_joint_states"
                 | "trajectory_sensitivity"
                 | "lifecycle"
+                | "fixed_base"
                 | "use_sim_time",
                 v,
             ) => {

@@ -66,7 +66,11 @@ fn build(source: Source, settings: &Settings) -> Result<Option<Processor>, Robot
     let d = match source {
         Source::Settings => description(settings)?,
         Source::Given(d) => Some(*d),
-        Source::Text(text, name) => Some(Description::from_str(&text, &name)?),
+        Source::Text(text, name) => Some(Description::from_str_with(
+            &text,
+            &name,
+            &settings.read_options(),
+        )?),
     };
     d.map(|d| processor(&d, settings)).transpose()
 }

@@ -17,9 +17,13 @@ use crate::node::settings::{ParameterValue, STARTUP_ONLY, Settings};
 use crate::pipeline::SetupError;
 
 /// Parameters whose change needs a new robot (model, loops, sensitivities).
-const REBUILDS: [&str; 8] = [
+const REBUILDS: [&str; 12] = [
     "urdf_path",
     "robot_description",
+    "fixed_base",
+    "cut_joints",
+    "locked_joints",
+    "actuated_joints",
     "gravity",
     "sensitivity_parameters",
     "trajectory_sensitivity",
@@ -94,7 +98,13 @@ pub(super) fn to_ros(v: ParameterValue) -> Ros {
 /// Where the robot for a change of `name` comes from, given the description that runs.
 fn source(name: &str, running: Option<Description>) -> Source {
     match (name, running) {
-        ("urdf_path" | "robot_description", _) | (_, None) => Source::Settings,
+        // The reading options re-read the description the settings name.
+        (
+            "urdf_path" | "robot_description" | "fixed_base" | "cut_joints" | "locked_joints"
+            | "actuated_joints",
+            _,
+        )
+        | (_, None) => Source::Settings,
         (_, Some(d)) => Source::Given(Box::new(d)),
     }
 }
