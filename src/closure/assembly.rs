@@ -195,8 +195,9 @@ impl Assembly {
         // The actuated joints must be free: their constraint columns lie in the passive ones'
         // span.
         let lhs = &cws.jp * &cws.x_lc + &cws.ja;
-        let scale = cws.ja.norm().max(1.0);
-        if lhs.norm() > FREE * scale {
+        // Relative to the actuated columns, so that the test is one of angles whatever the
+        // robot's size.
+        if lhs.norm() > FREE * cws.ja.norm() {
             let line = d.annotation.actuated.as_ref().map_or(first.line, |a| a.1);
             return Err(error(
                 line,

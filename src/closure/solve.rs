@@ -14,10 +14,14 @@ const MAX_ITER: usize = 50;
 /// Residual (m, rad) below which the loops count as closed at once, if the Newton step that
 /// would follow is below [`ROUNDING_STEP`] too (a well-conditioned loop)...
 pub(super) const CLOSED: f64 = 1e-14;
-/// ... else Newton (Gauss–Newton on over-constrained loops) goes on while its steps shrink,
-/// and the loops count as closed where they stop shrinking, if the residual is below this (m or
+/// ... else Newton goes on while its steps shrink, and the loops count as closed where they
+/// stop shrinking (rounding error dominates), if the residual is below this...
+const NEARLY_CLOSED: f64 = 1e-10;
+/// ... or, when the loops have more rows than passive joints (Gauss–Newton), below this (m or
 /// rad): a real file's loop over-constrained by joints that disagree slightly (axes parallel to
-/// 1e-6 rad) closes only in the least-squares sense, and its residual is reported.
+/// 1e-6 rad) closes only in the least-squares sense, and its residual is reported. Square
+/// systems (planar loops) keep [`NEARLY_CLOSED`]: a residual left there means the loop cannot
+/// close.
 const LEAST_SQUARES: f64 = 1e-6;
 /// Residual (m or rad) above which the loops close only in the least-squares sense: `solve`
 /// warns and the node's diagnostics say so. Exact loops close to rounding, 1e-14 or so.
@@ -259,6 +263,11 @@ pub(super) fn newton<S: Scalar>(
     polish: usize,
 ) -> Result<(), ClosureError> {
     let np = model.passive.len();
+    let tolerance = if cws.r.nrows() > np {
+        LEAST_SQUARES
+    } else {
+        NEARLY_CLOSED
+    };
     let mut res = f64::INFINITY;
     let mut last_step = f64::INFINITY;
     for iter in 0..MAX_ITER {
@@ -295,8 +304,8 @@ pub(super) fn newton<S: Scalar>(
         for (k, &j) in model.passive.iter().enumerate() {
             cws.q[j - 1] += cws.delta[(k, 0)] * scale;
         }
-        let rounding = big < ROUNDING_STEP && res <= LEAST_SQUARES;
-        let stalled = big >= last_step && res <= LEAST_SQUARES;
+        let rounding = big < ROUNDING_STEP && res <= tolerance.max(1e-9);
+        let stalled = big >= last_step && res <= tolerance;
         if (rounding || stalled) && iter >= polish {
             // The step is rounding noise: the positions are as exact as this scale of robot
             // and this conditioning allow. The Jacobian (evaluated a noise-sized step away) stays.

@@ -44,6 +44,14 @@ pub(super) struct Checked {
     robot: Option<Option<Processor>>,
 }
 
+/// How an SDF description is read: a change re-reads the description the settings name.
+const READING: [&str; 4] = [
+    "fixed_base",
+    "cut_joints",
+    "locked_joints",
+    "actuated_joints",
+];
+
 /// A value the parameter store applied, for the event loop; `robot` as in [`Checked`]
 /// (`None` too when a later value of the same atomic set brings the robot that includes it).
 pub(super) struct Accepted {
@@ -98,13 +106,8 @@ pub(super) fn to_ros(v: ParameterValue) -> Ros {
 /// Where the robot for a change of `name` comes from, given the description that runs.
 fn source(name: &str, running: Option<Description>) -> Source {
     match (name, running) {
-        // The reading options re-read the description the settings name.
-        (
-            "urdf_path" | "robot_description" | "fixed_base" | "cut_joints" | "locked_joints"
-            | "actuated_joints",
-            _,
-        )
-        | (_, None) => Source::Settings,
+        ("urdf_path" | "robot_description", _) | (_, None) => Source::Settings,
+        (n, _) if READING.contains(&n) => Source::Settings,
         (_, Some(d)) => Source::Given(Box::new(d)),
     }
 }
@@ -180,8 +183,12 @@ fn check(
     if name == "effort_command_topic" && !settings.effort_command_topic.is_empty() {
         command_topic_name(names, &settings.effort_command_topic)?;
     }
+    // A robot from the robot_description topic is not re-read: the reading options apply to
+    // the next description it brings.
+    let from_topic = settings.urdf_path.is_empty() && settings.robot_description.is_empty();
+    let reading = READING.contains(&name);
     // Built without holding the lock, on a thread of its own, within a time limit.
-    let robot = if REBUILDS.contains(&name) {
+    let robot = if REBUILDS.contains(&name) && !(reading && from_topic) {
         Some(build(name, running, settings.clone())?)
     } else {
         None
