@@ -30,9 +30,15 @@ impl<S: Scalar> Poses<S> {
 )]
 pub(crate) fn forward_kinematics<S: Scalar>(model: &Model<S>, poses: &mut Poses<S>, q: &[S]) {
     for i in 1..=model.n() {
-        poses.x_up[i] = model.joint_transform(i, q[i - 1]);
-        poses.x_world[i] = poses.x_world[model.father[i]].compose(&poses.x_up[i]);
+        place(model, poses, q, i);
     }
+}
+
+/// Link `i`'s pose from its joint position and its father's pose.
+#[inline(always)]
+fn place<S: Scalar>(model: &Model<S>, poses: &mut Poses<S>, q: &[S], i: usize) {
+    poses.x_up[i] = model.joint_transform(i, q[i - 1]);
+    poses.x_world[i] = poses.x_world[model.father[i]].compose(&poses.x_up[i]);
 }
 
 /// Fills the poses of `joints` (ascending, their fathers' poses already current) for `q`: the
@@ -48,7 +54,6 @@ pub(crate) fn forward_kinematics_of<S: Scalar>(
     joints: &[usize],
 ) {
     for &i in joints {
-        poses.x_up[i] = model.joint_transform(i, q[i - 1]);
-        poses.x_world[i] = poses.x_world[model.father[i]].compose(&poses.x_up[i]);
+        place(model, poses, q, i);
     }
 }

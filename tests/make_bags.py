@@ -17,7 +17,7 @@ import pathlib
 import sys
 
 import numpy as np
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 TS = get_typestore(Stores.ROS2_JAZZY)
@@ -118,6 +118,17 @@ def write(path, messages):
         conn = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=TS)
         for t_rec, msg in messages:
             w.write(conn, int(round((T0 + t_rec) * 1e9)), TS.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
+
+
+def by_stamp(path, topic):
+    """The messages on `topic` of the bag at `path`, keyed by their header stamp (sec, nanosec)."""
+    out = {}
+    with Reader(path) as r:
+        for c, _, raw in r.messages():
+            if c.topic == topic:
+                m = TS.deserialize_cdr(raw, c.msgtype)
+                out[(m.header.stamp.sec, m.header.stamp.nanosec)] = m
+    return out
 
 
 def main(out):

@@ -180,8 +180,6 @@ def test_the_node_runs_an_mjcf_robot(start_node, replay, tmp_path):
     against MuJoCo)."""
     import make_bags
     from conftest import ZERO_LOSS
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore
 
     robot = REPO / "tests" / "mjcf" / "slider_crank.xml"
     q0 = json.loads(run("inspect", "--json", robot))["reference"]["crank"]
@@ -202,13 +200,7 @@ def test_the_node_runs_an_mjcf_robot(start_node, replay, tmp_path):
     params = tmp_path / "p.yaml"
     params.write_text(f"/**:\n  ros__parameters:\n    urdf_path: {robot}\n")
     run("bag", bag, out, "--params-file", params)
-    ts = get_typestore(Stores.ROS2_JAZZY)
-    offline = {}
-    with Reader(out) as r:
-        for c, _, raw in r.messages():
-            if c.topic == "/loopdyn/torques":
-                m = ts.deserialize_cdr(raw, c.msgtype)
-                offline[(m.header.stamp.sec, m.header.stamp.nanosec)] = m
+    offline = make_bags.by_stamp(out, "/loopdyn/torques")
     for _, m in live:
         o = offline[(m.header.stamp.sec, m.header.stamp.nanosec)]
         assert list(m.name) == ["crank"]

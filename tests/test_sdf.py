@@ -182,8 +182,6 @@ def test_the_node_reads_cassie_with_its_reading_parameters(start_node, replay, t
     robot is the one the test above checks."""
     import make_bags
     from conftest import ZERO_LOSS
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore
 
     info = json.loads(run("inspect", "--json", CASSIE, *OPTIONS))
     msgs = []
@@ -205,13 +203,7 @@ def test_the_node_reads_cassie_with_its_reading_parameters(start_node, replay, t
     pfile.write_text(f"/**:\n  ros__parameters:\n    urdf_path: {CASSIE}\n    fixed_base: true\n"
                      f"    actuated_joints: [{', '.join(MOTORS)}]\n    locked_joints: [{', '.join(LOCKED)}]\n")
     run("bag", bag, out, "--params-file", pfile)
-    ts = get_typestore(Stores.ROS2_JAZZY)
-    offline = {}
-    with Reader(out) as r:
-        for c, _, raw in r.messages():
-            if c.topic == "/loopdyn/torques":
-                m = ts.deserialize_cdr(raw, c.msgtype)
-                offline[(m.header.stamp.sec, m.header.stamp.nanosec)] = m
+    offline = make_bags.by_stamp(out, "/loopdyn/torques")
     for _, m in live:
         o = offline[(m.header.stamp.sec, m.header.stamp.nanosec)]
         assert sorted(m.name) == sorted(MOTORS)

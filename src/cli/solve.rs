@@ -214,10 +214,10 @@ pub(super) fn solve(
     let na = act.len();
     let (mut qa, mut qda, mut qdda) = (vec![0.0; na], vec![0.0; na], vec![0.0; na]);
     let mut worst = 0.0f64;
-    // Rows past the warning threshold, and the worst one's (condition, line, t).
-    let (mut ill, mut worst_condition) = (0usize, (0.0f64, 0usize, 0.0f64));
-    // Rows whose loops close in the least-squares sense only, and the worst (residual, line, t).
-    let (mut inexact, mut worst_residual) = (0usize, (0.0f64, 0usize, 0.0f64));
+    // Rows near a singular loop configuration; rows whose loops close in the least-squares
+    // sense only.
+    let mut ill = Tally::above(WARN_CONDITION);
+    let mut inexact = Tally::above(INEXACT_RESIDUAL);
     let mut failure = None;
     let bar = progress::bar("solve", table.rows.len() as u64);
     let mut cells = Vec::new();
@@ -261,21 +261,10 @@ pub(super) fn solve(
                 cells.extend((0..na).map(|a| s.dsigma()[(a, k)]));
             }
         }
-        let condition = p.loop_condition();
-        if condition > WARN_CONDITION {
-            ill += 1;
-        }
-        if condition > worst_condition.0 {
-            worst_condition = (condition, line, t);
-        }
+        let (condition, residual) = (p.loop_condition(), p.residual());
+        ill.see(condition, line, t);
+        inexact.see(residual, line, t);
         cells.push(condition);
-        let residual = p.residual();
-        if residual > INEXACT_RESIDUAL {
-            inexact += 1;
-        }
-        if residual > worst_residual.0 {
-            worst_residual = (residual, line, t);
-        }
         cells.push(residual);
         if !passive_cols.is_empty() {
             let dev = passive_cols
@@ -306,14 +295,14 @@ pub(super) fn solve(
     if let Some(f) = failure {
         return Err(f);
     }
-    if ill > 0 {
-        let (c, line, t) = worst_condition;
+    if ill.count > 0 {
+        let (ill, (c, line, t)) = (ill.count, ill.worst);
         eprintln!(
             "warning: {src}: {ill} rows are near a singular loop configuration (loop_condition above {WARN_CONDITION:e}; the worst, {c:.3e}, at line {line}, t = {t}): τ_c there carries a relative error of about loop_condition² × 1e-16"
         );
     }
-    if inexact > 0 {
-        let (r, line, t) = worst_residual;
+    if inexact.count > 0 {
+        let (inexact, (r, line, t)) = (inexact.count, inexact.worst);
         eprintln!(
             "warning: {src}: in {inexact} rows the loops close in the least-squares sense only (loop_residual above {INEXACT_RESIDUAL:e}; the worst, {r:.3e} m or rad, at line {line}, t = {t}): an over-constrained loop whose joints do not quite agree"
         );
@@ -324,4 +313,31 @@ pub(super) fn solve(
         );
     }
     Ok(())
+}
+
+/// Rows of `solve` whose value is past a warning threshold, and the worst row's
+/// (value, line, t).
+struct Tally {
+    threshold: f64,
+    count: usize,
+    worst: (f64, usize, f64),
+}
+
+impl Tally {
+    fn above(threshold: f64) -> Self {
+        Tally {
+            threshold,
+            count: 0,
+            worst: (0.0, 0, 0.0),
+        }
+    }
+
+    fn see(&mut self, v: f64, line: usize, t: f64) {
+        if v > self.threshold {
+            self.count += 1;
+        }
+        if v > self.worst.0 {
+            self.worst = (v, line, t);
+        }
+    }
 }

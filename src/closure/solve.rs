@@ -360,9 +360,7 @@ fn jacobian<S: Scalar>(
         }
         row += l.rows();
     }
-    let res = (0..row)
-        .map(|i| cws.r[(i, 0)].re().abs())
-        .fold(0.0, f64::max);
+    let res = largest(&cws.r);
     // Column k of q_a's and q_p's Jacobian: the joint's own column plus those of the joints
     // coupled to it.
     let substituted = |jac: &DMatrix<S>, r: usize, k: usize| {
@@ -402,9 +400,12 @@ pub(super) fn residual<S: Scalar>(
         write_rows(l, &pose, &value, Part::Value, &mut cws.r, row, 0);
         row += l.rows();
     }
-    (0..row)
-        .map(|i| cws.r[(i, 0)].re().abs())
-        .fold(0.0, f64::max)
+    largest(&cws.r)
+}
+
+/// The largest |entry| of the residual `r` (every row is a loop's).
+fn largest<S: Scalar>(r: &DMatrix<S>) -> f64 {
+    r.iter().map(|x| x.re().abs()).fold(0.0, f64::max)
 }
 
 /// The whole sample from the assembly's affine solution, if it has one and the loops are

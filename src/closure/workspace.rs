@@ -77,22 +77,31 @@ pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     pub(super) qa_turns: Vec<f64>,
 }
 
-/// The actuated joints (indices into q_a, increasing) that move a loop's ends, directly or
-/// through a coupled joint that does.
-fn loop_columns<S: Scalar>(model: &Model<S>) -> Vec<usize> {
-    let moves_a_loop = |j: usize| {
-        model.loop_joints.iter().any(|l| {
-            (l.parent.0 > 0 && model.topology.supports(j, l.parent.0))
-                || (l.child.0 > 0 && model.topology.supports(j, l.child.0))
+/// Per loop, the tree joints that move its frame P or C (ascending): `(joint, moves P, moves C)`.
+fn loop_paths<S: Scalar>(model: &Model<S>) -> Vec<Vec<(usize, bool, bool)>> {
+    let on = |j: usize, link: usize| link > 0 && model.topology.supports(j, link);
+    model
+        .loop_joints
+        .iter()
+        .map(|l| {
+            (1..=model.n())
+                .map(|j| (j, on(j, l.parent.0), on(j, l.child.0)))
+                .filter(|&(_, p, c)| p || c)
+                .collect()
         })
-    };
+        .collect()
+}
+
+/// The actuated joints (indices into q_a, increasing) that move a loop's ends, directly or
+/// through a coupled joint that does; `on_path[j]`: joint j is on some loop's path.
+fn loop_columns<S: Scalar>(model: &Model<S>, on_path: &[bool]) -> Vec<usize> {
     (0..model.actuated.len())
         .filter(|&k| {
-            moves_a_loop(model.actuated[k])
+            on_path[model.actuated[k]]
                 || model
                     .coupled
                     .iter()
-                    .any(|c| c.coef[k] != 0.0 && moves_a_loop(c.joint))
+                    .any(|c| c.coef[k] != 0.0 && on_path[c.joint])
         })
         .collect()
 }
@@ -126,22 +135,14 @@ impl<S: Scalar> ClosureWorkspace<S> {
     pub(crate) fn new(model: &Model<S>) -> Self {
         let (n, na, np) = (model.n(), model.actuated.len(), model.passive.len());
         let rows: usize = model.loop_joints.iter().map(|l| l.rows()).sum();
-        let loop_cols = loop_columns(model);
+        let paths = loop_paths(model);
+        let mut on_path = vec![false; n + 1];
+        for &(j, _, _) in paths.iter().flatten() {
+            on_path[j] = true;
+        }
+        let (support, rest) = (1..=n).partition(|&j| on_path[j]);
+        let loop_cols = loop_columns(model, &on_path);
         let nl = loop_cols.len();
-        let paths: Vec<Vec<(usize, bool, bool)>> = model
-            .loop_joints
-            .iter()
-            .map(|l| {
-                let on = |j: usize, link: usize| link > 0 && model.topology.supports(j, link);
-                (1..=n)
-                    .map(|j| (j, on(j, l.parent.0), on(j, l.child.0)))
-                    .filter(|&(_, p, c)| p || c)
-                    .collect()
-            })
-            .collect();
-        let on_a_path = |j: usize| paths.iter().flatten().any(|&(i, _, _)| i == j);
-        let support = (1..=n).filter(|&j| on_a_path(j)).collect();
-        let rest = (1..=n).filter(|&j| !on_a_path(j)).collect();
         ClosureWorkspace {
             q: vec![S::zero(); n],
             qd: vec![S::zero(); n],

@@ -68,6 +68,10 @@ pub(crate) fn plane_of<S: Scalar>(
         return None;
     }
     let re = |v: &V3<S>| nalgebra::Vector3::new(v[0].re(), v[1].re(), v[2].re());
+    let re_x = |t: &Transform<S>| Transform {
+        rot: t.rot.map(|v| v.re()),
+        pos: re(&t.pos),
+    };
     let (mut p, mut c) = (l.parent.0, l.child.0);
     let (mut path_p, mut path_c) = (Vec::new(), Vec::new());
     while p != c {
@@ -85,12 +89,7 @@ pub(crate) fn plane_of<S: Scalar>(
         let mut x = Transform::<f64>::identity();
         let mut out = Vec::with_capacity(path.len());
         for &i in path.iter().rev() {
-            let t = &x_tree[i];
-            let t = Transform {
-                rot: t.rot.map(|v| v.re()),
-                pos: re(&t.pos),
-            };
-            x = x.compose(&t);
+            x = x.compose(&re_x(&x_tree[i]));
             out.push((i, x));
         }
         out
@@ -98,10 +97,7 @@ pub(crate) fn plane_of<S: Scalar>(
     let (frames_p, frames_c) = (in_a(&path_p), in_a(&path_c));
     let end = |frames: &[(usize, Transform<f64>)], f: &Transform<S>| {
         let base = frames.last().map_or(Transform::identity(), |x| x.1);
-        base.compose(&Transform {
-            rot: f.rot.map(|v| v.re()),
-            pos: re(&f.pos),
-        })
+        base.compose(&re_x(f))
     };
     let (fp, fc) = (end(&frames_p, &l.parent.1), end(&frames_c, &l.child.1));
     let joint_axis = |&(i, x): &(usize, Transform<f64>)| (kind[i], x.rot * re(&axis[i]));

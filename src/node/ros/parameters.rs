@@ -16,14 +16,11 @@ use crate::node::robot::RobotError;
 use crate::node::settings::{ParameterValue, STARTUP_ONLY, Settings};
 use crate::pipeline::SetupError;
 
-/// Parameters whose change needs a new robot (model, loops, sensitivities).
-const REBUILDS: [&str; 12] = [
+/// Parameters whose change needs a new robot (model, loops, sensitivities); [`READING`] too,
+/// unless the robot came from the topic.
+const REBUILDS: [&str; 8] = [
     "urdf_path",
     "robot_description",
-    "fixed_base",
-    "cut_joints",
-    "locked_joints",
-    "actuated_joints",
     "gravity",
     "sensitivity_parameters",
     "trajectory_sensitivity",
@@ -51,6 +48,14 @@ const READING: [&str; 4] = [
     "locked_joints",
     "actuated_joints",
 ];
+
+/// Whether setting `name` (already applied to `settings`) needs a new robot. A robot from the
+/// robot_description topic is not re-read for a reading option: it applies to the next
+/// description the topic brings.
+fn rebuilds(name: &str, settings: &Settings) -> bool {
+    let from_topic = settings.urdf_path.is_empty() && settings.robot_description.is_empty();
+    REBUILDS.contains(&name) || (READING.contains(&name) && !from_topic)
+}
 
 /// A value the parameter store applied, for the event loop; `robot` as in [`Checked`]
 /// (`None` too when a later value of the same atomic set brings the robot that includes it).
@@ -183,12 +188,8 @@ fn check(
     if name == "effort_command_topic" && !settings.effort_command_topic.is_empty() {
         command_topic_name(names, &settings.effort_command_topic)?;
     }
-    // A robot from the robot_description topic is not re-read: the reading options apply to
-    // the next description it brings.
-    let from_topic = settings.urdf_path.is_empty() && settings.robot_description.is_empty();
-    let reading = READING.contains(&name);
     // Built without holding the lock, on a thread of its own, within a time limit.
-    let robot = if REBUILDS.contains(&name) && !(reading && from_topic) {
+    let robot = if rebuilds(name, &settings) {
         Some(build(name, running, settings.clone())?)
     } else {
         None
@@ -232,7 +233,7 @@ pub(super) fn accept(
     };
     let robot = match checked {
         Some(c) if c.settings == next => c.robot,
-        _ if REBUILDS.contains(&name) => {
+        _ if rebuilds(name, &next) => {
             // Built without holding the lock (the event loop takes it too).
             let running = s.description.clone();
             drop(s);
