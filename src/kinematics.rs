@@ -34,11 +34,13 @@ pub(crate) fn forward_kinematics<S: Scalar>(model: &Model<S>, poses: &mut Poses<
     }
 }
 
-/// Link `i`'s pose from its joint position and its father's pose.
+/// Link `i`'s pose from its joint position and its father's pose, both rotations in their
+/// cheapest form (a general compose costs three times the flops).
 #[inline(always)]
 fn place<S: Scalar>(model: &Model<S>, poses: &mut Poses<S>, q: &[S], i: usize) {
-    poses.x_up[i] = model.joint_transform(i, q[i - 1]);
-    poses.x_world[i] = poses.x_world[model.father[i]].compose(&poses.x_up[i]);
+    let sc = model.joint_sin_cos(i, q[i - 1]);
+    poses.x_up[i] = model.joint_transform_at(i, q[i - 1], sc);
+    poses.x_world[i] = model.world_pose(&poses.x_world[model.father[i]], i, q[i - 1], sc);
 }
 
 /// Fills the poses of `joints` (ascending, their fathers' poses already current) for `q`: the

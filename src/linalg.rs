@@ -66,31 +66,44 @@ impl<S: Scalar> Lstsq<S> {
     }
 
     /// Householder QR with column pivoting of `a`, kept for [`Lstsq::solve_again`]. Works on
-    /// the column-major storage directly: these matrices are small (a loop's 6 × n_p), so index
-    /// arithmetic and bounds checks would cost more than the flops.
+    /// the column-major storage directly, in plain index loops: these matrices are small (a
+    /// loop's 2 × 2 to 6 × n_p), so iterator adaptors and per-entry index arithmetic would
+    /// cost more than the flops.
     fn factor(&mut self, a: &DMatrix<S>) -> Result<(), RankDeficient> {
-        let (m, n) = a.shape();
-        self.a.copy_from(a);
+        // The sizes as constants for the common small systems (a planar loop's 2 × 2, a
+        // spatial one's 6 × 6): the loops below then unroll, with no set-up for trip counts.
+        match a.shape() {
+            (2, 2) => self.factor_sized(a, 2, 2),
+            (3, 3) => self.factor_sized(a, 3, 3),
+            (6, 6) => self.factor_sized(a, 6, 6),
+            (m, n) => self.factor_sized(a, m, n),
+        }
+    }
+
+    #[inline(always)]
+    fn factor_sized(&mut self, a: &DMatrix<S>, m: usize, n: usize) -> Result<(), RankDeficient> {
         let qa = self.a.as_mut_slice();
-        for j in 0..n {
-            self.perm[j] = j;
+        qa.copy_from_slice(a.as_slice());
+        for (j, p) in self.perm[..n].iter_mut().enumerate() {
+            *p = j;
         }
         let mut r00 = 0.0;
         for j in 0..n {
-            // Pivot: the remaining column with the largest norm below row j.
+            // Pivot: the remaining column with the largest norm below row j (the last of equals).
+            let mut p = j;
+            let mut best = f64::NEG_INFINITY;
             for c in j..n {
-                self.norms[c] = qa[c * m + j..c * m + m]
-                    .iter()
-                    .map(|x| x.re() * x.re())
-                    .sum::<f64>();
-            }
-            let p = (j..n)
-                .max_by(|&x, &y| self.norms[x].total_cmp(&self.norms[y]))
-                .unwrap_or(j);
-            if p != j {
-                for r in 0..m {
-                    qa.swap(j * m + r, p * m + r);
+                let mut sq = 0.0;
+                for x in &qa[c * m + j..(c + 1) * m] {
+                    sq += x.re() * x.re();
                 }
+                if !(sq < best) {
+                    (best, p) = (sq, c);
+                }
+            }
+            if p != j {
+                let (left, right) = qa.split_at_mut(p * m);
+                left[j * m..(j + 1) * m].swap_with_slice(&mut right[..m]);
                 self.perm.swap(j, p);
             }
             let (done, rest) = qa.split_at_mut((j + 1) * m);
@@ -113,20 +126,16 @@ impl<S: Scalar> Lstsq<S> {
                 });
             }
             // Householder reflector v = x − α e1 with α = −sign(x0)‖x‖ (no cancellation),
-            // scaled so that H = 1 − v vᵀ (v's squared norm is 2).
+            // scaled so that H = 1 − v vᵀ (v's squared norm is 2): vᵀv = 2‖x‖(‖x‖ + |x0|).
             let alpha = if v[0].re() >= 0.0 { -norm } else { norm };
+            let vtv = (sq - v[0] * alpha) * S::from_f64(2.0);
             v[0] -= alpha;
-            let mut vtv = S::zero();
-            for x in v.iter() {
-                vtv += *x * *x;
-            }
             let k = (S::from_f64(2.0) / vtv).sqrt();
             for x in v.iter_mut() {
                 *x *= k;
             }
-            for c in 0..n - j - 1 {
-                let col = &mut rest[c * m + j..c * m + m];
-                reflect(v, col);
+            for col in rest.chunks_exact_mut(m) {
+                reflect(v, &mut col[j..]);
             }
             self.r_diag[j] = alpha;
         }
@@ -153,14 +162,24 @@ impl<S: Scalar> Lstsq<S> {
 
     /// `x` for another right-hand side `b` of the matrix last solved.
     pub fn solve_again(&mut self, b: &DMatrix<S>, x: &mut DMatrix<S>) {
-        let (m, n) = self.a.shape();
+        match self.a.shape() {
+            (2, 2) => self.solve_sized(b, x, 2, 2),
+            (3, 3) => self.solve_sized(b, x, 3, 3),
+            (6, 6) => self.solve_sized(b, x, 6, 6),
+            (m, n) => self.solve_sized(b, x, m, n),
+        }
+    }
+
+    #[inline(always)]
+    fn solve_sized(&mut self, b: &DMatrix<S>, x: &mut DMatrix<S>, m: usize, n: usize) {
         let k = b.ncols();
         let (qa, qb) = (self.a.as_slice(), self.b.as_mut_slice());
+        let b = b.as_slice();
         for c in 0..k {
-            let col = &mut qb[c * m..c * m + m];
-            col.copy_from_slice(&b.as_slice()[c * m..c * m + m]);
+            let col = &mut qb[c * m..(c + 1) * m];
+            col.copy_from_slice(&b[c * m..(c + 1) * m]);
             for j in 0..n {
-                reflect(&qa[j * m + j..j * m + m], &mut col[j..]);
+                reflect(&qa[j * m + j..(j + 1) * m], &mut col[j..]);
             }
             // Back substitution R y = Qᵀb, then undo the pivoting.
             for j in (0..n).rev() {

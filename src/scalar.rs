@@ -41,7 +41,7 @@ pub trait Scalar:
     fn tangent(self) -> f64;
     fn sin(self) -> Self;
     fn cos(self) -> Self;
-    /// `(sin, cos)`, sharing one argument reduction (glibc's `sincos`).
+    /// `(sin, cos)`, sharing one argument reduction.
     fn sin_cos(self) -> (Self, Self);
     /// [`Scalar::sin_cos`] of every element of `x` into `out` (same length): all of a sample's
     /// joint angles at once (the CRBA's first pass).
@@ -74,13 +74,20 @@ impl Scalar for f64 {
     fn cos(self) -> Self {
         f64::cos(self)
     }
+    /// [`sin_cos_kernel`] (a fifth of glibc's `sincos` instructions, within 2 ulp of it, tested)
+    /// for |x| < 8192 rad, where its two-part reduction keeps every bit; glibc beyond, and for
+    /// a value that is not finite.
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        f64::sin_cos(self)
+        if self.abs() < 8192.0 {
+            sin_cos_kernel(self)
+        } else {
+            f64::sin_cos(self)
+        }
     }
-    /// A branch-free kernel the compiler vectorises across the elements: twice glibc's speed
-    /// per element, within 2 ulp of it (tested); a batch with an angle beyond ±8192 rad (where
-    /// the two-part reduction below starts losing bits) or not finite takes glibc's path.
+    /// The same kernel, branch-free, which the compiler vectorises across the elements: twice
+    /// glibc's speed per element; a batch with an angle beyond ±8192 rad or not finite takes
+    /// glibc's path.
     fn sin_cos_each(x: &[f64], out: &mut [(f64, f64)]) {
         if x.iter().all(|x| x.abs() < 8192.0) {
             for (x, o) in x.iter().zip(out) {
@@ -183,7 +190,7 @@ impl Scalar for Dual {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        let (s, c) = self.re.sin_cos();
+        let (s, c) = Scalar::sin_cos(self.re);
         (Dual::new(s, self.eps * c), Dual::new(c, -self.eps * s))
     }
     fn tanh(self) -> Self {

@@ -72,6 +72,10 @@ pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     pub(super) prev_q: Vec<f64>,
     pub(super) prev_x: DMatrix<f64>,
     pub(super) has_prev: bool,
+    /// ... its q̇_a, and the passive accelerations its q̇_a alone makes (q̈_a = 0), the
+    /// second derivative of q_p along q̇_a: ∂²q_p/∂q_a² [q̇_a, q̇_a] (zero where unknown).
+    pub(super) prev_qda: Vec<f64>,
+    pub(super) prev_curvature: Vec<f64>,
     pub(super) qa_step: Vec<S>,
     /// Whole turns (2π k) continuation leaves out of each actuated joint's way.
     pub(super) qa_turns: Vec<f64>,
@@ -178,6 +182,8 @@ impl<S: Scalar> ClosureWorkspace<S> {
             prev_q: vec![0.0; n],
             prev_x: zeros(np, na),
             has_prev: false,
+            prev_qda: vec![0.0; na],
+            prev_curvature: vec![0.0; np],
             qa_step: vec![S::zero(); na],
             qa_turns: vec![0.0; na],
         }
@@ -245,13 +251,25 @@ impl<S: Scalar> ClosureWorkspace<S> {
         }
     }
 
-    /// Keeps this sample (its q and ∂q_p/∂q_a) as the start of the stream's next one.
-    pub(super) fn remember(&mut self) {
+    /// Keeps this sample (its q, ∂q_p/∂q_a and q̇_a, and with `curved` the velocity-product
+    /// accelerations of the passive joints in `y`) as the start of the stream's next one.
+    pub(super) fn remember(&mut self, qda: &[S], curved: bool) {
         for (p, v) in self.prev_q.iter_mut().zip(&self.q) {
             *p = v.re();
         }
-        for (p, v) in self.prev_x.iter_mut().zip(self.x_pa.iter()) {
+        for (p, v) in self
+            .prev_x
+            .as_mut_slice()
+            .iter_mut()
+            .zip(self.x_pa.as_slice())
+        {
             *p = v.re();
+        }
+        for (p, v) in self.prev_qda.iter_mut().zip(qda) {
+            *p = v.re();
+        }
+        for (k, p) in self.prev_curvature.iter_mut().enumerate() {
+            *p = if curved { self.y[(k, 0)].re() } else { 0.0 };
         }
         self.has_prev = true;
     }

@@ -207,7 +207,12 @@ impl<S: Scalar> Model<S> {
     /// Pose of link `i`'s frame in its father's frame at joint position `q`.
     #[inline(always)]
     pub(crate) fn joint_transform(&self, i: usize, q: S) -> Transform<S> {
-        let sc = self.joint_sin_cos(i, q);
+        self.joint_transform_at(i, q, self.joint_sin_cos(i, q))
+    }
+
+    /// [`Model::joint_transform`] with `sc` = joint_sin_cos(i, q) already taken.
+    #[inline(always)]
+    pub(crate) fn joint_transform_at(&self, i: usize, q: S, sc: (S, S)) -> Transform<S> {
         by_form!(self.form[i], joint_transform_of::<S>(self, i, q, sc))
     }
 
