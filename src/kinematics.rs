@@ -8,8 +8,10 @@ use crate::spatial::Transform;
 /// Every link's pose, for one configuration (per-link vectors, entry 0 the base).
 #[derive(Clone, Debug)]
 pub(crate) struct Poses<S: Scalar = f64> {
-    /// Pose of link `i` in its father's frame.
-    pub(crate) x_up: Vec<Transform<S>>,
+    /// Joint `i`'s position and the (sin, cos) of its turn ([`Model::joint_sin_cos`]) where
+    /// link `i` was placed: what crossing the joint in its cheapest form takes (the RNEA's
+    /// passes, [`Model::from_father`] and [`Model::power_to_father`]).
+    pub(crate) joint: Vec<(S, (S, S))>,
     /// Pose of link `i` in the base frame.
     pub(crate) x_world: Vec<Transform<S>>,
 }
@@ -17,7 +19,7 @@ pub(crate) struct Poses<S: Scalar = f64> {
 impl<S: Scalar> Poses<S> {
     pub(crate) fn new(model: &Model<S>) -> Self {
         Poses {
-            x_up: vec![Transform::identity(); model.n() + 1],
+            joint: vec![(S::zero(), (S::zero(), S::one())); model.n() + 1],
             x_world: vec![Transform::identity(); model.n() + 1],
         }
     }
@@ -38,9 +40,9 @@ pub(crate) fn forward_kinematics<S: Scalar>(model: &Model<S>, poses: &mut Poses<
 /// cheapest form (a general compose costs three times the flops).
 #[inline(always)]
 fn place<S: Scalar>(model: &Model<S>, poses: &mut Poses<S>, q: &[S], i: usize) {
-    let sc = model.joint_sin_cos(i, q[i - 1]);
-    poses.x_up[i] = model.joint_transform_at(i, q[i - 1], sc);
-    poses.x_world[i] = model.world_pose(&poses.x_world[model.father[i]], i, q[i - 1], sc);
+    let (q, sc) = (q[i - 1], model.joint_sin_cos(i, q[i - 1]));
+    poses.joint[i] = (q, sc);
+    poses.x_world[i] = model.world_pose(&poses.x_world[model.father[i]], i, q, sc);
 }
 
 /// Fills the poses of `joints` (ascending, their fathers' poses already current) for `q`: the

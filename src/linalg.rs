@@ -27,7 +27,6 @@ pub struct Lstsq<S: Scalar> {
     b: DMatrix<S>,
     r_diag: Vec<S>,
     perm: Vec<usize>,
-    norms: Vec<f64>,
 }
 
 /// `A` lost rank: `|R_kk| / |R_00|` at the first dropped pivot.
@@ -48,7 +47,6 @@ impl<S: Scalar> Lstsq<S> {
             b: DMatrix::zeros(rows, rhs),
             r_diag: vec![S::zero(); cols],
             perm: vec![0; cols],
-            norms: vec![0.0; cols],
         }
     }
 

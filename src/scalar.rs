@@ -39,6 +39,8 @@ pub trait Scalar:
     fn re(self) -> f64;
     /// The derivative part (0 for `f64`).
     fn tangent(self) -> f64;
+    /// Whether values carry a derivative part at all.
+    const TANGENT: bool;
     fn sin(self) -> Self;
     fn cos(self) -> Self;
     /// `(sin, cos)`, sharing one argument reduction.
@@ -56,6 +58,7 @@ pub trait Scalar:
 }
 
 impl Scalar for f64 {
+    const TANGENT: bool = false;
     fn from_f64(x: f64) -> Self {
         x
     }
@@ -170,6 +173,7 @@ impl Dual {
 }
 
 impl Scalar for Dual {
+    const TANGENT: bool = true;
     fn from_f64(x: f64) -> Self {
         Dual::new(x, 0.0)
     }

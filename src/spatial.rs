@@ -181,6 +181,96 @@ impl<S: Scalar> Turn<S> for Force<S> {
     }
 }
 
+impl<S: Scalar> Turn<S> for Motion<S> {
+    #[inline(always)]
+    fn rotated(&self, r: &M3<S>) -> Motion<S> {
+        Motion {
+            w: r * self.w,
+            v: r * self.v,
+        }
+    }
+
+    #[inline(always)]
+    fn rotated_about<const A: usize, const B: usize, const K: usize>(&self, c: S, s: S) -> Self {
+        let turn = |v: &V3<S>| {
+            let mut out = *v;
+            out[A] = v[A] * c - v[B] * s;
+            out[B] = v[A] * s + v[B] * c;
+            out
+        };
+        Motion {
+            w: turn(&self.w),
+            v: turn(&self.v),
+        }
+    }
+
+    #[inline(always)]
+    fn quarter_about<const A: usize, const B: usize, const K: usize>(&self, s: S) -> Self {
+        let turn = |v: &V3<S>| {
+            let mut out = *v;
+            out[A] = -(v[B] * s);
+            out[B] = v[A] * s;
+            out
+        };
+        Motion {
+            w: turn(&self.w),
+            v: turn(&self.v),
+        }
+    }
+
+    /// v' = v + p × ω: the velocity of the point at the new origin.
+    #[inline(always)]
+    fn translated(&self, p: &V3<S>) -> Motion<S> {
+        Motion {
+            w: self.w,
+            v: self.v + p.cross(&self.w),
+        }
+    }
+
+    /// d e_K × ω = d (ω_A e_B − ω_B e_A).
+    #[inline(always)]
+    fn translated_along<const A: usize, const B: usize, const K: usize>(&self, d: S) -> Self {
+        let mut out = *self;
+        out.v[A] = self.v[A] - d * self.w[B];
+        out.v[B] = self.v[B] + d * self.w[A];
+        out
+    }
+}
+
+/// Two quantities crossing the same joint together (a link's velocity and acceleration): one
+/// dispatch on the joint's form for both.
+impl<S: Scalar, T: Turn<S>> Turn<S> for [T; 2] {
+    #[inline(always)]
+    fn rotated(&self, r: &M3<S>) -> Self {
+        [self[0].rotated(r), self[1].rotated(r)]
+    }
+    #[inline(always)]
+    fn rotated_about<const A: usize, const B: usize, const K: usize>(&self, c: S, s: S) -> Self {
+        [
+            self[0].rotated_about::<A, B, K>(c, s),
+            self[1].rotated_about::<A, B, K>(c, s),
+        ]
+    }
+    #[inline(always)]
+    fn quarter_about<const A: usize, const B: usize, const K: usize>(&self, s: S) -> Self {
+        [
+            self[0].quarter_about::<A, B, K>(s),
+            self[1].quarter_about::<A, B, K>(s),
+        ]
+    }
+    #[inline(always)]
+    fn translated(&self, p: &V3<S>) -> Self {
+        [self[0].translated(p), self[1].translated(p)]
+    }
+    #[inline(always)]
+    fn translated_along<const A: usize, const B: usize, const K: usize>(&self, d: S) -> Self {
+        [
+            self[0].translated_along::<A, B, K>(d),
+            self[1].translated_along::<A, B, K>(d),
+        ]
+    }
+}
+
 /// The pose of a child frame in its parent: `rot` has the child's axes as columns (in parent
 /// coordinates) and `pos` is the child's origin in parent coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]

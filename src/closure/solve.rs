@@ -28,6 +28,10 @@ const LEAST_SQUARES: f64 = 1e-6;
 pub const INEXACT_RESIDUAL: f64 = 1e-11;
 /// A Newton step (rad or m) below which the passive positions are as exact as doubles make them.
 const ROUNDING_STEP: f64 = 1e-15;
+/// Residual (m or rad) below which a stream's first Newton step reuses the previous sample's
+/// factorization of J_p (a chord step): J_p has moved by about |Δq| since, so the step is
+/// exact to |Δq| × 1e-12, rounding at 1 kHz; the next iteration checks it.
+const CHORD: f64 = 1e-10;
 /// Condition number of J_p above which the loop counts as singular: τ_c would carry a relative
 /// error of about condition² × 1e-16 = 1e-2 or more (a few 1e-15 rad from where two assembly
 /// branches meet).
@@ -112,7 +116,7 @@ pub(crate) fn solve<S: Scalar>(
                 start_at(&model.actuated, q0, qa, &mut cws.q);
                 // From a converged value, one Newton step makes the tangent exact:
                 // x' = −J⁺ ∂r/∂p up to the (rounding-level) residual.
-                newton(model, cws, poses, 1)?;
+                newton(model, cws, poses, 1, false)?;
             }
             Guess::Solved(q0) => {
                 start_at(&model.actuated, q0, qa, &mut cws.q);
@@ -262,14 +266,15 @@ fn continuation<S: Scalar>(
         for (k, &j) in model.actuated.iter().enumerate() {
             cws.q[j - 1] = cws.qa_step[k];
         }
-        newton(model, cws, poses, 0)?;
+        let chord = x_start.is_some() && steps == 1 && cws.ls_vel_current && !S::TANGENT;
+        newton(model, cws, poses, 0, chord)?;
     }
     if cws.qa_turns.iter().any(|&t| t != 0.0) {
         // At the angles given, whole turns away: closed again to rounding.
         for (k, &j) in model.actuated.iter().enumerate() {
             cws.q[j - 1] = qa[k];
         }
-        newton(model, cws, poses, 0)?;
+        newton(model, cws, poses, 0, false)?;
     }
     Ok(())
 }
@@ -279,11 +284,14 @@ fn continuation<S: Scalar>(
 /// long before the positions are exact (the residual is the position error times the
 /// Jacobian's smallest singular value), so convergence is judged by the steps, not by the
 /// residual alone. `polish`: Newton steps to take whatever the residual (for the tangents).
+/// `chord`: `cws.ls_vel` holds J_p factored one sample away, which the first step may use
+/// (see [`CHORD`]).
 pub(super) fn newton<S: Scalar>(
     model: &Model<S>,
     cws: &mut ClosureWorkspace<S>,
     poses: &mut Poses<S>,
     polish: usize,
+    chord: bool,
 ) -> Result<(), ClosureError> {
     let np = model.passive.len();
     let tolerance = if cws.r.nrows() > np {
@@ -293,15 +301,34 @@ pub(super) fn newton<S: Scalar>(
     };
     let mut res = f64::INFINITY;
     let mut last_step = f64::INFINITY;
+    let mut pivot = cws.ls.smallest_pivot();
     for iter in 0..MAX_ITER {
         set_coupled(&model.coupled, &model.independent, &mut cws.q);
-        res = jacobian(model, cws, poses);
+        if iter == 0 && chord {
+            res = residual(model, cws, poses);
+            if res <= CHORD {
+                for i in 0..cws.r.nrows() {
+                    cws.r[(i, 0)] = -cws.r[(i, 0)];
+                }
+                cws.ls_vel.solve_again(&cws.r, &mut cws.delta);
+                for (k, &j) in model.passive.iter().enumerate() {
+                    cws.q[j - 1] += cws.delta[(k, 0)];
+                }
+                // The next iteration evaluates the Jacobian W needs, and judges the step.
+                pivot = cws.ls_vel.smallest_pivot();
+                last_step = largest(&cws.delta);
+                continue;
+            }
+            res = jacobian_at_poses(model, cws, poses);
+        } else {
+            res = jacobian(model, cws, poses);
+        }
         if !res.is_finite() {
             break;
         }
         // The step that would follow is about res / σ_min (σ_min from the last factorization,
         // of a Jacobian this close).
-        if iter >= polish && res <= CLOSED && res <= ROUNDING_STEP * cws.ls.smallest_pivot() {
+        if iter >= polish && res <= CLOSED && res <= ROUNDING_STEP * pivot {
             cws.residual = res;
             cws.iterations = iter;
             return closed_tangent(cws);
@@ -316,6 +343,7 @@ pub(super) fn newton<S: Scalar>(
                 needed: np,
                 ratio: e.ratio,
             })?;
+        pivot = cws.ls.smallest_pivot();
         let big = (0..np)
             .map(|k| cws.delta[(k, 0)].re().abs())
             .fold(0.0, f64::max);
@@ -365,6 +393,15 @@ fn jacobian<S: Scalar>(
     poses: &mut Poses<S>,
 ) -> f64 {
     forward_kinematics_of(model, poses, &cws.q, &cws.support);
+    jacobian_at_poses(model, cws, poses)
+}
+
+/// [`jacobian`] with the loops' links already placed at `cws.q`.
+fn jacobian_at_poses<S: Scalar>(
+    model: &Model<S>,
+    cws: &mut ClosureWorkspace<S>,
+    poses: &Poses<S>,
+) -> f64 {
     for &i in &cws.support {
         cws.axis_w[i] = model.world_axis(i, &poses.x_world[i]);
     }
@@ -475,6 +512,7 @@ fn affine_sample<S: Scalar>(
     cws.residual = res;
     cws.iterations = 0;
     cws.condition = af.condition;
+    cws.ls_vel_current = false;
     cws.remember(qda, false);
     true
 }
@@ -503,6 +541,7 @@ fn velocity_map<S: Scalar>(
                 needed: np,
                 ratio: e.ratio,
             })?;
+        cws.ls_vel_current = true;
         cws.condition = cws.ls_vel.condition();
         if cws.condition > SINGULAR_CONDITION {
             return Err(ClosureError::Singular {

@@ -57,6 +57,9 @@ pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     pub(super) y: DMatrix<S>,
     pub(super) ls: Lstsq<S>,
     pub(super) ls_vel: Lstsq<S>,
+    /// Whether `ls_vel` holds J_p factored at the previous sample's solution (which the next
+    /// sample's first Newton step may reuse, see [`super::solve`]'s `newton`).
+    pub(super) ls_vel_current: bool,
     /// Per loop, the tree joints that move its frame P or C (ascending): `(joint, moves P,
     /// moves C)`, the Jacobian's nonzero columns.
     pub(super) paths: Vec<Vec<(usize, bool, bool)>>,
@@ -173,6 +176,7 @@ impl<S: Scalar> ClosureWorkspace<S> {
             y: DMatrix::zeros(np, 1),
             ls: Lstsq::new(rows, np, 1),
             ls_vel: Lstsq::new(rows, np, nl.max(1)),
+            ls_vel_current: false,
             paths,
             support,
             rest,
@@ -206,6 +210,7 @@ impl<S: Scalar> ClosureWorkspace<S> {
     /// Forgets the stream: the next [`super::Guess::Stream`] starts again from the reference.
     pub(crate) fn reset(&mut self) {
         self.has_prev = false;
+        self.ls_vel_current = false;
     }
 
     /// The nonzeros (actuated index, value) of row `i` of W (tree joint `i + 1`).

@@ -44,11 +44,14 @@ pub(crate) fn rnea_at_poses<S: Scalar>(
             .add(&ws.v[i].cross_force(&inertia.mul_motion(&ws.v[i])));
     }
     for i in (1..=n).rev() {
-        tau[i - 1] = ws.f[i].dot(&model.joint_motion(i, S::one()));
         let f = model.father[i];
         if f > 0 {
-            let fp = ws.poses.x_up[i].force_to_parent(&ws.f[i]);
-            ws.f[f] = ws.f[f].add(&fp);
+            let (q, sc) = ws.poses.joint[i];
+            let (power, up) = model.power_to_father(i, q, sc, &ws.f[i]);
+            tau[i - 1] = power;
+            ws.f[f] = ws.f[f].add(&up);
+        } else {
+            tau[i - 1] = model.joint_power(i, &ws.f[i]);
         }
     }
 }

@@ -88,12 +88,13 @@ pub(crate) fn motion_at_poses<S: Scalar>(
     ws.set_base_motion(g);
     for i in 1..=model.n() {
         let f = model.father[i];
-        let x = &ws.poses.x_up[i];
+        let (q, sc) = ws.poses.joint[i];
+        let [v, a] = model.from_father(i, q, sc, &[ws.v[f], ws.a[f]]);
         let vj = model.joint_motion(i, qd[i - 1]);
-        ws.v[i] = x.motion_to_child(&ws.v[f]).add(&vj);
-        ws.a[i] = x
-            .motion_to_child(&ws.a[f])
+        let v = v.add(&vj);
+        ws.a[i] = a
             .add(&model.joint_motion(i, qdd[i - 1]))
-            .add(&ws.v[i].cross_motion(&vj));
+            .add(&v.cross_motion(&vj));
+        ws.v[i] = v;
     }
 }

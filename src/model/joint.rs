@@ -204,15 +204,11 @@ impl<S: Scalar> Model<S> {
         }
     }
 
-    /// Pose of link `i`'s frame in its father's frame at joint position `q`.
-    #[inline(always)]
+    /// Pose of link `i`'s frame in its father's frame at joint position `q` (what the
+    /// crossings below amount to, for the tests that check them).
+    #[cfg(test)]
     pub(crate) fn joint_transform(&self, i: usize, q: S) -> Transform<S> {
-        self.joint_transform_at(i, q, self.joint_sin_cos(i, q))
-    }
-
-    /// [`Model::joint_transform`] with `sc` = joint_sin_cos(i, q) already taken.
-    #[inline(always)]
-    pub(crate) fn joint_transform_at(&self, i: usize, q: S, sc: (S, S)) -> Transform<S> {
+        let sc = self.joint_sin_cos(i, q);
         by_form!(self.form[i], joint_transform_of::<S>(self, i, q, sc))
     }
 
@@ -231,8 +227,16 @@ impl<S: Scalar> Model<S> {
         by_form!(self.form[i], to_father_of::<S, T>(self, i, q, sc, x))
     }
 
+    /// A motion (or a pair of them) `x` in joint `i`'s father's frame, in link `i`'s frame:
+    /// the crossing of [`Model::to_father`] undone (the RNEA's outward pass); `sc` =
+    /// joint_sin_cos(i, q).
+    #[inline(always)]
+    pub(crate) fn from_father<T: Turn<S>>(&self, i: usize, q: S, sc: (S, S), x: &T) -> T {
+        by_form!(self.form[i], from_father_of::<S, T>(self, i, q, sc, x))
+    }
+
     /// `(⟨S_i, f⟩, f in the father's frame)`: a step of a force climbing the tree (the CRBA's
-    /// columns), with one dispatch.
+    /// columns, the RNEA's inward pass), with one dispatch.
     #[inline(always)]
     pub(crate) fn power_to_father(
         &self,
@@ -325,6 +329,25 @@ fn joint_turned<S: Scalar, T: Turn<S>, const J: u8>(
     }
 }
 
+/// `x` turned back by joint `i`'s motion X_J (form J): by −q.
+#[inline(always)]
+fn joint_turned_back<S: Scalar, T: Turn<S>, const J: u8>(
+    m: &Model<S>,
+    i: usize,
+    q: S,
+    (s, c): (S, S),
+    x: &T,
+) -> T {
+    match J {
+        0 => x.rotated_about::<1, 2, 0>(c, -s),
+        1 => x.rotated_about::<2, 0, 1>(c, -s),
+        2 => x.rotated_about::<0, 1, 2>(c, -s),
+        3 => x.rotated(&rodrigues(&m.axis[i], -s, c)),
+        4 => x.translated(&(m.axis[i] * -q)),
+        _ => *x,
+    }
+}
+
 /// `x` turned by the rotation `r` of form O; the (cos, sin) of a principal turn are entries of
 /// `r` (about e_k: cos = r_aa, sin = r_ba with a = k+1, b = k+2 mod 3).
 #[inline(always)]
@@ -337,6 +360,21 @@ fn origin_turned<S: Scalar, T: Turn<S>, const O: u8>(r: &M3<S>, x: &T) -> T {
         5 => x.quarter_about::<1, 2, 0>(r[(2, 1)]),
         6 => x.quarter_about::<2, 0, 1>(r[(0, 2)]),
         7 => x.quarter_about::<0, 1, 2>(r[(1, 0)]),
+        _ => *x,
+    }
+}
+
+/// `x` turned by the transpose of the rotation `r` of form O.
+#[inline(always)]
+fn origin_turned_back<S: Scalar, T: Turn<S>, const O: u8>(r: &M3<S>, x: &T) -> T {
+    match O {
+        0 => x.rotated_about::<1, 2, 0>(r[(1, 1)], -r[(2, 1)]),
+        1 => x.rotated_about::<2, 0, 1>(r[(2, 2)], -r[(0, 2)]),
+        2 => x.rotated_about::<0, 1, 2>(r[(0, 0)], -r[(1, 0)]),
+        3 => x.rotated(&r.transpose()),
+        5 => x.quarter_about::<1, 2, 0>(-r[(2, 1)]),
+        6 => x.quarter_about::<2, 0, 1>(-r[(0, 2)]),
+        7 => x.quarter_about::<0, 1, 2>(-r[(1, 0)]),
         _ => *x,
     }
 }
@@ -368,6 +406,7 @@ fn times_joint<S: Scalar, const J: u8>(r: &M3<S>, axis: &V3<S>, (s, c): (S, S)) 
     }
 }
 
+#[cfg(test)]
 #[inline(always)]
 fn joint_transform_of<S: Scalar, const J: u8, const O: u8>(
     m: &Model<S>,
@@ -422,6 +461,39 @@ fn to_father_of<S: Scalar, T: Turn<S>, const J: u8, const O: u8>(
     let tree = &m.x_tree[i];
     let turned = origin_turned::<S, T, O>(&tree.rot, &joint_turned::<S, T, J>(m, i, q, sc, x));
     offset_moved(m.form[i], &tree.pos, &turned)
+}
+
+/// Link `i`'s frame from its father's, for `x` in the father's frame: the offset, the origin's
+/// rotation and the joint's motion, each undone, in the reverse order of [`to_father_of`].
+#[inline(always)]
+fn from_father_of<S: Scalar, T: Turn<S>, const J: u8, const O: u8>(
+    m: &Model<S>,
+    i: usize,
+    q: S,
+    sc: (S, S),
+    x: &T,
+) -> T {
+    let tree = &m.x_tree[i];
+    let moved = offset_moved_back(m.form[i], &tree.pos, x);
+    joint_turned_back::<S, T, J>(
+        m,
+        i,
+        q,
+        sc,
+        &origin_turned_back::<S, T, O>(&tree.rot, &moved),
+    )
+}
+
+/// `x` moved by the offset −`p` of form P.
+#[inline(always)]
+fn offset_moved_back<S: Scalar, T: Turn<S>>(form: JointForm, p: &V3<S>, x: &T) -> T {
+    match form.offset {
+        0 => x.translated_along::<1, 2, 0>(-p[0]),
+        1 => x.translated_along::<2, 0, 1>(-p[1]),
+        2 => x.translated_along::<0, 1, 2>(-p[2]),
+        3 => x.translated(&-p),
+        _ => *x,
+    }
 }
 
 /// `x` moved by the offset `p` of form P (a second, well-predicted branch: folding P into the
@@ -577,6 +649,15 @@ mod tests {
                 close(&w.rot, &want.rot) && near(&w.pos, &want.pos),
                 "{what}"
             );
+            let v = Motion { w: f.n, v: f.f };
+            let a = Motion {
+                w: f.f * 0.4,
+                v: f.n * -0.3,
+            };
+            let [gv, ga] = m.from_father(i, q, sc, &[v, a]);
+            let (wv, wa) = (plain.motion_to_child(&v), plain.motion_to_child(&a));
+            assert!(near(&gv.w, &wv.w) && near(&gv.v, &wv.v), "{what}");
+            assert!(near(&ga.w, &wa.w) && near(&ga.v, &wa.v), "{what}");
             let got = m.to_father(i, q, sc, &ic);
             let want = ic.to_parent(&plain);
             assert!(close(&got.i, &want.i) && near(&got.h, &want.h), "{what}");
