@@ -10,7 +10,7 @@ use crate::spatial::Transform;
 pub(crate) struct Poses<S: Scalar = f64> {
     /// Joint `i`'s position and the (sin, cos) of its turn ([`Model::joint_sin_cos`]) where
     /// link `i` was placed: what crossing the joint in its cheapest form takes (the RNEA's
-    /// passes, [`Model::from_father`] and [`Model::power_to_father`]).
+    /// passes, [`Model::to_child`] and [`Model::power_to_father`]).
     pub(crate) joint: Vec<(S, (S, S))>,
     /// Pose of link `i` in the base frame.
     pub(crate) x_world: Vec<Transform<S>>,

@@ -95,7 +95,7 @@ impl<S: Scalar> Lstsq<S> {
                 for x in &qa[c * m + j..(c + 1) * m] {
                     sq += x.re() * x.re();
                 }
-                if !(sq < best) {
+                if sq.is_nan() || sq >= best {
                     (best, p) = (sq, c);
                 }
             }

@@ -26,8 +26,10 @@ const LEAST_SQUARES: f64 = 1e-6;
 /// Residual (m or rad) above which the loops close only in the least-squares sense: `solve`
 /// warns and the node's diagnostics say so. Exact loops close to rounding, 1e-14 or so.
 pub const INEXACT_RESIDUAL: f64 = 1e-11;
-/// A Newton step (rad or m) below which the passive positions are as exact as doubles make them.
-const ROUNDING_STEP: f64 = 1e-15;
+/// A Newton step (rad or m) below which the passive positions are as exact as doubles make them:
+/// a loop's residual is a sum of several link offsets, each rounded, so a step estimated from
+/// it is noise below some 20 ulp of an angle or length of order one.
+const ROUNDING_STEP: f64 = 4e-15;
 /// Residual (m or rad) below which a stream's first Newton step reuses the previous sample's
 /// factorization of J_p (a chord step): J_p has moved by about |Δq| since, so the step is
 /// exact to |Δq| × 1e-12, rounding at 1 kHz; the next iteration checks it.
@@ -97,6 +99,7 @@ pub(crate) fn solve<S: Scalar>(
 ) -> Result<(), ClosureError> {
     let na = model.actuated.len();
     let independent = &model.independent[..];
+    cws.predicted_dt = None;
 
     if model.loop_joints.is_empty() {
         for (k, &j) in model.actuated.iter().enumerate() {
@@ -116,7 +119,7 @@ pub(crate) fn solve<S: Scalar>(
                 start_at(&model.actuated, q0, qa, &mut cws.q);
                 // From a converged value, one Newton step makes the tangent exact:
                 // x' = −J⁺ ∂r/∂p up to the (rounding-level) residual.
-                newton(model, cws, poses, 1, false)?;
+                newton(model, cws, poses, 1, First::Newton)?;
             }
             Guess::Solved(q0) => {
                 start_at(&model.actuated, q0, qa, &mut cws.q);
@@ -170,7 +173,7 @@ pub(crate) fn solve<S: Scalar>(
             cws.qdd[cp.joint - 1] += a;
         }
     }
-    cws.remember(qda, !model.loop_joints.is_empty());
+    cws.remember(model, qda, !model.loop_joints.is_empty());
     Ok(())
 }
 
@@ -238,45 +241,87 @@ fn continuation<S: Scalar>(
         if s > 1 {
             velocity_map(model, cws)?;
         }
-        // A stream's step to the next sample, to second order: q_p moves by XΔ + ½ H[Δ, Δ]
-        // with H = ∂²q_p/∂q_a², known from the last sample along its q̇_a only; Δ ≈ q̇_a dt
-        // there, so H[Δ, Δ] ≈ (dt)² H[q̇_a, q̇_a] with dt the least-squares fit of Δ to q̇_a.
-        // (A loop of ten links at 1 kHz: Newton starts 1e-10 rad away instead of 2e-7, and
-        // one step closes it to rounding.)
-        let curve = if x_start.is_some() && steps == 1 {
-            let (mut dv, mut vv) = (0.0, 0.0);
-            for &l in &cws.loop_cols {
-                let v = cws.prev_qda[l];
-                dv += v * (cws.qa_step[l].re() - cws.q[model.actuated[l] - 1].re());
-                vv += v * v;
-            }
-            let dt = dv / vv;
-            if dt.is_finite() { 0.5 * dt * dt } else { 0.0 }
+        let stream = x_start.is_some() && steps == 1;
+        predict(model, cws, stream);
+        let first = if !stream || !cws.ls_vel_current || S::TANGENT {
+            First::Newton
+        } else if cws.prediction_closes {
+            First::Jacobian
         } else {
-            0.0
+            First::Chord
         };
-        for (k, &j) in model.passive.iter().enumerate() {
-            let mut dv = S::from_f64(curve * cws.prev_curvature[k]);
-            for &l in &cws.loop_cols {
-                let a = model.actuated[l];
-                dv += cws.x_pa[(k, l)] * (cws.qa_step[l] - cws.q[a - 1]);
-            }
-            cws.q[j - 1] += dv;
-        }
-        for (k, &j) in model.actuated.iter().enumerate() {
-            cws.q[j - 1] = cws.qa_step[k];
-        }
-        let chord = x_start.is_some() && steps == 1 && cws.ls_vel_current && !S::TANGENT;
-        newton(model, cws, poses, 0, chord)?;
+        newton(model, cws, poses, 0, first)?;
     }
     if cws.qa_turns.iter().any(|&t| t != 0.0) {
         // At the angles given, whole turns away: closed again to rounding.
         for (k, &j) in model.actuated.iter().enumerate() {
             cws.q[j - 1] = qa[k];
         }
-        newton(model, cws, poses, 0, false)?;
+        newton(model, cws, poses, 0, First::Newton)?;
     }
     Ok(())
+}
+
+/// The passive positions of `cws.q` (closed at the previous step, with ∂q_p/∂q_a in `cws.x_pa`)
+/// moved by this step Δ of the actuated ones (`cws.qa_step` − their `cws.q`), which `cws.q`
+/// then takes: q_p + XΔ, and for a stream's next sample two more orders:
+/// - ½ H[Δ, Δ], H = ∂²q_p/∂q_a², known from the last sample along its q̇_a only (its
+///   velocity-product accelerations): Δ ≈ q̇_a dt, so H[Δ, Δ] ≈ dt² H[q̇_a, q̇_a], dt the
+///   least-squares fit of Δ to q̇_a;
+/// - the last sample's miss (its solution minus that second-order prediction), of third order in dt and
+///   changing slowly along the stream, scaled by (dt / its dt)³.
+///
+/// At 1 kHz a four-bar's prediction then closes its loop to rounding, and a ten-link loop's is
+/// about 1e-12 rad away (2e-7 to first order).
+fn predict<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>, stream: bool) {
+    let (mut curve, mut miss) = (0.0, 0.0);
+    if stream {
+        let (mut dv, mut vv) = (0.0, 0.0);
+        for &l in &cws.loop_cols {
+            let v = cws.prev_qda[l];
+            dv += v * (cws.qa_step[l].re() - cws.q[model.actuated[l] - 1].re());
+            vv += v * v;
+        }
+        let dt = dv / vv;
+        if dt.is_finite() {
+            curve = 0.5 * dt * dt;
+            // Only between steps of about the same size and direction: the remainder of a
+            // step twice as long is eight times larger, of one reversed (a Runge–Kutta
+            // stage back in time) of the other sign, and extrapolating either is a guess.
+            let ratio = dt / cws.prev_dt;
+            if (0.5..=2.0).contains(&ratio) {
+                miss = ratio * ratio * ratio;
+            }
+            cws.predicted_dt = Some(dt);
+        }
+    }
+    for (k, &j) in model.passive.iter().enumerate() {
+        let mut dv = S::from_f64(curve * cws.prev_curvature[k]);
+        for &l in &cws.loop_cols {
+            let a = model.actuated[l];
+            dv += cws.x_pa[(k, l)] * (cws.qa_step[l] - cws.q[a - 1]);
+        }
+        cws.q[j - 1] += dv;
+        // The miss is measured from the second-order prediction, the remainder itself.
+        cws.predicted[k] = cws.q[j - 1].re();
+        cws.q[j - 1] += S::from_f64(miss * cws.prev_miss[k]);
+    }
+    for (k, &j) in model.actuated.iter().enumerate() {
+        cws.q[j - 1] = cws.qa_step[k];
+    }
+}
+
+/// How Newton's method begins.
+#[derive(Clone, Copy, PartialEq)]
+pub(super) enum First {
+    /// With the Jacobian at the start and a step from its factorization.
+    Newton,
+    /// A stream whose last prediction closed its loops: with the Jacobian, most likely
+    /// closed already.
+    Jacobian,
+    /// A stream whose last prediction did not: with the residual alone and, if it is below
+    /// [`CHORD`], a step from the factorization of J_p at the last sample (`cws.ls_vel`).
+    Chord,
 }
 
 /// Newton's method on the passive positions in `cws.q` (actuated entries already set), to
@@ -284,14 +329,13 @@ fn continuation<S: Scalar>(
 /// long before the positions are exact (the residual is the position error times the
 /// Jacobian's smallest singular value), so convergence is judged by the steps, not by the
 /// residual alone. `polish`: Newton steps to take whatever the residual (for the tangents).
-/// `chord`: `cws.ls_vel` holds J_p factored one sample away, which the first step may use
-/// (see [`CHORD`]).
+/// `first`: how the first iteration goes.
 pub(super) fn newton<S: Scalar>(
     model: &Model<S>,
     cws: &mut ClosureWorkspace<S>,
     poses: &mut Poses<S>,
     polish: usize,
-    chord: bool,
+    first: First,
 ) -> Result<(), ClosureError> {
     let np = model.passive.len();
     let tolerance = if cws.r.nrows() > np {
@@ -304,8 +348,12 @@ pub(super) fn newton<S: Scalar>(
     let mut pivot = cws.ls.smallest_pivot();
     for iter in 0..MAX_ITER {
         set_coupled(&model.coupled, &model.independent, &mut cws.q);
-        if iter == 0 && chord {
+        if iter == 0 && first == First::Chord {
             res = residual(model, cws, poses);
+            // Would the Jacobian here have closed the loops at once? Then the next sample
+            // starts with it.
+            pivot = cws.ls_vel.smallest_pivot();
+            cws.prediction_closes = res <= CLOSED && res <= ROUNDING_STEP * pivot;
             if res <= CHORD {
                 for i in 0..cws.r.nrows() {
                     cws.r[(i, 0)] = -cws.r[(i, 0)];
@@ -315,7 +363,6 @@ pub(super) fn newton<S: Scalar>(
                     cws.q[j - 1] += cws.delta[(k, 0)];
                 }
                 // The next iteration evaluates the Jacobian W needs, and judges the step.
-                pivot = cws.ls_vel.smallest_pivot();
                 last_step = largest(&cws.delta);
                 continue;
             }
@@ -329,6 +376,9 @@ pub(super) fn newton<S: Scalar>(
         // The step that would follow is about res / σ_min (σ_min from the last factorization,
         // of a Jacobian this close).
         if iter >= polish && res <= CLOSED && res <= ROUNDING_STEP * pivot {
+            if first == First::Jacobian {
+                cws.prediction_closes = iter == 0;
+            }
             cws.residual = res;
             cws.iterations = iter;
             return closed_tangent(cws);
@@ -513,7 +563,7 @@ fn affine_sample<S: Scalar>(
     cws.iterations = 0;
     cws.condition = af.condition;
     cws.ls_vel_current = false;
-    cws.remember(qda, false);
+    cws.remember(model, qda, false);
     true
 }
 

@@ -79,6 +79,16 @@ pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     /// second derivative of q_p along q̇_a: ∂²q_p/∂q_a² [q̇_a, q̇_a] (zero where unknown).
     pub(super) prev_qda: Vec<f64>,
     pub(super) prev_curvature: Vec<f64>,
+    /// ... how far its passive positions were from their prediction, and the step `dt` of that
+    /// prediction (0 without one), see `predict` in [`super::solve`].
+    pub(super) prev_miss: Vec<f64>,
+    pub(super) prev_dt: f64,
+    /// This sample's prediction of the passive positions and its `dt`, if it made one.
+    pub(super) predicted: Vec<f64>,
+    pub(super) predicted_dt: Option<f64>,
+    /// Whether the last prediction closed the loops to rounding by itself: the next sample's
+    /// Newton method then starts with the Jacobian there, not with a chord step.
+    pub(super) prediction_closes: bool,
     pub(super) qa_step: Vec<S>,
     /// Whole turns (2π k) continuation leaves out of each actuated joint's way.
     pub(super) qa_turns: Vec<f64>,
@@ -188,6 +198,11 @@ impl<S: Scalar> ClosureWorkspace<S> {
             has_prev: false,
             prev_qda: vec![0.0; na],
             prev_curvature: vec![0.0; np],
+            prev_miss: vec![0.0; np],
+            prev_dt: 0.0,
+            predicted: vec![0.0; np],
+            predicted_dt: None,
+            prediction_closes: false,
             qa_step: vec![S::zero(); na],
             qa_turns: vec![0.0; na],
         }
@@ -257,8 +272,18 @@ impl<S: Scalar> ClosureWorkspace<S> {
     }
 
     /// Keeps this sample (its q, ∂q_p/∂q_a and q̇_a, and with `curved` the velocity-product
-    /// accelerations of the passive joints in `y`) as the start of the stream's next one.
-    pub(super) fn remember(&mut self, qda: &[S], curved: bool) {
+    /// accelerations of the passive joints in `y`; how far it was from its prediction, if it
+    /// had one) as the start of the stream's next one.
+    pub(super) fn remember(&mut self, model: &Model<S>, qda: &[S], curved: bool) {
+        // A miss this small is the prediction's third-order remainder, which changes slowly
+        // from sample to sample; a larger one (a jump in the stream) says nothing of the next.
+        const SMOOTH_MISS: f64 = 1e-8;
+        let dt = self.predicted_dt.take();
+        for (k, &j) in model.passive.iter().enumerate() {
+            let miss = dt.map_or(0.0, |_| self.q[j - 1].re() - self.predicted[k]);
+            self.prev_miss[k] = if miss.abs() <= SMOOTH_MISS { miss } else { 0.0 };
+        }
+        self.prev_dt = dt.unwrap_or(0.0);
         for (p, v) in self.prev_q.iter_mut().zip(&self.q) {
             *p = v.re();
         }

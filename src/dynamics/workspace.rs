@@ -89,7 +89,7 @@ pub(crate) fn motion_at_poses<S: Scalar>(
     for i in 1..=model.n() {
         let f = model.father[i];
         let (q, sc) = ws.poses.joint[i];
-        let [v, a] = model.from_father(i, q, sc, &[ws.v[f], ws.a[f]]);
+        let [v, a] = model.to_child(i, q, sc, &[ws.v[f], ws.a[f]]);
         let vj = model.joint_motion(i, qd[i - 1]);
         let v = v.add(&vj);
         ws.a[i] = a

@@ -231,8 +231,8 @@ impl<S: Scalar> Model<S> {
     /// the crossing of [`Model::to_father`] undone (the RNEA's outward pass); `sc` =
     /// joint_sin_cos(i, q).
     #[inline(always)]
-    pub(crate) fn from_father<T: Turn<S>>(&self, i: usize, q: S, sc: (S, S), x: &T) -> T {
-        by_form!(self.form[i], from_father_of::<S, T>(self, i, q, sc, x))
+    pub(crate) fn to_child<T: Turn<S>>(&self, i: usize, q: S, sc: (S, S), x: &T) -> T {
+        by_form!(self.form[i], to_child_of::<S, T>(self, i, q, sc, x))
     }
 
     /// `(⟨S_i, f⟩, f in the father's frame)`: a step of a force climbing the tree (the CRBA's
@@ -466,7 +466,7 @@ fn to_father_of<S: Scalar, T: Turn<S>, const J: u8, const O: u8>(
 /// Link `i`'s frame from its father's, for `x` in the father's frame: the offset, the origin's
 /// rotation and the joint's motion, each undone, in the reverse order of [`to_father_of`].
 #[inline(always)]
-fn from_father_of<S: Scalar, T: Turn<S>, const J: u8, const O: u8>(
+fn to_child_of<S: Scalar, T: Turn<S>, const J: u8, const O: u8>(
     m: &Model<S>,
     i: usize,
     q: S,
@@ -654,7 +654,7 @@ mod tests {
                 w: f.f * 0.4,
                 v: f.n * -0.3,
             };
-            let [gv, ga] = m.from_father(i, q, sc, &[v, a]);
+            let [gv, ga] = m.to_child(i, q, sc, &[v, a]);
             let (wv, wa) = (plain.motion_to_child(&v), plain.motion_to_child(&a));
             assert!(near(&gv.w, &wv.w) && near(&gv.v, &wv.v), "{what}");
             assert!(near(&ga.w, &wa.w) && near(&ga.v, &wa.v), "{what}");
