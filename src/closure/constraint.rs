@@ -170,6 +170,39 @@ impl<S: Scalar> LoopJoint<S> {
     }
 }
 
+impl<S: Scalar> LoopJoint<S> {
+    /// Column `j` of the Jacobian: the residual's rate when joint `j` alone moves with unit
+    /// velocity `s` (base coordinates), carrying frame P (`on_p`), frame C (`on_c`) or both.
+    /// [`LoopJoint::residual`]'s first derivatives, without the jets of a frame at rest.
+    #[inline]
+    pub(crate) fn column(
+        &self,
+        pose: &LoopPose<S>,
+        s: &Motion<S>,
+        on_p: bool,
+        on_c: bool,
+    ) -> [Jet<S>; 2] {
+        let zero = Motion::zero();
+        if self.plane.is_some() {
+            // The gap's rate: the point velocity of C minus that of P.
+            let at = |p: &V3<S>| s.v + s.w.cross(p);
+            let d = match (on_p, on_c) {
+                (true, true) => s.w.cross(&(pose.c.pos - pose.p.pos)),
+                (true, false) => -at(&pose.p.pos),
+                _ => at(&pose.c.pos),
+            };
+            let gap = Jet {
+                x: V3::zeros(),
+                d,
+                dd: V3::zeros(),
+            };
+            return [gap, gap];
+        }
+        let (mp, mc) = (if on_p { s } else { &zero }, if on_c { s } else { &zero });
+        self.residual::<false>(pose, mp, &zero, mc, &zero)
+    }
+}
+
 /// See [`LoopJoint::pose`].
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct LoopPose<S: Scalar> {

@@ -367,8 +367,13 @@ pub(super) fn newton<S: Scalar>(
                 continue;
             }
             res = jacobian_at_poses(model, cws, poses);
-        } else {
+        } else if iter == 0 {
             res = jacobian(model, cws, poses);
+        } else {
+            // Since the last evaluation only the passive joints (and those coupled to them)
+            // moved: only the links they carry are placed again.
+            forward_kinematics_of(model, poses, &cws.q, &cws.moved);
+            res = jacobian_at_poses(model, cws, poses);
         }
         if !res.is_finite() {
             break;
@@ -410,7 +415,7 @@ pub(super) fn newton<S: Scalar>(
         if (rounding || stalled) && iter >= polish {
             // The step is rounding noise: the positions are as exact as this scale of robot
             // and this conditioning allow. The Jacobian (evaluated a noise-sized step away) stays.
-            forward_kinematics_of(model, poses, &cws.q, &cws.support);
+            forward_kinematics_of(model, poses, &cws.q, &cws.moved);
             cws.residual = res;
             cws.iterations = iter + 1;
             return closed_tangent(cws);
@@ -463,9 +468,7 @@ fn jacobian_at_poses<S: Scalar>(
         write_rows(l, &pose, &value, Part::Value, &mut cws.r, row, 0);
         // Joints off the loop's paths: their columns stay as made, zero.
         for &(j, on_p, on_c) in path {
-            let mp = if on_p { cws.axis_w[j] } else { zero };
-            let mc = if on_c { cws.axis_w[j] } else { zero };
-            let col = l.residual::<false>(&pose, &mp, &zero, &mc, &zero);
+            let col = l.column(&pose, &cws.axis_w[j], on_p, on_c);
             write_rows(l, &pose, &col, Part::Rate, &mut cws.jac, row, j - 1);
         }
         row += l.rows();

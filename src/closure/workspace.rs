@@ -68,6 +68,9 @@ pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     pub(super) support: Vec<usize>,
     /// The other joints, ascending: their poses are filled once the loops are closed.
     pub(super) rest: Vec<usize>,
+    /// The links of `support` a passive joint carries (or a joint coupled to one): all that a
+    /// Newton step moves.
+    pub(super) moved: Vec<usize>,
     pub(super) axis_w: Vec<Motion<S>>,
     pub(super) vel_w: Vec<Motion<S>>,
     pub(super) acc_w: Vec<Motion<S>>,
@@ -157,7 +160,17 @@ impl<S: Scalar> ClosureWorkspace<S> {
         for &(j, _, _) in paths.iter().flatten() {
             on_path[j] = true;
         }
-        let (support, rest) = (1..=n).partition(|&j| on_path[j]);
+        let (support, rest): (Vec<usize>, Vec<usize>) = (1..=n).partition(|&j| on_path[j]);
+        let movers: Vec<usize> = (model.passive.iter().copied())
+            .chain(
+                (model.coupled.iter())
+                    .filter(|c| c.coef[na..].iter().any(|&x| x != 0.0))
+                    .map(|c| c.joint),
+            )
+            .collect();
+        let moved = (support.iter().copied())
+            .filter(|&j| movers.iter().any(|&p| model.topology.supports(p, j)))
+            .collect();
         let loop_cols = loop_columns(model, &on_path);
         let nl = loop_cols.len();
         ClosureWorkspace {
@@ -190,6 +203,7 @@ impl<S: Scalar> ClosureWorkspace<S> {
             paths,
             support,
             rest,
+            moved,
             axis_w: vec![Motion::zero(); n + 1],
             vel_w: vec![Motion::zero(); n + 1],
             acc_w: vec![Motion::zero(); n + 1],

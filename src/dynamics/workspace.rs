@@ -90,11 +90,6 @@ pub(crate) fn motion_at_poses<S: Scalar>(
         let f = model.father[i];
         let (q, sc) = ws.poses.joint[i];
         let [v, a] = model.to_child(i, q, sc, &[ws.v[f], ws.a[f]]);
-        let vj = model.joint_motion(i, qd[i - 1]);
-        let v = v.add(&vj);
-        ws.a[i] = a
-            .add(&model.joint_motion(i, qdd[i - 1]))
-            .add(&v.cross_motion(&vj));
-        ws.v[i] = v;
+        (ws.v[i], ws.a[i]) = model.joint_step(i, (v, a), qd[i - 1], qdd[i - 1]);
     }
 }

@@ -270,6 +270,30 @@ impl<S: Scalar> Model<S> {
         }
     }
 
+    /// Link `i`'s velocity and acceleration (its frame) from its father's `(v, a)` already in
+    /// that frame: v + S q̇ and a + S q̈ + (v + S q̇) × S q̇ (the RNEA's outward step). About a
+    /// principal axis S q̇ has one entry, and so do its crossings.
+    #[inline(always)]
+    pub(crate) fn joint_step(
+        &self,
+        i: usize,
+        (v, a): (Motion<S>, Motion<S>),
+        qd: S,
+        qdd: S,
+    ) -> (Motion<S>, Motion<S>) {
+        match self.form[i].principal_axis() {
+            Some(0) => principal_step::<S, 1, 2, 0>(v, a, self.axis[i][0], qd, qdd),
+            Some(1) => principal_step::<S, 2, 0, 1>(v, a, self.axis[i][1], qd, qdd),
+            Some(_) => principal_step::<S, 0, 1, 2>(v, a, self.axis[i][2], qd, qdd),
+            None => {
+                let vj = self.joint_motion(i, qd);
+                let v = v.add(&vj);
+                let a = a.add(&self.joint_motion(i, qdd)).add(&v.cross_motion(&vj));
+                (v, a)
+            }
+        }
+    }
+
     /// Base-coordinate motion of joint `i`'s unit velocity, its link being at pose `x` (base
     /// frame): the axis as a screw through the link's origin.
     #[inline]
@@ -537,6 +561,26 @@ fn power_to_father_of<S: Scalar, const J: u8, const O: u8>(
     (power, to_father_of::<S, Force<S>, J, O>(m, i, q, sc, f))
 }
 
+/// [`Model::joint_step`] for a revolute joint about ±e_K (`sign` the axis's K component):
+/// with ω = ±q̇, v × ω e_K = ω (v_B e_A − v_A e_B) for both halves of v.
+#[inline(always)]
+fn principal_step<S: Scalar, const A: usize, const B: usize, const K: usize>(
+    mut v: Motion<S>,
+    mut a: Motion<S>,
+    sign: S,
+    qd: S,
+    qdd: S,
+) -> (Motion<S>, Motion<S>) {
+    let w = qd * sign;
+    v.w[K] += w;
+    a.w[K] += qdd * sign;
+    a.w[A] += v.w[B] * w;
+    a.w[B] -= v.w[A] * w;
+    a.v[A] += v.v[B] * w;
+    a.v[B] -= v.v[A] * w;
+    (v, a)
+}
+
 /// `ic · (±e_K)` for a revolute joint about principal axis K (A = K+1, B = K+2 mod 3), `sign`
 /// the axis's K component: n = ±Ī e_K, f = ∓h × e_K = ∓(h_B e_A − h_A e_B).
 #[inline(always)]
@@ -658,6 +702,13 @@ mod tests {
             let (wv, wa) = (plain.motion_to_child(&v), plain.motion_to_child(&a));
             assert!(near(&gv.w, &wv.w) && near(&gv.v, &wv.v), "{what}");
             assert!(near(&ga.w, &wa.w) && near(&ga.v, &wa.v), "{what}");
+            let (qd, qdd) = (0.7, -1.3);
+            let (sv, sa) = m.joint_step(i, (v, a), qd, qdd);
+            let vj = m.joint_motion(i, qd);
+            let wv = v.add(&vj);
+            let wa = a.add(&m.joint_motion(i, qdd)).add(&wv.cross_motion(&vj));
+            assert!(near(&sv.w, &wv.w) && near(&sv.v, &wv.v), "{what}");
+            assert!(near(&sa.w, &wa.w) && near(&sa.v, &wa.v), "{what}");
             let got = m.to_father(i, q, sc, &ic);
             let want = ic.to_parent(&plain);
             assert!(close(&got.i, &want.i) && near(&got.h, &want.h), "{what}");
