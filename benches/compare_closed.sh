@@ -116,7 +116,7 @@ for m in order:
     rows.append(f"| {m} | {x:.0f} | {y:.0f} | {ratio:.2f} | {lo:.2f}–{hi:.2f} | {dt:.1e} |")
     if worst is None or ratio > worst[0]:
         worst = (ratio, m)
-last = f"worst ratio {worst[0]:.2f} ({worst[1]})"
+last = f"worst ratio {worst[0]:.3f} ({worst[1]})"
 print(last)
 fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
 for l, style in ((3, "o"), (5, "s")):

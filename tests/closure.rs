@@ -174,3 +174,72 @@ fn a_nearly_planar_loop_closes_in_least_squares() {
     // Over-constrained, not closed to rounding: the residual says so.
     assert!(worst > 1e-11, "worst residual {worst}");
 }
+
+/// A stream's prediction of the next sample (to third order, from the last ones) changes how
+/// many Newton iterations a sample takes, never where it ends: along streams whose steps
+/// vary in size, reverse, jump, or come with velocities that do not match them, every sample
+/// equals the same sample solved cold, by continuation from the reference.
+#[test]
+fn a_stream_ends_where_a_cold_solve_does() {
+    for file in [
+        "four_bar.urdf",
+        "urdfplus/parallel_chain_depth10_loop_size5.urdf",
+    ] {
+        let mut stream = pipeline(file, &[]);
+        let mut cold = pipeline(file, &[]);
+        let qa0: Vec<f64> = (stream.model().actuated().iter())
+            .map(|&i| stream.reference_q()[i - 1])
+            .collect();
+        let na = qa0.len();
+        let mut rng = Rng::new(7);
+        let (mut t, mut iterations) = (0.0, 0);
+        for k in 0..400 {
+            // Mostly 1 ms steps, some shorter or longer, some back in time, some at nearly
+            // the same time again (an integrator's stages), a few jumps.
+            let dt = match rng.below(10) {
+                0 => 3e-4,
+                1 => 3e-3,
+                2 => -1e-3,
+                3 => 1e-9,
+                4 if k % 50 == 0 => 0.2,
+                _ => 1e-3,
+            };
+            t += dt;
+            let w = |j: usize| 1.0 + (j % 7) as f64;
+            let qa: Vec<f64> = (0..na).map(|j| qa0[j] + 0.1 * (w(j) * t).sin()).collect();
+            // Velocities as given, zero, or ten times too large.
+            let gain = match rng.below(8) {
+                0 => 0.0,
+                1 => 10.0,
+                _ => 1.0,
+            };
+            let qd: Vec<f64> = (0..na)
+                .map(|j| gain * 0.1 * w(j) * (w(j) * t).cos())
+                .collect();
+            let qdd: Vec<f64> = (0..na)
+                .map(|j| -0.1 * w(j) * w(j) * (w(j) * t).sin())
+                .collect();
+            stream.step(&qa, &qd, &qdd).unwrap();
+            iterations += stream.iterations();
+            cold.restart();
+            cold.step(&qa, &qd, &qdd).unwrap();
+            for (i, (a, b)) in stream.q().iter().zip(cold.q()).enumerate() {
+                assert!(
+                    (a - b).abs() < 1e-11,
+                    "{file}, sample {k}: q[{i}] {a} vs {b}"
+                );
+            }
+            for (i, (a, b)) in stream.tau_c().iter().zip(cold.tau_c()).enumerate() {
+                assert!(
+                    (a - b).abs() < 1e-10 * b.abs().max(1.0),
+                    "{file}, sample {k}: tau_c[{i}] {a} vs {b}"
+                );
+            }
+        }
+        // The streams' predictions do their part: about one iteration a sample or fewer.
+        assert!(
+            iterations < 2 * 400,
+            "{file}: {iterations} Newton iterations"
+        );
+    }
+}

@@ -6,7 +6,7 @@ use nalgebra::DMatrix;
 use super::constraint::{Part, write_rows};
 use super::{Assembly, ClosureError, ClosureWorkspace};
 use crate::kinematics::{Poses, forward_kinematics, forward_kinematics_of};
-use crate::model::{Coupled, JointType, Model};
+use crate::model::{Coupled, Model};
 use crate::scalar::Scalar;
 use crate::spatial::Motion;
 
@@ -193,8 +193,7 @@ fn continuation<S: Scalar>(
     let mut span = 0.0f64;
     for (k, &j) in model.actuated.iter().enumerate() {
         let d = qa[k].re() - start[j - 1];
-        let coupled = model.coupled.iter().any(|c| c.coef[k] != 0.0);
-        let turns = if model.kind[j] == JointType::Revolute && !coupled {
+        let turns = if cws.wraps[k] {
             if qa[k].re().abs() > MAX_ANGLE {
                 return Err(ClosureError::AngleTooLarge {
                     joint: j,
@@ -235,8 +234,13 @@ fn continuation<S: Scalar>(
     for s in 1..=steps {
         let t = s as f64 / steps as f64;
         for (k, &j) in model.actuated.iter().enumerate() {
-            let from = S::from_f64(start[j - 1]);
-            cws.qa_step[k] = from + (qa[k] - S::from_f64(cws.qa_turns[k]) - from) * t;
+            let to = qa[k] - S::from_f64(cws.qa_turns[k]);
+            cws.qa_step[k] = if s == steps {
+                to
+            } else {
+                let from = S::from_f64(start[j - 1]);
+                from + (to - from) * t
+            };
         }
         if s > 1 {
             velocity_map(model, cws)?;
@@ -582,10 +586,8 @@ fn velocity_map<S: Scalar>(
     }
     let np = model.passive.len();
     if !no_loops {
-        for r in 0..cws.ja.nrows() {
-            for c in 0..cws.ja.ncols() {
-                cws.neg_ja[(r, c)] = -cws.ja[(r, c)];
-            }
+        for (n, a) in cws.neg_ja.as_mut_slice().iter_mut().zip(cws.ja.as_slice()) {
+            *n = -*a;
         }
         cws.ls_vel
             .solve(&cws.jp, &cws.neg_ja, &mut cws.x_lc)
@@ -606,10 +608,10 @@ fn velocity_map<S: Scalar>(
         if !cws.w_layout {
             cws.x_pa.fill(S::zero());
         }
+        // Column-major: column l of ∂q_p/∂q_a is column c of the loop columns' solution.
+        let (x_pa, x_lc) = (cws.x_pa.as_mut_slice(), cws.x_lc.as_slice());
         for (c, &l) in cws.loop_cols.iter().enumerate() {
-            for k in 0..np {
-                cws.x_pa[(k, l)] = cws.x_lc[(k, c)];
-            }
+            x_pa[l * np..(l + 1) * np].copy_from_slice(&x_lc[c * np..(c + 1) * np]);
         }
     } else {
         cws.condition = 1.0;

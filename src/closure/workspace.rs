@@ -3,7 +3,7 @@
 use nalgebra::DMatrix;
 
 use crate::linalg::{Lstsq, zeros};
-use crate::model::Model;
+use crate::model::{JointType, Model};
 use crate::scalar::Scalar;
 use crate::spatial::Motion;
 
@@ -93,6 +93,9 @@ pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     /// Newton method then starts with the Jacobian there, not with a chord step.
     pub(super) prediction_closes: bool,
     pub(super) qa_step: Vec<S>,
+    /// Per actuated joint: a revolute one whose angle no explicit relation turns into another
+    /// joint's, so that q and q + 2π are one configuration to it.
+    pub(super) wraps: Vec<bool>,
     /// Whole turns (2π k) continuation leaves out of each actuated joint's way.
     pub(super) qa_turns: Vec<f64>,
 }
@@ -218,6 +221,12 @@ impl<S: Scalar> ClosureWorkspace<S> {
             predicted_dt: None,
             prediction_closes: false,
             qa_step: vec![S::zero(); na],
+            wraps: (model.actuated.iter().enumerate())
+                .map(|(k, &j)| {
+                    model.kind[j] == JointType::Revolute
+                        && !model.coupled.iter().any(|c| c.coef[k] != 0.0)
+                })
+                .collect(),
             qa_turns: vec![0.0; na],
         }
     }
@@ -240,6 +249,7 @@ impl<S: Scalar> ClosureWorkspace<S> {
     pub(crate) fn reset(&mut self) {
         self.has_prev = false;
         self.ls_vel_current = false;
+        self.prediction_closes = false;
     }
 
     /// The nonzeros (actuated index, value) of row `i` of W (tree joint `i + 1`).
