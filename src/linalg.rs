@@ -67,7 +67,7 @@ impl<S: Scalar> Lstsq<S> {
     /// the column-major storage directly, in plain index loops: these matrices are small (a
     /// loop's 2 × 2 to 6 × n_p), so iterator adaptors and per-entry index arithmetic would
     /// cost more than the flops.
-    fn factor(&mut self, a: &DMatrix<S>) -> Result<(), RankDeficient> {
+    pub fn factor(&mut self, a: &DMatrix<S>) -> Result<(), RankDeficient> {
         // The sizes as constants for the common small systems (a planar loop's 2 × 2, a
         // spatial one's 6 × 6): the loops below then unroll, with no set-up for trip counts.
         match a.shape() {

@@ -6,6 +6,7 @@ use nalgebra::DMatrix;
 use super::constraint::{Part, write_rows};
 use super::{Assembly, ClosureError, ClosureWorkspace};
 use crate::kinematics::{Poses, forward_kinematics, forward_kinematics_of};
+use crate::linalg::RankDeficient;
 use crate::model::{Coupled, Model};
 use crate::scalar::Scalar;
 use crate::spatial::Motion;
@@ -251,8 +252,12 @@ fn continuation<S: Scalar>(
             First::Newton
         } else if cws.prediction_closes {
             First::Jacobian
-        } else {
+        } else if cws.condition <= WARN_CONDITION {
             First::Chord
+        } else {
+            // Near a singular configuration J_p changes fast and its inverse is large: a
+            // chord step could land on the other assembly branch.
+            First::Newton
         };
         newton(model, cws, poses, 0, first)?;
     }
@@ -323,8 +328,9 @@ pub(super) enum First {
     /// A stream whose last prediction closed its loops: with the Jacobian, most likely
     /// closed already.
     Jacobian,
-    /// A stream whose last prediction did not: with the residual alone and, if it is below
-    /// [`CHORD`], a step from the factorization of J_p at the last sample (`cws.ls_vel`).
+    /// A stream whose last prediction did not, its loops well conditioned (below
+    /// [`WARN_CONDITION`]): with the residual alone and, if it is below [`CHORD`], a step from
+    /// the factorization of J_p at the last sample (`cws.ls_vel`).
     Chord,
 }
 
@@ -349,14 +355,18 @@ pub(super) fn newton<S: Scalar>(
     };
     let mut res = f64::INFINITY;
     let mut last_step = f64::INFINITY;
-    let mut pivot = cws.ls.smallest_pivot();
+    let singular = |e: RankDeficient| ClosureError::Singular {
+        rank: e.rank,
+        needed: np,
+        ratio: e.ratio,
+    };
     for iter in 0..MAX_ITER {
         set_coupled(&model.coupled, &model.independent, &mut cws.q);
         if iter == 0 && first == First::Chord {
             res = residual(model, cws, poses);
             // Would the Jacobian here have closed the loops at once? Then the next sample
             // starts with it.
-            pivot = cws.ls_vel.smallest_pivot();
+            let pivot = cws.ls_vel.smallest_pivot();
             cws.prediction_closes = res <= CLOSED && res <= ROUNDING_STEP * pivot;
             if res <= CHORD {
                 for i in 0..cws.r.nrows() {
@@ -382,9 +392,11 @@ pub(super) fn newton<S: Scalar>(
         if !res.is_finite() {
             break;
         }
-        // The step that would follow is about res / σ_min (σ_min from the last factorization,
-        // of a Jacobian this close).
-        if iter >= polish && res <= CLOSED && res <= ROUNDING_STEP * pivot {
+        // J_p's QR here: its smallest pivot is about σ_min, and the step that would follow
+        // about res / σ_min; if the loops count as closed, W is solved from it.
+        cws.ls.factor(&cws.jp).map_err(singular)?;
+        cws.ls_final = true;
+        if iter >= polish && res <= CLOSED && res <= ROUNDING_STEP * cws.ls.smallest_pivot() {
             if first == First::Jacobian {
                 cws.prediction_closes = iter == 0;
             }
@@ -395,14 +407,7 @@ pub(super) fn newton<S: Scalar>(
         for i in 0..cws.r.nrows() {
             cws.r[(i, 0)] = -cws.r[(i, 0)];
         }
-        cws.ls
-            .solve(&cws.jp, &cws.r, &mut cws.delta)
-            .map_err(|e| ClosureError::Singular {
-                rank: e.rank,
-                needed: np,
-                ratio: e.ratio,
-            })?;
-        pivot = cws.ls.smallest_pivot();
+        cws.ls.solve_again(&cws.r, &mut cws.delta);
         let big = (0..np)
             .map(|k| cws.delta[(k, 0)].re().abs())
             .fold(0.0, f64::max);
@@ -418,13 +423,15 @@ pub(super) fn newton<S: Scalar>(
         let stalled = big >= last_step && res <= tolerance;
         if (rounding || stalled) && iter >= polish {
             // The step is rounding noise: the positions are as exact as this scale of robot
-            // and this conditioning allow. The Jacobian (evaluated a noise-sized step away) stays.
+            // and this conditioning allow. The Jacobian (evaluated a noise-sized step away)
+            // stays, and so does its factorization.
             forward_kinematics_of(model, poses, &cws.q, &cws.moved);
             cws.residual = res;
             cws.iterations = iter + 1;
             return closed_tangent(cws);
         }
         last_step = big;
+        cws.ls_final = false;
     }
     Err(ClosureError::NoConvergence {
         residual: res,
@@ -461,6 +468,8 @@ fn jacobian_at_poses<S: Scalar>(
     cws: &mut ClosureWorkspace<S>,
     poses: &Poses<S>,
 ) -> f64 {
+    // A new J_p: the last factorization is not of it.
+    cws.ls_final = false;
     for &i in &cws.support {
         cws.axis_w[i] = model.world_axis(i, &poses.x_world[i]);
     }
@@ -589,13 +598,20 @@ fn velocity_map<S: Scalar>(
         for (n, a) in cws.neg_ja.as_mut_slice().iter_mut().zip(cws.ja.as_slice()) {
             *n = -*a;
         }
-        cws.ls_vel
-            .solve(&cws.jp, &cws.neg_ja, &mut cws.x_lc)
-            .map_err(|e| ClosureError::Singular {
-                rank: e.rank,
-                needed: np,
-                ratio: e.ratio,
-            })?;
+        if cws.ls_final {
+            // Newton's last factorization is of this J_p.
+            std::mem::swap(&mut cws.ls, &mut cws.ls_vel);
+            cws.ls_final = false;
+            cws.ls_vel.solve_again(&cws.neg_ja, &mut cws.x_lc);
+        } else {
+            cws.ls_vel
+                .solve(&cws.jp, &cws.neg_ja, &mut cws.x_lc)
+                .map_err(|e| ClosureError::Singular {
+                    rank: e.rank,
+                    needed: np,
+                    ratio: e.ratio,
+                })?;
+        }
         cws.ls_vel_current = true;
         cws.condition = cws.ls_vel.condition();
         if cws.condition > SINGULAR_CONDITION {

@@ -57,6 +57,9 @@ pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     pub(super) y: DMatrix<S>,
     pub(super) ls: Lstsq<S>,
     pub(super) ls_vel: Lstsq<S>,
+    /// Whether `ls` holds the factorization of the current `jp` (Newton's last, at the
+    /// Jacobian the loops counted as closed at), from which W is then solved.
+    pub(super) ls_final: bool,
     /// Whether `ls_vel` holds J_p factored at the previous sample's solution (which the next
     /// sample's first Newton step may reuse, see [`super::solve`]'s `newton`).
     pub(super) ls_vel_current: bool,
@@ -200,8 +203,9 @@ impl<S: Scalar> ClosureWorkspace<S> {
             delta: DMatrix::zeros(np, 1),
             bias: DMatrix::zeros(rows, 1),
             y: DMatrix::zeros(np, 1),
-            ls: Lstsq::new(rows, np, 1),
+            ls: Lstsq::new(rows, np, nl.max(1)),
             ls_vel: Lstsq::new(rows, np, nl.max(1)),
+            ls_final: false,
             ls_vel_current: false,
             paths,
             support,
