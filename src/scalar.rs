@@ -82,7 +82,7 @@ impl Scalar for f64 {
     /// a value that is not finite.
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        if self.abs() < 8192.0 {
+        if self.abs() < KERNEL_RANGE {
             sin_cos_kernel(self)
         } else {
             f64::sin_cos(self)
@@ -92,7 +92,7 @@ impl Scalar for f64 {
     /// glibc's speed per element; a batch with an angle beyond ±8192 rad or not finite takes
     /// glibc's path.
     fn sin_cos_each(x: &[f64], out: &mut [(f64, f64)]) {
-        if x.iter().all(|x| x.abs() < 8192.0) {
+        if x.iter().all(|x| x.abs() < KERNEL_RANGE) {
             for (x, o) in x.iter().zip(out) {
                 *o = sin_cos_kernel(*x);
             }
@@ -115,6 +115,9 @@ fn sin_cos_one_by_one<S: Scalar>(x: &[S], out: &mut [(S, S)]) {
         *o = x.sin_cos();
     }
 }
+
+/// Angles (rad) within which [`sin_cos_kernel`]'s two-part reduction keeps every bit.
+const KERNEL_RANGE: f64 = 8192.0;
 
 /// `(sin x, cos x)` for |x| < 8192: x = k·π/2 + r with |r| ≤ π/4 (Cody–Waite, π/2 in two parts,
 /// the first with 33 bits so that k·part is exact), fdlibm's minimax polynomials for sin r and

@@ -125,6 +125,25 @@ pub trait Turn<S: Scalar>: Copy {
     fn translated_along<const A: usize, const B: usize, const K: usize>(&self, d: S) -> Self;
 }
 
+/// `v` turned about principal axis K (A = K+1, B = K+2 mod 3) by the angle of cosine `c` and
+/// sine `s`: what [`Turn::rotated_about`] does to each 3-vector of a quantity.
+#[inline(always)]
+fn turned_about<S: Scalar, const A: usize, const B: usize>(v: &V3<S>, c: S, s: S) -> V3<S> {
+    let mut out = *v;
+    out[A] = v[A] * c - v[B] * s;
+    out[B] = v[A] * s + v[B] * c;
+    out
+}
+
+/// [`turned_about`] by a quarter turn of sine `s` = ±1.
+#[inline(always)]
+fn quartered<S: Scalar, const A: usize, const B: usize>(v: &V3<S>, s: S) -> V3<S> {
+    let mut out = *v;
+    out[A] = -(v[B] * s);
+    out[B] = v[A] * s;
+    out
+}
+
 impl<S: Scalar> Turn<S> for Force<S> {
     #[inline(always)]
     fn rotated(&self, r: &M3<S>) -> Force<S> {
@@ -136,12 +155,7 @@ impl<S: Scalar> Turn<S> for Force<S> {
 
     #[inline(always)]
     fn rotated_about<const A: usize, const B: usize, const K: usize>(&self, c: S, s: S) -> Self {
-        let turn = |v: &V3<S>| {
-            let mut out = *v;
-            out[A] = v[A] * c - v[B] * s;
-            out[B] = v[A] * s + v[B] * c;
-            out
-        };
+        let turn = |v: &V3<S>| turned_about::<S, A, B>(v, c, s);
         Force {
             n: turn(&self.n),
             f: turn(&self.f),
@@ -150,12 +164,7 @@ impl<S: Scalar> Turn<S> for Force<S> {
 
     #[inline(always)]
     fn quarter_about<const A: usize, const B: usize, const K: usize>(&self, s: S) -> Self {
-        let turn = |v: &V3<S>| {
-            let mut out = *v;
-            out[A] = -(v[B] * s);
-            out[B] = v[A] * s;
-            out
-        };
+        let turn = |v: &V3<S>| quartered::<S, A, B>(v, s);
         Force {
             n: turn(&self.n),
             f: turn(&self.f),
@@ -192,12 +201,7 @@ impl<S: Scalar> Turn<S> for Motion<S> {
 
     #[inline(always)]
     fn rotated_about<const A: usize, const B: usize, const K: usize>(&self, c: S, s: S) -> Self {
-        let turn = |v: &V3<S>| {
-            let mut out = *v;
-            out[A] = v[A] * c - v[B] * s;
-            out[B] = v[A] * s + v[B] * c;
-            out
-        };
+        let turn = |v: &V3<S>| turned_about::<S, A, B>(v, c, s);
         Motion {
             w: turn(&self.w),
             v: turn(&self.v),
@@ -206,12 +210,7 @@ impl<S: Scalar> Turn<S> for Motion<S> {
 
     #[inline(always)]
     fn quarter_about<const A: usize, const B: usize, const K: usize>(&self, s: S) -> Self {
-        let turn = |v: &V3<S>| {
-            let mut out = *v;
-            out[A] = -(v[B] * s);
-            out[B] = v[A] * s;
-            out
-        };
+        let turn = |v: &V3<S>| quartered::<S, A, B>(v, s);
         Motion {
             w: turn(&self.w),
             v: turn(&self.v),

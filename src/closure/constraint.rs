@@ -168,9 +168,7 @@ impl<S: Scalar> LoopJoint<S> {
             LoopKind::Prismatic => [gap.cross::<SECOND>(&axis_p()), all_axes()],
         }
     }
-}
 
-impl<S: Scalar> LoopJoint<S> {
     /// Column `j` of the Jacobian: the residual's rate when joint `j` alone moves with unit
     /// velocity `s` (base coordinates), carrying frame P (`on_p`), frame C (`on_c`) or both.
     /// [`LoopJoint::residual`]'s first derivatives, without the jets of a frame at rest.

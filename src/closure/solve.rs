@@ -355,11 +355,6 @@ pub(super) fn newton<S: Scalar>(
     };
     let mut res = f64::INFINITY;
     let mut last_step = f64::INFINITY;
-    let singular = |e: RankDeficient| ClosureError::Singular {
-        rank: e.rank,
-        needed: np,
-        ratio: e.ratio,
-    };
     for iter in 0..MAX_ITER {
         set_coupled(&model.coupled, &model.independent, &mut cws.q);
         if iter == 0 && first == First::Chord {
@@ -394,7 +389,7 @@ pub(super) fn newton<S: Scalar>(
         }
         // J_p's QR here: its smallest pivot is about σ_min, and the step that would follow
         // about res / σ_min; if the loops count as closed, W is solved from it.
-        cws.ls.factor(&cws.jp).map_err(singular)?;
+        cws.ls.factor(&cws.jp).map_err(rank_lost(np))?;
         cws.ls_final = true;
         if iter >= polish && res <= CLOSED && res <= ROUNDING_STEP * cws.ls.smallest_pivot() {
             if first == First::Jacobian {
@@ -437,6 +432,15 @@ pub(super) fn newton<S: Scalar>(
         residual: res,
         iterations: MAX_ITER,
     })
+}
+
+/// J_p's QR lost rank: a singular loop, `needed` the passive joints it should fix.
+fn rank_lost(needed: usize) -> impl Fn(RankDeficient) -> ClosureError {
+    move |e| ClosureError::Singular {
+        rank: e.rank,
+        needed,
+        ratio: e.ratio,
+    }
 }
 
 /// With a seeded parameter, the loops must stay closed to first order too.
@@ -606,11 +610,7 @@ fn velocity_map<S: Scalar>(
         } else {
             cws.ls_vel
                 .solve(&cws.jp, &cws.neg_ja, &mut cws.x_lc)
-                .map_err(|e| ClosureError::Singular {
-                    rank: e.rank,
-                    needed: np,
-                    ratio: e.ratio,
-                })?;
+                .map_err(rank_lost(np))?;
         }
         cws.ls_vel_current = true;
         cws.condition = cws.ls_vel.condition();
@@ -643,7 +643,6 @@ fn velocity_map<S: Scalar>(
         }
         v
     };
-    let follows_passive = |cp: &Coupled| cp.coef[na..].iter().any(|&c| c != 0.0);
     if cws.w_layout {
         // Only the loop columns of the passive rows (and of the coupled rows that follow
         // passive joints) change.
@@ -652,7 +651,7 @@ fn velocity_map<S: Scalar>(
                 cws.w[(j - 1, l)] = cws.x_pa[(k, l)];
             }
         }
-        for cp in model.coupled.iter().filter(|cp| follows_passive(cp)) {
+        for cp in model.coupled.iter().filter(|cp| cp.follows_passive(na)) {
             for &l in &cws.loop_cols {
                 cws.w[(cp.joint - 1, l)] = coupled_entry(&cws.x_pa, cp, l);
             }
@@ -679,7 +678,7 @@ fn velocity_map<S: Scalar>(
             || model
                 .coupled
                 .iter()
-                .any(|cp| cp.joint == i + 1 && follows_passive(cp))
+                .any(|cp| cp.joint == i + 1 && cp.follows_passive(na))
     });
     // Without loops W is made of the couplings' constant coefficients alone; with loops, its
     // constant part and pattern stay for the next samples.

@@ -170,7 +170,7 @@ impl<S: Scalar> ClosureWorkspace<S> {
         let movers: Vec<usize> = (model.passive.iter().copied())
             .chain(
                 (model.coupled.iter())
-                    .filter(|c| c.coef[na..].iter().any(|&x| x != 0.0))
+                    .filter(|c| c.follows_passive(na))
                     .map(|c| c.joint),
             )
             .collect();

@@ -353,25 +353,6 @@ fn joint_turned<S: Scalar, T: Turn<S>, const J: u8>(
     }
 }
 
-/// `x` turned back by joint `i`'s motion X_J (form J): by −q.
-#[inline(always)]
-fn joint_turned_back<S: Scalar, T: Turn<S>, const J: u8>(
-    m: &Model<S>,
-    i: usize,
-    q: S,
-    (s, c): (S, S),
-    x: &T,
-) -> T {
-    match J {
-        0 => x.rotated_about::<1, 2, 0>(c, -s),
-        1 => x.rotated_about::<2, 0, 1>(c, -s),
-        2 => x.rotated_about::<0, 1, 2>(c, -s),
-        3 => x.rotated(&rodrigues(&m.axis[i], -s, c)),
-        4 => x.translated(&(m.axis[i] * -q)),
-        _ => *x,
-    }
-}
-
 /// `x` turned by the rotation `r` of form O; the (cos, sin) of a principal turn are entries of
 /// `r` (about e_k: cos = r_aa, sin = r_ba with a = k+1, b = k+2 mod 3).
 #[inline(always)]
@@ -384,21 +365,6 @@ fn origin_turned<S: Scalar, T: Turn<S>, const O: u8>(r: &M3<S>, x: &T) -> T {
         5 => x.quarter_about::<1, 2, 0>(r[(2, 1)]),
         6 => x.quarter_about::<2, 0, 1>(r[(0, 2)]),
         7 => x.quarter_about::<0, 1, 2>(r[(1, 0)]),
-        _ => *x,
-    }
-}
-
-/// `x` turned by the transpose of the rotation `r` of form O.
-#[inline(always)]
-fn origin_turned_back<S: Scalar, T: Turn<S>, const O: u8>(r: &M3<S>, x: &T) -> T {
-    match O {
-        0 => x.rotated_about::<1, 2, 0>(r[(1, 1)], -r[(2, 1)]),
-        1 => x.rotated_about::<2, 0, 1>(r[(2, 2)], -r[(0, 2)]),
-        2 => x.rotated_about::<0, 1, 2>(r[(0, 0)], -r[(1, 0)]),
-        3 => x.rotated(&r.transpose()),
-        5 => x.quarter_about::<1, 2, 0>(-r[(2, 1)]),
-        6 => x.quarter_about::<2, 0, 1>(-r[(0, 2)]),
-        7 => x.quarter_about::<0, 1, 2>(-r[(1, 0)]),
         _ => *x,
     }
 }
@@ -488,36 +454,20 @@ fn to_father_of<S: Scalar, T: Turn<S>, const J: u8, const O: u8>(
 }
 
 /// Link `i`'s frame from its father's, for `x` in the father's frame: the offset, the origin's
-/// rotation and the joint's motion, each undone, in the reverse order of [`to_father_of`].
+/// rotation and the joint's motion, each undone (by −p, Rᵀ and −q), in the reverse order of
+/// [`to_father_of`].
 #[inline(always)]
 fn to_child_of<S: Scalar, T: Turn<S>, const J: u8, const O: u8>(
     m: &Model<S>,
     i: usize,
     q: S,
-    sc: (S, S),
+    (s, c): (S, S),
     x: &T,
 ) -> T {
     let tree = &m.x_tree[i];
-    let moved = offset_moved_back(m.form[i], &tree.pos, x);
-    joint_turned_back::<S, T, J>(
-        m,
-        i,
-        q,
-        sc,
-        &origin_turned_back::<S, T, O>(&tree.rot, &moved),
-    )
-}
-
-/// `x` moved by the offset −`p` of form P.
-#[inline(always)]
-fn offset_moved_back<S: Scalar, T: Turn<S>>(form: JointForm, p: &V3<S>, x: &T) -> T {
-    match form.offset {
-        0 => x.translated_along::<1, 2, 0>(-p[0]),
-        1 => x.translated_along::<2, 0, 1>(-p[1]),
-        2 => x.translated_along::<0, 1, 2>(-p[2]),
-        3 => x.translated(&-p),
-        _ => *x,
-    }
+    let moved = offset_moved(m.form[i], &-tree.pos, x);
+    let turned = origin_turned::<S, T, O>(&tree.rot.transpose(), &moved);
+    joint_turned::<S, T, J>(m, i, -q, (-s, c), &turned)
 }
 
 /// `x` moved by the offset `p` of form P (a second, well-predicted branch: folding P into the

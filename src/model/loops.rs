@@ -22,6 +22,13 @@ pub(crate) struct Coupled {
     pub coef: Vec<f64>,
 }
 
+impl Coupled {
+    /// Whether the joint follows a passive one (`na` actuated coordinates come first).
+    pub(crate) fn follows_passive(&self, na: usize) -> bool {
+        self.coef[na..].iter().any(|&c| c != 0.0)
+    }
+}
+
 /// A cut loop joint: frame P on one numbered link and frame C on another must coincide up to
 /// the free motion of `kind` (the residual is in `closure/constraint.rs`).
 #[derive(Clone, Debug)]
