@@ -10,6 +10,7 @@ use nalgebra::DMatrix;
 
 use crate::closure::{Assembly, AssemblyError, ClosureError, ClosureWorkspace, Guess, solve};
 use crate::dynamics::{ARMATURE, OFFSET, Workspace, add_drive_torques, crba, rnea_at_poses};
+use crate::kinematics::place_from_joints;
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, symmetric_eigenvalues};
 use crate::model::Model;
 use crate::scalar::Scalar;
@@ -65,6 +66,14 @@ impl<S: Scalar> ClosedChain<S> {
             (qa, qda, qdda),
             guess,
         )
+    }
+
+    /// Every link's world pose at the state solved last (the closure places only its loops'
+    /// links; the regressor reads them all).
+    pub fn place_every_link(&mut self) {
+        if self.ws.poses.world_pending {
+            place_from_joints(&self.model, &mut self.ws.poses, &self.cws.rest);
+        }
     }
 
     /// The closed chain's inverse dynamics at actuated (q_a, q̇_a, q̈_a): the closure, the

@@ -12,8 +12,12 @@ pub(crate) struct Poses<S: Scalar = f64> {
     /// link `i` was placed: what crossing the joint in its cheapest form takes (the RNEA's
     /// passes, [`Model::to_child`] and [`Model::power_to_father`]).
     pub(crate) joint: Vec<(S, (S, S))>,
-    /// Pose of link `i` in the base frame.
+    /// Pose of link `i` in the base frame: of the links [`turn_joints_of`] left, only once
+    /// [`place_from_joints`] has run.
     pub(crate) x_world: Vec<Transform<S>>,
+    /// Whether some links' joints are current but not their `x_world` (the closure's links off
+    /// the loops: the RNEA never reads their world poses, the regressor does).
+    pub(crate) world_pending: bool,
 }
 
 impl<S: Scalar> Poses<S> {
@@ -21,6 +25,7 @@ impl<S: Scalar> Poses<S> {
         Poses {
             joint: vec![(S::zero(), (S::zero(), S::one())); model.n() + 1],
             x_world: vec![Transform::identity(); model.n() + 1],
+            world_pending: false,
         }
     }
 }
@@ -34,6 +39,7 @@ pub(crate) fn forward_kinematics<S: Scalar>(model: &Model<S>, poses: &mut Poses<
     for i in 1..=model.n() {
         place(model, poses, q, i);
     }
+    poses.world_pending = false;
 }
 
 /// Link `i`'s pose from its joint position and its father's pose, both rotations in their
@@ -58,6 +64,42 @@ pub(crate) fn forward_kinematics_of<S: Scalar>(
     joints: &[usize],
 ) {
     for &i in joints {
-        place(model, poses, q, i);
+        let q = q[i - 1];
+        // A joint at the position of its last placement (one a Newton step carries but does
+        // not turn) keeps its sine and cosine.
+        let sc = match poses.joint[i] {
+            (at, sc) if at == q => sc,
+            _ => model.joint_sin_cos(i, q),
+        };
+        poses.joint[i] = (q, sc);
+        poses.x_world[i] = model.world_pose(&poses.x_world[model.father[i]], i, q, sc);
     }
+}
+
+/// The `joint` entries of `joints` for `q`, their links' world poses left for
+/// [`place_from_joints`]: what the RNEA needs of links whose poses nothing else reads.
+pub(crate) fn turn_joints_of<S: Scalar>(
+    model: &Model<S>,
+    poses: &mut Poses<S>,
+    q: &[S],
+    joints: &[usize],
+) {
+    for &i in joints {
+        poses.joint[i] = (q[i - 1], model.joint_sin_cos(i, q[i - 1]));
+    }
+    poses.world_pending = !joints.is_empty();
+}
+
+/// The world poses of `joints` (ascending, each father's pose current or among them) from their
+/// `joint` entries, as [`forward_kinematics`] would have placed them.
+pub(crate) fn place_from_joints<S: Scalar>(
+    model: &Model<S>,
+    poses: &mut Poses<S>,
+    joints: &[usize],
+) {
+    for &i in joints {
+        let (q, sc) = poses.joint[i];
+        poses.x_world[i] = model.world_pose(&poses.x_world[model.father[i]], i, q, sc);
+    }
+    poses.world_pending = false;
 }

@@ -90,7 +90,7 @@ impl Pipeline {
     pub fn step(&mut self, qa: &[f64], qda: &[f64], qdda: &[f64]) -> Result<(), ClosureError> {
         self.chain
             .inverse_dynamics((qa, qda, qdda), Guess::Stream)?;
-        self.sensitivity.compute(&self.chain, (qa, qda, qdda))
+        self.sensitivity.compute(&mut self.chain, (qa, qda, qdda))
     }
 
     /// The same robot without torque sensitivities, its stream state included: for a second
@@ -117,7 +117,7 @@ impl Pipeline {
     ) -> Result<(), ClosureError> {
         self.chain
             .inverse_dynamics((qa, qda, qdda), Guess::Solved(q))?;
-        self.sensitivity.compute(&self.chain, (qa, qda, qdda))
+        self.sensitivity.compute(&mut self.chain, (qa, qda, qdda))
     }
 
     /// Forgets the stream: the next sample is reached from the reference configuration.

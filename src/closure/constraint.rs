@@ -213,6 +213,18 @@ pub(crate) struct LoopPose<S: Scalar> {
     plane: [V3<S>; 2],
 }
 
+impl<S: Scalar> LoopPose<S> {
+    pub(crate) fn zero() -> Self {
+        LoopPose {
+            p: Transform::identity(),
+            c: Transform::identity(),
+            axis_p: V3::zeros(),
+            axis_c: V3::zeros(),
+            plane: [V3::zeros(); 2],
+        }
+    }
+}
+
 /// Which part of a loop's residual jets to write: the residual, its rate (a Jacobian column)
 /// or its second rate (J̇q̇).
 #[derive(Clone, Copy)]

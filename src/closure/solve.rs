@@ -5,7 +5,7 @@ use nalgebra::DMatrix;
 
 use super::constraint::{Part, write_rows};
 use super::{Assembly, ClosureError, ClosureWorkspace};
-use crate::kinematics::{Poses, forward_kinematics, forward_kinematics_of};
+use crate::kinematics::{Poses, forward_kinematics, forward_kinematics_of, turn_joints_of};
 use crate::linalg::RankDeficient;
 use crate::model::{Coupled, Model};
 use crate::scalar::Scalar;
@@ -87,9 +87,10 @@ fn start_at<S: Scalar>(actuated: &[usize], q0: &[f64], qa: &[S], q: &mut [S]) {
 }
 
 /// Solves the closure at actuated positions `qa`, velocities `qda`, accelerations `qdda`
-/// (URDF order of the actuated joints). Results are in `cws`; `poses` is left with the tree's
-/// poses at the solution (Newton's steps update only the loops' links, the rest follow once),
-/// which the RNEA that follows reuses.
+/// (URDF order of the actuated joints). Results are in `cws`; `poses` is left with every joint's
+/// turn at the solution, which the RNEA that follows reuses, and the world poses of the loops'
+/// links (Newton's steps move only those; the rest are placed when asked,
+/// `ClosedChain::place_every_link`).
 pub(crate) fn solve<S: Scalar>(
     model: &Model<S>,
     assembly: &Assembly,
@@ -112,7 +113,7 @@ pub(crate) fn solve<S: Scalar>(
         cws.iterations = 0;
     } else if affine_sample(model, assembly, cws, poses, (qa, qda, qdda)) {
         // Whatever the guess: the affine solution is exact, tangents of q_a included.
-        forward_kinematics_of(model, poses, &cws.q, &cws.rest);
+        turn_joints_of(model, poses, &cws.q, &cws.rest);
         return Ok(());
     } else {
         match guess {
@@ -140,8 +141,9 @@ pub(crate) fn solve<S: Scalar>(
             }
             Guess::Stream => continuation(model, cws, poses, &assembly.reference_q, None, qa)?,
         }
-        // The links off the loops, where the closed passive positions put them.
-        forward_kinematics_of(model, poses, &cws.q, &cws.rest);
+        // The joints off the loops, where the closed passive positions turn them (their links'
+        // world poses only when asked: `ClosedChain::place_every_link`).
+        turn_joints_of(model, poses, &cws.q, &cws.rest);
     }
 
     velocity_map(model, cws)?;
@@ -157,7 +159,7 @@ pub(crate) fn solve<S: Scalar>(
     }
     if !model.loop_joints.is_empty() {
         // q̈ = W q̈_a plus the part that keeps the loops closed: J_p q̈_p = −J̇q̇.
-        bias_acceleration(model, cws, poses);
+        bias_acceleration(model, cws);
         for i in 0..cws.bias.nrows() {
             cws.bias[(i, 0)] = -cws.bias[(i, 0)];
         }
@@ -479,8 +481,14 @@ fn jacobian_at_poses<S: Scalar>(
     }
     let zero = Motion::zero();
     let mut row = 0;
-    for (l, path) in model.loop_joints.iter().zip(&cws.paths) {
+    for ((l, path), at) in model
+        .loop_joints
+        .iter()
+        .zip(&cws.paths)
+        .zip(&mut cws.loop_poses)
+    {
         let pose = l.pose(poses);
+        *at = pose;
         let value = l.residual::<false>(&pose, &zero, &zero, &zero, &zero);
         write_rows(l, &pose, &value, Part::Value, &mut cws.r, row, 0);
         // Joints off the loop's paths: their columns stay as made, zero.
@@ -687,8 +695,9 @@ fn velocity_map<S: Scalar>(
     Ok(())
 }
 
-/// J̇q̇ into `cws.bias`, at `cws.q`, `cws.qd` (world axes must be current).
-fn bias_acceleration<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>, poses: &Poses<S>) {
+/// J̇q̇ into `cws.bias` at `cws.qd`, where the Jacobian was last evaluated (its world axes and
+/// loop frames).
+fn bias_acceleration<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>) {
     cws.vel_w[0] = Motion::zero();
     cws.acc_w[0] = Motion::zero();
     for &i in &cws.support {
@@ -698,17 +707,16 @@ fn bias_acceleration<S: Scalar>(model: &Model<S>, cws: &mut ClosureWorkspace<S>,
         cws.acc_w[i] = cws.acc_w[f].add(&cws.vel_w[i].cross_motion(&s).scale(cws.qd[i - 1]));
     }
     let mut row = 0;
-    for l in &model.loop_joints {
+    for (l, pose) in model.loop_joints.iter().zip(&cws.loop_poses) {
         let (p, c) = (l.parent.0, l.child.0);
-        let pose = l.pose(poses);
         let jets = l.residual::<true>(
-            &pose,
+            pose,
             &cws.vel_w[p],
             &cws.acc_w[p],
             &cws.vel_w[c],
             &cws.acc_w[c],
         );
-        write_rows(l, &pose, &jets, Part::SecondRate, &mut cws.bias, row, 0);
+        write_rows(l, pose, &jets, Part::SecondRate, &mut cws.bias, row, 0);
         row += l.rows();
     }
 }

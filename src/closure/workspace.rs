@@ -2,6 +2,7 @@
 
 use nalgebra::DMatrix;
 
+use super::constraint::LoopPose;
 use crate::linalg::{Lstsq, zeros};
 use crate::model::{JointType, Model};
 use crate::scalar::Scalar;
@@ -69,12 +70,16 @@ pub(crate) struct ClosureWorkspace<S: Scalar = f64> {
     /// Every joint on some loop's path, ascending (fathers first): where the closure needs
     /// world axes and velocities.
     pub(super) support: Vec<usize>,
-    /// The other joints, ascending: their poses are filled once the loops are closed.
-    pub(super) rest: Vec<usize>,
+    /// The other joints, ascending: turned once the loops are closed, their links placed only
+    /// when asked (`ClosedChain::place_every_link`).
+    pub(crate) rest: Vec<usize>,
     /// The links of `support` a passive joint carries (or a joint coupled to one): all that a
     /// Newton step moves.
     pub(super) moved: Vec<usize>,
+    /// The world axes of `support`'s joints and each loop's frames where the Jacobian was
+    /// last evaluated: J̇q̇ is taken there too.
     pub(super) axis_w: Vec<Motion<S>>,
+    pub(super) loop_poses: Vec<LoopPose<S>>,
     pub(super) vel_w: Vec<Motion<S>>,
     pub(super) acc_w: Vec<Motion<S>>,
     /// The previous sample of the stream: its q, its ∂q_p/∂q_a, and whether there is one.
@@ -212,6 +217,7 @@ impl<S: Scalar> ClosureWorkspace<S> {
             rest,
             moved,
             axis_w: vec![Motion::zero(); n + 1],
+            loop_poses: vec![LoopPose::zero(); model.loop_joints.len()],
             vel_w: vec![Motion::zero(); n + 1],
             acc_w: vec![Motion::zero(); n + 1],
             prev_q: vec![0.0; n],

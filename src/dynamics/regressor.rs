@@ -96,6 +96,7 @@ pub(crate) fn regressor_from_motion<S: Scalar>(
     ws: &mut Workspace<S>,
     y: &mut DMatrix<S>,
 ) {
+    debug_assert!(!ws.poses.world_pending, "every link placed first");
     let n = model.n();
     for j in 1..=n {
         ws.s_world[j] = model.world_axis(j, &ws.poses.x_world[j]);
@@ -138,6 +139,7 @@ pub(crate) fn inertia_change_torques<S: Scalar>(
     dpi: &Inertia<S>,
     tau: &mut [S],
 ) {
+    debug_assert!(!ws.poses.world_pending, "every link placed first");
     tau.fill(S::zero());
     let (v, a) = (&ws.v[body], &ws.a[body]);
     let f = dpi.mul_motion(a).add(&v.cross_force(&dpi.mul_motion(v)));

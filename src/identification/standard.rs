@@ -168,6 +168,7 @@ impl ClosedRegressor {
     /// Y_c at the state `chain` solved last (its q, q̇, q̈ and W), from the poses and link
     /// motions its RNEA left.
     pub(crate) fn compute_at(&mut self, chain: &mut ClosedChain) {
+        chain.place_every_link();
         regressor_from_motion(&chain.model, &mut chain.ws, &mut self.tree);
         let cws = &chain.cws;
         self.project(&cws.qd, &cws.qdd, &cws.w);

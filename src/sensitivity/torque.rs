@@ -143,9 +143,17 @@ impl TorqueSensitivity {
     /// still holding that state's RNEA ([`ClosedChain::inverse_dynamics`] leaves it so).
     pub fn compute(
         &mut self,
-        chain: &ClosedChain,
+        chain: &mut ClosedChain,
         x: (&[f64], &[f64], &[f64]),
     ) -> Result<(), ClosureError> {
+        // A link's inertia reaches the torques through its world pose.
+        if self
+            .methods
+            .iter()
+            .any(|m| matches!(m, Method::Regressor { body, .. } if *body != 0))
+        {
+            chain.place_every_link();
+        }
         self.compute_from(chain, x, false)
     }
 
@@ -260,7 +268,7 @@ mod tests {
             let qdda: Vec<f64> = (0..na).map(|j| -1.0 + 0.7 * j as f64).collect();
             let x = (&qa[..], &qda[..], &qdda[..]);
             chain.inverse_dynamics(x, Guess::Stream).unwrap();
-            eta.compute(&chain, x).unwrap();
+            eta.compute(&mut chain, x).unwrap();
             let by_rnea = eta.eta.clone();
             derivatives.compute(&mut chain, x).unwrap();
             eta.compute_after_derivatives(&chain, x).unwrap();

@@ -100,7 +100,7 @@ impl Evaluator {
                 .map_err(closure)?;
             // η reads the RNEA's motion in the workspace: before the dual passes and the CRBA
             // reuse it.
-            self.eta.compute(&self.chain, x).map_err(closure)?;
+            self.eta.compute(&mut self.chain, x).map_err(closure)?;
             self.derivatives
                 .compute(&mut self.chain, x)
                 .map_err(closure)?;
