@@ -6,6 +6,8 @@
 //! For the small symmetric matrices of forward dynamics (D_c): Cholesky and Jacobi eigenvalues
 //! that work in place, so that no sample allocates.
 
+use std::cmp::Ordering::Greater;
+
 use nalgebra::DMatrix;
 
 use crate::scalar::Scalar;
@@ -26,6 +28,9 @@ pub struct Lstsq<S: Scalar> {
     a: DMatrix<S>,
     b: DMatrix<S>,
     r_diag: Vec<S>,
+    /// 1 / `r_diag`: back substitution multiplies (a division's latency, per unknown and
+    /// right-hand side, would dominate these small solves).
+    r_inv: Vec<S>,
     perm: Vec<usize>,
 }
 
@@ -46,6 +51,7 @@ impl<S: Scalar> Lstsq<S> {
             a: DMatrix::zeros(rows, cols),
             b: DMatrix::zeros(rows, rhs),
             r_diag: vec![S::zero(); cols],
+            r_inv: vec![S::zero(); cols],
             perm: vec![0; cols],
         }
     }
@@ -114,10 +120,7 @@ impl<S: Scalar> Lstsq<S> {
             if j == 0 {
                 r00 = norm.re();
             }
-            if j >= m
-                || r00 == 0.0
-                || norm.re().partial_cmp(&(RANK_TOL * r00)) != Some(std::cmp::Ordering::Greater)
-            {
+            if j >= m || r00 == 0.0 || norm.re().partial_cmp(&(RANK_TOL * r00)) != Some(Greater) {
                 return Err(RankDeficient {
                     rank: j,
                     ratio: if r00 > 0.0 { norm.re() / r00 } else { 0.0 },
@@ -136,6 +139,7 @@ impl<S: Scalar> Lstsq<S> {
                 reflect(v, &mut col[j..]);
             }
             self.r_diag[j] = alpha;
+            self.r_inv[j] = S::one() / alpha;
         }
         Ok(())
     }
@@ -185,7 +189,7 @@ impl<S: Scalar> Lstsq<S> {
                 for l in j + 1..n {
                     s -= qa[l * m + j] * col[l];
                 }
-                col[j] = s / self.r_diag[j];
+                col[j] = s * self.r_inv[j];
             }
             for j in 0..n {
                 x[(self.perm[j], c)] = col[j];
