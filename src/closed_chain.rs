@@ -303,6 +303,40 @@ impl std::error::Error for IntegrationError {}
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kinematics::{Poses, forward_kinematics};
+
+    #[test]
+    fn the_links_placed_when_asked_are_where_forward_kinematics_puts_them() {
+        let mut pending = 0;
+        for file in ["five_link", "four_bar", "palletizer"] {
+            let path = format!("{}/urdf/{file}.urdf", env!("CARGO_MANIFEST_DIR"));
+            let mut chain = ClosedChain::check(Model::from_urdf_file(path).unwrap()).unwrap();
+            let na = chain.model.n_actuated();
+            let mut poses = Poses::new(&chain.model);
+            for k in 0..20 {
+                let t = k as f64 * 1e-3;
+                let qa: Vec<f64> = (0..na)
+                    .map(|j| 0.2 * ((1.0 + j as f64) * t).sin())
+                    .collect();
+                let qda: Vec<f64> = (0..na).map(|j| 0.3 - 0.1 * j as f64).collect();
+                chain
+                    .inverse_dynamics((&qa, &qda, &qda), Guess::Stream)
+                    .unwrap();
+                pending += chain.ws.poses.world_pending as usize;
+                chain.place_every_link();
+                assert!(!chain.ws.poses.world_pending);
+                forward_kinematics(&chain.model, &mut poses, &chain.cws.q);
+                for i in 1..=chain.model.n() {
+                    let (a, b) = (&chain.ws.poses.x_world[i], &poses.x_world[i]);
+                    let d = (a.rot - b.rot).amax().max((a.pos - b.pos).amax());
+                    assert!(d <= 1e-15, "{file}, sample {k}, link {i}: {d:e}");
+                    assert_eq!(chain.ws.poses.joint[i], poses.joint[i], "{file} {k} {i}");
+                }
+            }
+        }
+        // Some of these robots have links off their loops.
+        assert!(pending > 0);
+    }
 
     #[test]
     fn the_cholesky_bound_is_below_the_eigenvalue_ratio_and_near_it() {
