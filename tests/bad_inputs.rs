@@ -2,6 +2,7 @@
 
 mod common;
 
+use common::Scratch;
 use loopdyn::model::{Description, Model, ParamId};
 use loopdyn::{Pipeline, SetupError};
 use std::process::Command;
@@ -455,10 +456,8 @@ fn cli(args: &[&str]) -> (bool, String, String) {
 }
 
 fn csv_error(csv: &str, parts: &[&str]) {
-    let dir = std::env::temp_dir().join(format!("loopdyn-bad-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(format!(
-        "{:x}.csv",
+    let path = Scratch::file(&format!(
+        "bad-{:x}.csv",
         csv.len() * 31 + csv.bytes().map(|b| b as usize).sum::<usize>()
     ));
     std::fs::write(&path, csv).unwrap();
@@ -585,10 +584,7 @@ fn deeply_nested_xml_is_refused() {
         "</x>".repeat(14_000)
     );
     expect(&deep, &["bad.urdf:2", "nested deeper than"]);
-    let dir = std::env::temp_dir().join(format!("loopdyn-deep-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("deep.urdf");
-    std::fs::write(&path, &deep).unwrap();
+    let path = Scratch::with("deep.urdf", &deep);
     let (ok, _, err) = cli(&["inspect", path.to_str().unwrap()]);
     assert!(!ok && err.contains("nested deeper than"), "{err}");
 }
@@ -626,17 +622,9 @@ fn deep_mjcf_chains_read_and_deeper_ones_are_refused() {
     );
 }
 
-fn temp(name: &str, text: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("loopdyn-huge-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
-    std::fs::write(&path, text).unwrap();
-    path
-}
-
 #[test]
 fn csv_with_a_byte_order_mark_is_read() {
-    let csv = temp(
+    let csv = Scratch::with(
         "bom.csv",
         &format!("\u{feff}{HEAD}\n0,0,1.5,0,1,2,1,0,0,0\n"),
     );
@@ -655,7 +643,7 @@ fn csv_with_a_byte_order_mark_is_read() {
 #[test]
 fn huge_inputs_give_an_error_not_a_nan() {
     let urdf = common::urdf("five_link.urdf");
-    let csv = temp("huge.csv", &format!("{HEAD}\n0,0,1.5,0,1e200,2,1,0,0,0\n"));
+    let csv = Scratch::with("huge.csv", &format!("{HEAD}\n0,0,1.5,0,1e200,2,1,0,0,0\n"));
     let (ok, out, err) = cli(&[
         "solve",
         urdf.to_str().unwrap(),
@@ -684,7 +672,7 @@ fn huge_inputs_give_an_error_not_a_nan() {
 #[test]
 fn simulate_overrides_are_checked_as_the_file_is() {
     let urdf = common::urdf("five_link.urdf");
-    let torques = temp(
+    let torques = Scratch::with(
         "tau.csv",
         "t,tau:joint1,tau:joint2,tau:joint4\n0,0,0,0\n0.1,0,0,0\n",
     );
@@ -704,8 +692,8 @@ fn simulate_overrides_are_checked_as_the_file_is() {
 
 #[test]
 fn plot_of_values_at_the_ends_of_the_doubles_returns() {
-    let csv = temp("extreme.csv", "t,y\n0,-1e308\n1,1e308\n");
-    let out = std::env::temp_dir().join(format!("loopdyn-extreme-{}.svg", std::process::id()));
+    let csv = Scratch::with("extreme.csv", "t,y\n0,-1e308\n1,1e308\n");
+    let out = Scratch::file("extreme.svg");
     let mut child = Command::new(env!("CARGO_BIN_EXE_loopdyn"))
         .args([
             "plot",
@@ -797,7 +785,7 @@ fn bad_trajectories_are_refused_with_the_reason() {
         ),
         ("empty", "# nothing\n".into(), &["no trajectory"][..]),
     ] {
-        let path = temp(&format!("{name}.yaml"), &yaml);
+        let path = Scratch::with(&format!("{name}.yaml"), &yaml);
         let (ok, _, err) = cli(&[
             "solve",
             urdf.to_str().unwrap(),

@@ -2,6 +2,7 @@
 
 mod common;
 
+use common::Scratch;
 use common::paper::*;
 use std::f64::consts::PI;
 use std::process::Command;
@@ -73,8 +74,7 @@ fn solve_trajectory_17_from_csv() {
             s.q[2], s.q[1], s.q[4], s.q[3], s.q[5]
         );
     }
-    let path = std::env::temp_dir().join(format!("loopdyn-traj17-{}.csv", std::process::id()));
-    std::fs::write(&path, csv).unwrap();
+    let path = Scratch::with("traj17.csv", &csv);
     let out = cli(&[
         "solve",
         common::urdf("five_link.urdf").to_str().unwrap(),
@@ -140,7 +140,6 @@ fn solve_trajectory_17_from_csv() {
             1e-9,
         );
     }
-    let _ = std::fs::remove_file(path);
 }
 
 fn assert_close(what: &str, got: f64, want: f64, tol: f64) {
@@ -154,12 +153,10 @@ fn assert_close(what: &str, got: f64, want: f64, tol: f64) {
 
 #[test]
 fn gravity_option_reaches_the_dynamics() {
-    let path = std::env::temp_dir().join(format!("loopdyn-g-{}.csv", std::process::id()));
-    std::fs::write(
-        &path,
+    let path = Scratch::with(
+        "g.csv",
         "t,q:joint1,q:joint2,dq:joint1,dq:joint2,ddq:joint1,ddq:joint2\n0,0.7,-0.4,0,0,0,0\n",
-    )
-    .unwrap();
+    );
     let out = cli(&[
         "solve",
         common::urdf("two_link.urdf").to_str().unwrap(),
@@ -178,13 +175,6 @@ fn gravity_option_reaches_the_dynamics() {
     // Static eq. 3 under lunar gravity: τ1 = g (a1 (m1 + m2) sin q1 + a2 m2 sin(q1 + q2)).
     let want = 1.62 * (1.0 * 3.5 * 0.7f64.sin() + 0.8 * 1.5 * 0.3f64.sin());
     common::assert_close("tau1", v[1], want, 1e-12);
-    let _ = std::fs::remove_file(path);
-}
-
-fn write_temp(name: &str, text: &str) -> std::path::PathBuf {
-    let path = std::env::temp_dir().join(format!("loopdyn-{}-{name}", std::process::id()));
-    std::fs::write(&path, text).unwrap();
-    path
 }
 
 /// A states CSV of the five-link robot's actuated joints at `times`, from `traj(t) = (q, q̇, q̈)`.
@@ -267,7 +257,7 @@ fn trajectory_sensitivity_column_equals_finite_differences_of_simulate() {
             ],
         )
     };
-    let states = write_temp(
+    let states = Scratch::with(
         "states.csv",
         &states_csv((0..=800).map(|k| k as f64 * 0.0005), traj),
     );
@@ -289,7 +279,7 @@ fn trajectory_sensitivity_column_equals_finite_differences_of_simulate() {
             .unwrap_or_else(|| panic!("no {n}"))
     };
     // The torques that drive the nominal motion, as simulate's input.
-    let torques = write_temp("torques.csv", &torques_csv(&header, &rows));
+    let torques = Scratch::with("torques.csv", &torques_csv(&header, &rows));
     let (q0, v0, _) = traj(0.0);
     let initial = format!(
         "q:joint1={},q:joint2={},q:joint4={},dq:joint1={},dq:joint2={},dq:joint4={}",
@@ -345,9 +335,9 @@ fn trajectory_sensitivity_column_equals_finite_differences_of_simulate() {
 
 #[test]
 fn plot_writes_png_and_svg_of_the_requested_size() {
-    let csv = write_temp("plot.csv", "t,a,b\n0,0,1\n0.5,1,0.5\n1,0.5,2\n");
+    let csv = Scratch::with("plot.csv", "t,a,b\n0,0,1\n0.5,1,0.5\n1,0.5,2\n");
     for (ext, w, h) in [("png", 640u32, 400u32), ("svg", 800, 500)] {
-        let out = std::env::temp_dir().join(format!("loopdyn-{}-plot.{ext}", std::process::id()));
+        let out = Scratch::file(&format!("plot.{ext}"));
         cli(&[
             "plot",
             csv.to_str().unwrap(),
@@ -412,7 +402,7 @@ fn plot_writes_png_and_svg_of_the_requested_size() {
 
 /// `loopdyn plot` of `csv`'s columns `ys` to a PNG, decoded.
 fn plot_png(csv: &std::path::Path, ys: &str, name: &str) -> resvg::tiny_skia::Pixmap {
-    let out = std::env::temp_dir().join(format!("loopdyn-{}-{name}.png", std::process::id()));
+    let out = Scratch::file(&format!("{name}.png"));
     cli(&[
         "plot",
         csv.to_str().unwrap(),
@@ -434,7 +424,7 @@ fn plot_png_draws_the_tail_of_j() {
     // entry, 30 m, sets the legend's width whatever the widths of j and l. The ink an entry adds
     // over the x is then its text's; plotters' bitmap text drew only the j's dots.
     let (m, j, l) = ("m".repeat(30), "j".repeat(20), "l".repeat(20));
-    let csv = write_temp(
+    let csv = Scratch::with(
         "plot_j.csv",
         &format!("t,{m},{j},{l},x\n0,0,0,0,0\n1,1,1,1,1\n"),
     );
@@ -456,12 +446,12 @@ fn plot_png_draws_the_tail_of_j() {
 
 #[test]
 fn plot_labels_the_y_axis_with_the_unit() {
-    let csv = write_temp(
+    let csv = Scratch::with(
         "plot_units.csv",
         "t,tau:joint1,tree_tau:joint3,eta:link2/mass:joint1,eta:link2/com_x:joint1,a\n\
          0,0,1,2,3,4\n1,1,2,3,4,5\n",
     );
-    let out = std::env::temp_dir().join(format!("loopdyn-{}-units.svg", std::process::id()));
+    let out = Scratch::file("units.svg");
     let texts = |ys: &str| -> Vec<String> {
         cli(&[
             "plot",
@@ -500,7 +490,7 @@ fn simulate_stops_at_trajectory_17s_singular_instant() {
     // Trajectory 17's torques (from solve), then forward dynamics from its initial state: every
     // mass reaches the joint-1 axis at t = π/2, where D_c is singular.
     let traj17 = |t: f64| ([t, PI / 2.0 + 2.0 * t, t], [1.0, 2.0, 1.0], [0.0; 3]);
-    let states = write_temp(
+    let states = Scratch::with(
         "t17.csv",
         &states_csv((0..=2000).map(|k| k as f64 * 1e-3), traj17),
     );
@@ -511,7 +501,7 @@ fn simulate_stops_at_trajectory_17s_singular_instant() {
         "--states",
         states.to_str().unwrap(),
     ]));
-    let torques = write_temp("t17_tau.csv", &torques_csv(&header, &rows));
+    let torques = Scratch::with("t17_tau.csv", &torques_csv(&header, &rows));
     let out = Command::new(env!("CARGO_BIN_EXE_loopdyn"))
         .args([
             "simulate",
@@ -539,8 +529,7 @@ fn simulate_stops_at_trajectory_17s_singular_instant() {
 /// `inspect` lists it in its report.
 #[test]
 fn inspect_names_a_suspect_link() {
-    let dir = std::env::temp_dir().join(format!("loopdyn-suspect-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::dir("suspect");
     let urdf = dir.join("odd.urdf");
     let text = std::fs::read_to_string(common::urdf("two_link.urdf")).unwrap();
     let (before, after) = text.split_once("<inertia ").unwrap();
@@ -580,5 +569,4 @@ fn inspect_names_a_suspect_link() {
     assert!(w[0].as_str().unwrap().contains("odd.urdf:"), "{w:?}");
     let text = cli(&["inspect", urdf.to_str().unwrap()]);
     assert!(text.contains("warnings (loaded as given)"), "{text}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }

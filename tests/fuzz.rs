@@ -20,7 +20,7 @@ use loopdyn::node::messages::{Header, JointState, Time};
 use loopdyn::node::{AccelerationSource, Outcome, Processor};
 use loopdyn::{Description, Model, ParamId, Pipeline};
 
-use common::Rng;
+use common::{Rng, Scratch};
 
 fn cases() -> u64 {
     std::env::var("LOOPDYN_FUZZ_CASES")
@@ -347,16 +347,9 @@ fn check_cli(out: &std::process::Output, case: &str) -> i32 {
     out.status.code().unwrap_or(-1)
 }
 
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("loopdyn-fuzz-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 #[test]
 fn csv_mutations() {
-    let dir = temp_dir("csv");
+    let dir = Scratch::dir("fuzz-csv");
     let urdf = common::urdf("four_bar.urdf");
     let mut base = String::from("t,q:crank_joint,dq:crank_joint,ddq:crank_joint\n");
     for k in 0..20 {
@@ -464,7 +457,7 @@ fn mcap_bag(cut: Option<usize>) -> Vec<u8> {
 
 #[test]
 fn bag_mutations() {
-    let dir = temp_dir("bag");
+    let dir = Scratch::dir("fuzz-bag");
     let urdf = common::urdf("four_bar.urdf");
     let params = dir.join("params.yaml");
     std::fs::write(

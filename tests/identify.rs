@@ -113,11 +113,7 @@ fn rms_against(d: &Description, samples: &[([Vec<f64>; 3], Vec<f64>)]) -> f64 {
 }
 
 fn identify_robot(file: &str, amplitude: f64, method: &str) {
-    let dir = std::env::temp_dir().join(format!(
-        "loopdyn-identify-{}-{method}-{file}",
-        std::process::id()
-    ));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::dir(&format!("identify-{method}-{file}"));
     let urdf = dir.join(file);
     std::fs::write(&urdf, with_drives_text(file)).unwrap();
     let nominal = Description::from_file(&urdf).unwrap();
@@ -260,9 +256,7 @@ fn two_link_ols() {
 /// Data that cannot identify the robot get a reason naming the file and what is missing.
 #[test]
 fn identify_mistakes() {
-    let dir =
-        std::env::temp_dir().join(format!("loopdyn-identify-mistakes-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::dir("identify-mistakes");
     let urdf = dir.join("five_link.urdf");
     std::fs::write(&urdf, with_drives_text("five_link.urdf")).unwrap();
     let header = "t,q:joint1,q:joint2,q:joint4,tau:joint1,tau:joint2,tau:joint4";
@@ -371,9 +365,7 @@ fn identify_mistakes() {
 /// robots refused with the reason (and the file, for the robot's).
 #[test]
 fn excite_command() {
-    let dir = std::env::temp_dir().join(format!("loopdyn-excite-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::dir("excite");
     let urdf = common::urdf("five_link.urdf");
     let csv = dir.join("traj.csv");
     let bag = dir.join("traj_bag");

@@ -503,6 +503,7 @@ mod tests {
         let p = read_params_file(&f, "/robot/loopdyn").unwrap();
         assert!(p.contains(&("joint_states_depth".into(), ParameterValue::Integer(7))));
         assert!(!p.iter().any(|(n, _)| n == "acceleration_source"));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -1,6 +1,6 @@
 #![allow(dead_code)]
 //! Helpers shared by the integration tests: a seeded random generator, loading, finite
-//! differences. Nothing here computes dynamics.
+//! differences, scratch files. Nothing here computes dynamics.
 
 pub mod paper;
 
@@ -8,6 +8,64 @@ use loopdyn::model::{Description, Model, ParamId};
 use loopdyn::pipeline::Pipeline;
 
 pub const G: f64 = 9.81;
+
+/// A scratch file or directory in the temporary directory, `loopdyn-<process>-<k>-<name>` (`k`
+/// counts this process's, so tests running side by side never share one), removed with what it
+/// holds when dropped, so that runs leave nothing behind; a failing test's is kept, and named
+/// on stderr.
+pub struct Scratch(std::path::PathBuf);
+
+impl Scratch {
+    /// The path, nothing there.
+    pub fn file(name: &str) -> Scratch {
+        static COUNT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let k = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let path = std::env::temp_dir().join(format!("loopdyn-{}-{k}-{name}", std::process::id()));
+        remove(&path);
+        Scratch(path)
+    }
+
+    /// The path, an empty directory there.
+    pub fn dir(name: &str) -> Scratch {
+        let s = Scratch::file(name);
+        std::fs::create_dir_all(&s.0).unwrap();
+        s
+    }
+
+    /// A file holding `text`.
+    pub fn with(name: &str, text: &str) -> Scratch {
+        let s = Scratch::file(name);
+        std::fs::write(&s.0, text).unwrap();
+        s
+    }
+}
+
+fn remove(path: &std::path::Path) {
+    let _ = std::fs::remove_dir_all(path).or_else(|_| std::fs::remove_file(path));
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for Scratch {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("kept {}", self.0.display());
+        } else {
+            remove(&self.0);
+        }
+    }
+}
 
 /// A bundled robot (urdf/) or a test robot (tests/).
 pub fn urdf(name: &str) -> std::path::PathBuf {
