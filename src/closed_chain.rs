@@ -52,7 +52,8 @@ impl<S: Scalar> ClosedChain<S> {
         }
     }
 
-    /// The closure alone at actuated (q_a, q̇_a, q̈_a): every joint's q, q̇, q̈, W and the poses.
+    /// The closure alone at actuated (q_a, q̇_a, q̈_a): every joint's q, q̇, q̈, W and the poses
+    /// (of the links off the loops, only their joints' turns: [`ClosedChain::place_every_link`]).
     pub fn close(
         &mut self,
         (qa, qda, qdda): (&[S], &[S], &[S]),
@@ -307,22 +308,49 @@ mod tests {
 
     #[test]
     fn the_links_placed_when_asked_are_where_forward_kinematics_puts_them() {
-        let mut pending = 0;
-        for file in ["five_link", "four_bar", "palletizer"] {
-            let path = format!("{}/urdf/{file}.urdf", env!("CARGO_MANIFEST_DIR"));
-            let mut chain = ClosedChain::check(Model::from_urdf_file(path).unwrap()).unwrap();
-            let na = chain.model.n_actuated();
+        // (file, whether the affine shortcut is kept): the palletizer's flange and the parallel
+        // chain's upper links are off their loops, placed after the affine solution and after
+        // Newton's method.
+        let cases = [
+            ("urdf/five_link.urdf", true),
+            ("urdf/four_bar.urdf", true),
+            ("urdf/palletizer.urdf", true),
+            ("urdf/palletizer.urdf", false),
+            (
+                "tests/urdfplus/parallel_chain_depth10_loop_size5.urdf",
+                true,
+            ),
+        ];
+        let mut pending_after_newton = 0;
+        for (file, affine) in cases {
+            let path = format!("{}/{file}", env!("CARGO_MANIFEST_DIR"));
+            let checked = ClosedChain::check(Model::from_urdf_file(path).unwrap()).unwrap();
+            let mut chain = if affine {
+                checked
+            } else {
+                ClosedChain::new(checked.model, checked.assembly.without_affine())
+            };
+            let q0: Vec<f64> = chain
+                .model
+                .actuated
+                .iter()
+                .map(|&j| chain.assembly.reference_q[j - 1])
+                .collect();
             let mut poses = Poses::new(&chain.model);
             for k in 0..20 {
                 let t = k as f64 * 1e-3;
-                let qa: Vec<f64> = (0..na)
-                    .map(|j| 0.2 * ((1.0 + j as f64) * t).sin())
+                let qa: Vec<f64> = (q0.iter().enumerate())
+                    .map(|(j, q)| q + 0.2 * ((1.0 + j as f64) * t).sin())
                     .collect();
-                let qda: Vec<f64> = (0..na).map(|j| 0.3 - 0.1 * j as f64).collect();
+                let qda: Vec<f64> = (0..qa.len()).map(|j| 0.3 - 0.1 * j as f64).collect();
                 chain
                     .inverse_dynamics((&qa, &qda, &qda), Guess::Stream)
                     .unwrap();
-                pending += chain.ws.poses.world_pending as usize;
+                let pending = chain.ws.poses.world_pending;
+                assert_eq!(pending, !chain.cws.rest.is_empty(), "{file}");
+                if pending && !chain.assembly.is_affine() {
+                    pending_after_newton += 1;
+                }
                 chain.place_every_link();
                 assert!(!chain.ws.poses.world_pending);
                 forward_kinematics(&chain.model, &mut poses, &chain.cws.q);
@@ -334,8 +362,7 @@ mod tests {
                 }
             }
         }
-        // Some of these robots have links off their loops.
-        assert!(pending > 0);
+        assert_eq!(pending_after_newton, 40);
     }
 
     #[test]

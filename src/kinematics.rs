@@ -15,8 +15,9 @@ pub(crate) struct Poses<S: Scalar = f64> {
     /// Pose of link `i` in the base frame: of the links [`turn_joints_of`] left, only once
     /// [`place_from_joints`] has run.
     pub(crate) x_world: Vec<Transform<S>>,
-    /// Whether some links' joints are current but not their `x_world` (the closure's links off
-    /// the loops: the RNEA never reads their world poses, the regressor does).
+    /// Set by the closure: some links' joints may be current but not their `x_world` (its links
+    /// off the loops: the RNEA never reads their world poses, the regressor does). Cleared by
+    /// [`forward_kinematics`] and [`place_from_joints`].
     pub(crate) world_pending: bool,
 }
 

@@ -102,6 +102,8 @@ pub(crate) fn solve<S: Scalar>(
     let na = model.actuated.len();
     let independent = &model.independent[..];
     cws.predicted_dt = None;
+    // Until the links off the loops are turned at the solution (an error may stop short).
+    poses.world_pending = true;
 
     if model.loop_joints.is_empty() {
         for (k, &j) in model.actuated.iter().enumerate() {

@@ -86,7 +86,8 @@ pub fn regressor<S: Scalar>(
 }
 
 /// [`regressor`] with the poses and every link's motion already in `ws`, as an RNEA at the same
-/// state leaves them (the closed chain's inverse dynamics).
+/// state leaves them (the closed chain's inverse dynamics, then
+/// `ClosedChain::place_every_link`).
 #[cfg_attr(
     not(feature = "portable"),
     multiversion::multiversion(targets("x86_64+avx2+fma"))
@@ -131,7 +132,8 @@ pub(crate) fn regressor_from_motion<S: Scalar>(
 /// Y·dπ for a change `dpi` of link `body`'s inertia alone (one combination of its ten regressor
 /// columns, without forming them): the torques of the force dI a + v ×* dI v that link's
 /// motion then needs, carried to the base. Reads the poses and motion the last
-/// [`crate::dynamics::rnea`] left in `ws` (the same state); writes all of `tau`.
+/// [`crate::dynamics::rnea`] left in `ws` (the same state; after a closure, every link placed:
+/// `ClosedChain::place_every_link`); writes all of `tau`.
 pub(crate) fn inertia_change_torques<S: Scalar>(
     model: &Model<S>,
     ws: &Workspace<S>,

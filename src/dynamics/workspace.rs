@@ -10,7 +10,8 @@ use crate::spatial::{Force, Inertia, Motion, V3};
 /// that no sample allocates.
 #[derive(Clone, Debug)]
 pub struct Workspace<S: Scalar = f64> {
-    /// Every link's pose (written by forward kinematics, or by the closure for its solution).
+    /// Every link's pose (written by forward kinematics, or by the closure for its solution:
+    /// there, the links off the loops once `ClosedChain::place_every_link` has run).
     pub(crate) poses: Poses<S>,
     pub(crate) v: Vec<Motion<S>>,
     pub(crate) a: Vec<Motion<S>>,
