@@ -43,12 +43,28 @@ pub(crate) fn forward_kinematics<S: Scalar>(model: &Model<S>, poses: &mut Poses<
     poses.world_pending = false;
 }
 
-/// Link `i`'s pose from its joint position and its father's pose, both rotations in their
-/// cheapest form (a general compose costs three times the flops).
+/// Joint `i`'s entry of `poses.joint` for `q`, then link `i`'s pose.
 #[inline(always)]
 fn place<S: Scalar>(model: &Model<S>, poses: &mut Poses<S>, q: &[S], i: usize) {
-    let (q, sc) = (q[i - 1], model.joint_sin_cos(i, q[i - 1]));
-    poses.joint[i] = (q, sc);
+    turn(model, poses, q, i);
+    place_at_joint(model, poses, i, poses.joint[i]);
+}
+
+/// Joint `i`'s position and the sine and cosine of its turn.
+#[inline(always)]
+fn turn<S: Scalar>(model: &Model<S>, poses: &mut Poses<S>, q: &[S], i: usize) {
+    poses.joint[i] = (q[i - 1], model.joint_sin_cos(i, q[i - 1]));
+}
+
+/// Link `i`'s pose from its joint's entry `(q, sc)` and its father's pose, both rotations in
+/// their cheapest form (a general compose costs three times the flops).
+#[inline(always)]
+fn place_at_joint<S: Scalar>(
+    model: &Model<S>,
+    poses: &mut Poses<S>,
+    i: usize,
+    (q, sc): (S, (S, S)),
+) {
     poses.x_world[i] = model.world_pose(&poses.x_world[model.father[i]], i, q, sc);
 }
 
@@ -65,15 +81,14 @@ pub(crate) fn forward_kinematics_of<S: Scalar>(
     joints: &[usize],
 ) {
     for &i in joints {
-        let q = q[i - 1];
         // A joint at the position of its last placement (one a Newton step carries but does
         // not turn) keeps its sine and cosine.
-        let sc = match poses.joint[i] {
-            (at, sc) if at == q => sc,
-            _ => model.joint_sin_cos(i, q),
+        let joint = match poses.joint[i] {
+            (at, sc) if at == q[i - 1] => (q[i - 1], sc),
+            _ => (q[i - 1], model.joint_sin_cos(i, q[i - 1])),
         };
-        poses.joint[i] = (q, sc);
-        poses.x_world[i] = model.world_pose(&poses.x_world[model.father[i]], i, q, sc);
+        poses.joint[i] = joint;
+        place_at_joint(model, poses, i, joint);
     }
 }
 
@@ -86,7 +101,7 @@ pub(crate) fn turn_joints_of<S: Scalar>(
     joints: &[usize],
 ) {
     for &i in joints {
-        poses.joint[i] = (q[i - 1], model.joint_sin_cos(i, q[i - 1]));
+        turn(model, poses, q, i);
     }
     poses.world_pending = !joints.is_empty();
 }
@@ -99,8 +114,7 @@ pub(crate) fn place_from_joints<S: Scalar>(
     joints: &[usize],
 ) {
     for &i in joints {
-        let (q, sc) = poses.joint[i];
-        poses.x_world[i] = model.world_pose(&poses.x_world[model.father[i]], i, q, sc);
+        place_at_joint(model, poses, i, poses.joint[i]);
     }
     poses.world_pending = false;
 }
